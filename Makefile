@@ -1,0 +1,37 @@
+# Every target creates the virtual environment and installs the project on first use.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+PIGI := $(VENV)/bin/pigi
+STAMP := $(VENV)/.installed-stamp
+
+.PHONY: demo test test-slow lint format bench clean
+
+$(STAMP): pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(PIGI) generate-problem --problem-set table-to-fridge --seed 7 --out build/demo/problem.json
+	$(PIGI) task-plans build/demo/problem.json --k 20
+
+test: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: $(STAMP)
+	$(VENV)/bin/ruff check --fix .
+	$(VENV)/bin/ruff format .
+
+bench: $(STAMP)
+	$(PY) bench/task_planning.py --out bench/results/task_planning.json
+
+clean:
+	rm -rf $(VENV) build .pytest_cache

@@ -1,0 +1,1 @@
+"""The `pigi` command line: wires the services together."""

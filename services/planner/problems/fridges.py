@@ -1,0 +1,250 @@
+"""Problem generators for the Fridges problem sets: table-to-fridge and fridge-to-fridge.
+
+The paper's randomisation: tables of random assets and heights with small fridges on
+them, food on tables or inside fridges, every door closed with probability 0.5 or else
+open at a uniform fraction of its range, a random robot base pose. Doors, food and the
+robot are resampled until the initial state is collision-free, with a bounded number of
+attempts.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from shared.assets import FOODS, FRIDGES, TABLES
+from shared.assets.fridge import WALL, FridgeAsset
+from shared.assets.sampling import uniform
+from shared.world.robot import TUCKED_ARM
+from shared.schemas import AABB, Body, Literal, Pose, Problem, Region, RobotConfig, Scene
+from shared.world import World
+from services.planner.problems.errors import SamplingFailed
+
+WORLD_BOUNDS = AABB(lower=(-2.0, -2.5, 0.0), upper=(2.0, 2.5, 2.0))
+MAX_DOORS = 5
+MAX_ATTEMPTS = 300
+LIFT = 0.001  # objects are placed this far above their support, so resting is not contact
+
+
+@dataclass(frozen=True)
+class FridgesSet:
+    name: str
+    goal_from_fridge: bool  # fridge-to-fridge: the goal item starts inside another fridge
+    stream: int  # separates the random streams of the sets for the same seed
+
+
+SETS = {
+    s.name: s
+    for s in [FridgesSet("table-to-fridge", False, 1), FridgesSet("fridge-to-fridge", True, 2)]
+}
+
+
+@dataclass
+class _Furniture:
+    bodies: list[Body]
+    regions: list[Region]
+    fridges: list[tuple[Body, FridgeAsset, Region]]
+    tables: list[tuple[Body, Region]]
+
+
+def generate(spec: FridgesSet, seed: int) -> Problem:
+    rng = np.random.default_rng([seed, spec.stream])
+    furniture = _furniture(spec, rng)
+    n_food = 1 + int(rng.random() < 0.5)
+    food_assets = [FOODS[k] for k in rng.choice(sorted(FOODS), size=n_food, replace=False)]
+    food_params = [a.sample_params(rng) for a in food_assets]
+    names = _food_names([a.label for a in food_assets])
+    foods = [
+        a.build(n, p, Pose(), rng) for a, p, n in zip(food_assets, food_params, names, strict=True)
+    ]
+
+    # Where each item starts: the goal item by the set's rule, a second one anywhere.
+    fridge_spaces = [space for _, _, space in furniture.fridges]
+    start_kind = ["fridge" if spec.goal_from_fridge else "table"]
+    if n_food == 2:
+        start_kind.append(("fridge", "table")[int(rng.integers(2))])
+    start_fridge = int(rng.integers(len(furniture.fridges)))
+    goal_fridges = [i for i in range(len(fridge_spaces)) if not spec.goal_from_fridge or i != start_fridge]
+    goal_space = fridge_spaces[goal_fridges[int(rng.integers(len(goal_fridges)))]]
+
+    scene = Scene(
+        bounds=WORLD_BOUNDS,
+        bodies=[*furniture.bodies, *foods],
+        regions=furniture.regions,
+        robot=RobotConfig(base=(-1.0, 0.0, 0.0), arm=list(TUCKED_ARM)),
+    )
+    with World(scene) as world:
+        scene = _settle(world, scene, furniture, foods, food_params, start_kind, start_fridge, rng)
+    goal = [Literal(predicate="In", args=(foods[0].name, goal_space.name))]
+    return Problem(problem_set=spec.name, seed=seed, scene=scene, goal=goal)
+
+
+def _food_names(labels: list[str]) -> list[str]:
+    counts: Counter[str] = Counter()
+    names = []
+    for label in labels:
+        stem = label.split()[-1]
+        counts[stem] += 1
+        names.append(f"{stem}{counts[stem]}")
+    return names
+
+
+def _furniture(spec: FridgesSet, rng: np.random.Generator) -> _Furniture:
+    n_tables = 2 if spec.goal_from_fridge else 1 + int(rng.random() < 0.5)
+    table_assets = [TABLES[k] for k in rng.choice(sorted(TABLES), size=n_tables)]
+    table_params = [a.sample_params(rng) for a in table_assets]
+    gap = uniform(rng, (0.2, 0.6))
+    widths = [p["width"] for p in table_params]
+    ys = [0.0] if n_tables == 1 else [-(widths[0] + gap) / 2, (widths[1] + gap) / 2]
+    tables = []
+    for i, (asset, params, y) in enumerate(zip(table_assets, table_params, ys, strict=True)):
+        x = params["depth"] / 2 + (0.0 if i == 0 else uniform(rng, (-0.1, 0.1)))
+        tables.append(asset.build(f"table{i + 1}", params, Pose(x=x, y=round(y, 4)), rng))
+
+    has_fridge = [True] if n_tables == 1 else [True, spec.goal_from_fridge or rng.random() < 0.5]
+    fridges = []
+    doors = 0
+    for i, ((table, _), wanted) in enumerate(zip(tables, has_fridge, strict=True)):
+        if not wanted:
+            continue
+        asset = FRIDGES[str(rng.choice(sorted(FRIDGES)))]
+        while doors + asset.n_doors > MAX_DOORS - (len(has_fridge) - 1 - i):
+            asset = FRIDGES[str(rng.choice(sorted(FRIDGES)))]
+        doors += asset.n_doors
+        params = asset.sample_params(rng)
+        t = table.asset.params
+        inset = uniform(rng, (0.02, max(0.021, min(0.12, t["depth"] - params["depth"]))))
+        slack = max(0.0, t["width"] / 2 - params["width"] / 2 - 0.03)
+        pose = Pose(
+            x=round(table.pose.x - t["depth"] / 2 + inset + params["depth"] / 2, 4),
+            y=round(table.pose.y + uniform(rng, (-slack, slack)), 4),
+            z=round(t["height"] + LIFT, 4),
+            yaw=math.pi,  # the open front faces the robot's side of the room (-x)
+        )
+        body, space = asset.build(f"fridge{len(fridges) + 1}", params, pose, rng)
+        fridges.append((body, asset, space))
+    return _Furniture(
+        bodies=[t for t, _ in tables] + [f for f, _, _ in fridges],
+        regions=[r for _, r in tables] + [s for _, _, s in fridges],
+        fridges=fridges,
+        tables=tables,
+    )
+
+
+def _settle(
+    world: World,
+    scene: Scene,
+    furniture: _Furniture,
+    foods: list[Body],
+    food_params: list[dict],
+    start_kind: list[str],
+    start_fridge: int,
+    rng: np.random.Generator,
+) -> Scene:
+    """Resample doors, food poses and the robot until nothing interpenetrates."""
+    seen: Counter[tuple[str, str]] = Counter()
+    doors = [
+        (f"{body.name}::{link.name}", link.joint.upper)
+        for body, _, _ in furniture.fridges
+        for link in body.doors
+    ]
+    for _ in range(MAX_ATTEMPTS):
+        angles = {
+            name: 0.0 if rng.random() < 0.5 else uniform(rng, (0.0, upper)) for name, upper in doors
+        }
+        poses = {}
+        for i, (food, params, kind) in enumerate(zip(foods, food_params, start_kind, strict=True)):
+            fridge = start_fridge if i == 0 else int(rng.integers(len(furniture.fridges)))
+            poses[food.name] = (
+                _pose_in_fridge(furniture.fridges[fridge], food, params, rng)
+                if kind == "fridge"
+                else _pose_on_table(furniture.tables[int(rng.integers(len(furniture.tables)))], food, params, rng)
+            )
+        base = _robot_base(furniture, rng)
+        if any(p is None for p in poses.values()):
+            seen[("food", "no room in its region")] += 1
+            continue
+        for name, angle in angles.items():
+            world.set_door(name, angle)
+        for name, pose in poses.items():
+            world.set_pose(name, pose)
+        world.robot.set_base(*base)
+        collisions = world.collisions()
+        if not collisions:
+            return _with_state(scene, angles, poses, base)
+        seen.update(collisions)
+    worst = ", ".join(f"{a}-{b} ({n}x)" for (a, b), n in seen.most_common(3))
+    raise SamplingFailed(
+        f"no collision-free initial state in {MAX_ATTEMPTS} attempts (most frequent: {worst}); "
+        "use larger tables or smaller items for this set, or raise MAX_ATTEMPTS"
+    )
+
+
+def _pose_on_table(table: tuple[Body, Region], food: Body, params: dict, rng) -> Pose | None:
+    body, top = table
+    radius = FOODS[food.asset.id].footprint_radius(params) + 0.01
+    hx, hy = top.half_extents[0] - radius, top.half_extents[1] - radius
+    if hx <= 0 or hy <= 0:
+        return None
+    local = Pose(x=uniform(rng, (-hx, hx)), y=uniform(rng, (-hy, hy)), z=top.box_pose.z + LIFT,
+                 yaw=uniform(rng, (-math.pi, math.pi)))
+    return _rounded(body.pose.compose(local))
+
+
+def _pose_in_fridge(fridge: tuple[Body, FridgeAsset, Region], food: Body, params: dict, rng) -> Pose | None:
+    body, asset, _ = fridge
+    p = body.asset.params
+    food_asset = FOODS[food.asset.id]
+    levels = [z for z, free in asset.levels(p) if free > food_asset.height(params) + 0.02]
+    if not levels:
+        return None
+    radius = food_asset.footprint_radius(params) + 0.01
+    x_lo, x_hi = -p["depth"] / 2 + WALL + radius, p["depth"] / 2 - radius - 0.01
+    hy = p["width"] / 2 - WALL - radius
+    if x_lo >= x_hi or hy <= 0:
+        return None
+    local = Pose(
+        x=uniform(rng, (x_lo, x_hi)),
+        y=uniform(rng, (-hy, hy)),
+        z=levels[int(rng.integers(len(levels)))] + LIFT,
+        yaw=uniform(rng, (-math.pi, math.pi)),
+    )
+    return _rounded(body.pose.compose(local))
+
+
+def _robot_base(furniture: _Furniture, rng) -> tuple[float, float, float]:
+    ys = [t.pose.y for t, _ in furniture.tables]
+    return (
+        uniform(rng, (-1.3, -0.55)),
+        uniform(rng, (min(ys) - 0.4, max(ys) + 0.4)),
+        uniform(rng, (-math.pi / 3, math.pi / 3)),
+    )
+
+
+def _rounded(pose: Pose) -> Pose:
+    return Pose(x=round(pose.x, 4), y=round(pose.y, 4), z=round(pose.z, 4), yaw=round(pose.yaw, 4))
+
+
+def _with_state(scene: Scene, angles: dict[str, float], poses: dict[str, Pose], base) -> Scene:
+    bodies = []
+    for body in scene.bodies:
+        update: dict = {}
+        if body.name in poses:
+            update["pose"] = poses[body.name]
+        if body.links:
+            update["links"] = [
+                link.model_copy(
+                    update={"joint": link.joint.model_copy(
+                        update={"position": angles.get(f"{body.name}::{link.name}", link.joint.position)}
+                    )}
+                )
+                for link in body.links
+            ]
+        bodies.append(body.model_copy(update=update))
+    data = scene.model_dump()
+    data["bodies"] = [b.model_dump() for b in bodies]
+    data["robot"] = RobotConfig(base=base, arm=list(scene.robot.arm)).model_dump()
+    return Scene.model_validate(data)

@@ -1,0 +1,1 @@
+"""The symbolic domain: PDDL, grounded operators, and the literals the learner reads."""

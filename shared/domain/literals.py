@@ -1,0 +1,74 @@
+"""The initial-state literals PIGINet reads, with their continuous values (paper Table I).
+
+Objects are named as in plans (`fridge1::door1`); constants start with `@`; values are
+numbered per kind in order of appearance (p0, p1, a0, q0), so the same problem always
+gives the same literals.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+from shared.domain.relations import holds, locate
+from shared.schemas import Category, Literal, Problem, RegionKind, Value, ValueKind
+
+_PREFIX = {ValueKind.POSE: "p", ValueKind.ANGLE: "a", ValueKind.BCONF: "q"}
+
+
+class _Values:
+    def __init__(self) -> None:
+        self.counts: defaultdict[ValueKind, int] = defaultdict(int)
+
+    def new(self, kind: ValueKind, values: tuple[float, ...]) -> Value:
+        index = self.counts[kind]
+        self.counts[kind] += 1
+        return Value(id=f"{_PREFIX[kind]}{index}", kind=kind, values=values)
+
+
+def init_literals(problem: Problem) -> list[Literal]:
+    scene = problem.scene
+    values = _Values()
+    out: list[Literal] = [Literal(predicate="HandEmpty")]
+    out.append(Literal(predicate="AtBConf", args=(values.new(ValueKind.BCONF, scene.robot.base),)))
+    for body in scene.bodies:
+        out.append(Literal(predicate="IsType", args=(body.name, f"@{body.category}")))
+        pose = values.new(ValueKind.POSE, body.pose.as_tuple())
+        if body.movable:
+            out.append(Literal(predicate="Graspable", args=(body.name,)))
+            region = locate(scene, body.name)
+            if region is not None:
+                relation = "Contained" if region.kind == RegionKind.SPACE else "Supported"
+                out.append(Literal(predicate=relation, args=(body.name, region.name, pose)))
+            else:
+                out.append(Literal(predicate="AtPose", args=(body.name, pose)))
+        else:
+            support = locate_static(problem, body.name)
+            if support is not None:
+                out.append(Literal(predicate="Supported", args=(body.name, support, pose)))
+            else:
+                out.append(Literal(predicate="AtPose", args=(body.name, pose)))
+        for door in body.doors:
+            name = f"{body.name}::{door.name}"
+            out.append(Literal(predicate="IsType", args=(name, "@door")))
+            out.append(Literal(predicate="IsJointTo", args=(name, body.name)))
+            angle = values.new(ValueKind.ANGLE, (door.joint.position,))
+            out.append(Literal(predicate="AtPosition", args=(name, angle)))
+    for region in scene.regions:
+        if region.kind == RegionKind.SURFACE:
+            out.append(Literal(predicate="Surface", args=(region.name,)))
+        else:
+            out.append(Literal(predicate="Space", args=(region.name,)))
+            out.append(Literal(predicate="IsPartOf", args=(region.name, region.body)))
+    return out
+
+
+def locate_static(problem: Problem, body: str) -> str | None:
+    """The surface a piece of furniture (a fridge) stands on, if any."""
+    scene = problem.scene
+    if scene.body(body).category == Category.TABLE:
+        return None
+    for region in scene.regions:
+        if region.kind == RegionKind.SURFACE and region.body != body:
+            if holds(scene, region, scene.body(body).pose.position):
+                return region.name
+    return None

@@ -1,0 +1,132 @@
+"""The grounded symbolic layer: facts, operators, and plan simulation.
+
+Mirrors `fridges.pddl` in plain Python, so task plans can be checked without a planner:
+a grounded operator holds frozensets of preconditions and effects; `applicable` is a
+subset test and `apply` is `(state - delete) | add`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+
+from shared.domain.relations import locate
+from shared.schemas import Action, ActionName, Problem, RegionKind, TaskPlan
+
+Fact = tuple[str, ...]
+State = frozenset[Fact]
+DOOR_FULLY_OPEN_MARGIN = 0.05  # a door this close to its upper limit cannot be pulled further
+
+
+@dataclass(frozen=True)
+class Operator:
+    action: Action
+    pre: frozenset[Fact]
+    neg: frozenset[Fact]
+    add: frozenset[Fact]
+    delete: frozenset[Fact]
+
+    def applicable(self, state: State) -> bool:
+        return self.pre <= state and not (self.neg & state)
+
+    def apply(self, state: State) -> State:
+        return (state - self.delete) | self.add
+
+
+@dataclass(frozen=True)
+class Task:
+    init: State
+    goal: frozenset[Fact]
+    operators: tuple[Operator, ...]
+
+    def goal_reached(self, state: State) -> bool:
+        return self.goal <= state
+
+    def successors(self, state: State) -> list[Operator]:
+        """Applicable operators; none once the goal holds (the domain's goal guard)."""
+        if self.goal_reached(state):
+            return []
+        return [op for op in self.operators if op.applicable(state)]
+
+    def step(self, state: State, action: Action) -> State:
+        """Apply a task-plan action (whose `pick` names no region) or raise ValueError."""
+        for op in self.successors(state):
+            if op.action.name == action.name and op.action.args[: len(action.args)] == action.args:
+                return op.apply(state)
+        raise ValueError(f"{action} is not applicable")
+
+    def run(self, plan: TaskPlan) -> list[State]:
+        """The states visited by `plan`, initial state first."""
+        states = [self.init]
+        for i, action in enumerate(plan.actions):
+            try:
+                states.append(self.step(states[-1], action))
+            except ValueError as err:
+                raise ValueError(f"step {i}: {err}") from None
+        return states
+
+    def solves(self, plan: TaskPlan) -> bool:
+        try:
+            return self.goal_reached(self.run(plan)[-1])
+        except ValueError:
+            return False
+
+
+def init_facts(problem: Problem) -> State:
+    scene = problem.scene
+    facts: set[Fact] = {("handempty",)}
+    for name in scene.movable_names():
+        region = locate(scene, name)
+        if region is not None:
+            facts.add(("at", name, region.name))
+    for body in scene.bodies:
+        for door in body.doors:
+            if door.joint.position < door.joint.upper - DOOR_FULLY_OPEN_MARGIN:
+                facts.add(("pullable", f"{body.name}::{door.name}"))
+    facts |= {("goal-at", *lit.args) for lit in problem.goal}
+    return frozenset(facts)
+
+
+def goal_facts(problem: Problem) -> frozenset[Fact]:
+    return frozenset(("at", *lit.args) for lit in problem.goal)
+
+
+def ground(problem: Problem) -> Task:
+    scene = problem.scene
+    movables = scene.movable_names()
+    regions = [r.name for r in scene.regions]
+    ops: list[Operator] = []
+    for o, r in product(movables, regions):
+        ops.append(
+            Operator(
+                action=Action(name=ActionName.PICK, args=(o, r)),
+                pre=frozenset({("handempty",), ("at", o, r)}),
+                neg=frozenset(),
+                add=frozenset({("holding", o), ("left", o, r)}),
+                delete=frozenset({("handempty",), ("at", o, r)}),
+            )
+        )
+        ops.append(
+            Operator(
+                action=Action(name=ActionName.PLACE, args=(o, r)),
+                pre=frozenset({("holding", o)}),
+                neg=frozenset({("left", o, r)}),
+                add=frozenset({("at", o, r), ("handempty",)}),
+                delete=frozenset({("holding", o)}),
+            )
+        )
+    for d in scene.door_names():
+        ops.append(
+            Operator(
+                action=Action(name=ActionName.PULL, args=(d,)),
+                pre=frozenset({("handempty",), ("pullable", d)}),
+                neg=frozenset({("pulled", d)}),
+                add=frozenset({("pulled", d)}),
+                delete=frozenset(),
+            )
+        )
+    return Task(init=init_facts(problem), goal=goal_facts(problem), operators=tuple(ops))
+
+
+def region_kinds(problem: Problem) -> dict[str, RegionKind]:
+    return {r.name: r.kind for r in problem.scene.regions}

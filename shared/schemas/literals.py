@@ -1,0 +1,55 @@
+"""Literals: a predicate applied to objects, constants (`@food`) and continuous values.
+
+These are what PIGINet reads (the paper's Table I): `Supported(tomato1, table2, p0)` with
+p0 = (x, y, z, yaw), `AtPosition(fridge1::door1, a0)`, `IsJointTo(fridge1::door1, fridge1)`,
+`IsType(tomato1, @food)`.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+from pydantic import Field, model_validator
+
+from shared.schemas.geometry import Frozen
+
+
+class ValueKind(StrEnum):
+    POSE = "pose"  # (x, y, z, yaw)
+    ANGLE = "angle"  # (theta,) of a door joint
+    BCONF = "bconf"  # robot base (x, y, yaw)
+
+
+VALUE_LENGTH = {ValueKind.POSE: 4, ValueKind.ANGLE: 1, ValueKind.BCONF: 3}
+
+
+class Value(Frozen):
+    """A typed continuous value, named like the paper (p0, a0, q0)."""
+
+    id: str = Field(pattern=r"^[a-z][0-9]+$")
+    kind: ValueKind
+    values: tuple[float, ...]
+
+    @model_validator(mode="after")
+    def _check_length(self) -> Value:
+        expected = VALUE_LENGTH[self.kind]
+        if len(self.values) != expected:
+            raise ValueError(f"a {self.kind} value has {expected} numbers, got {len(self.values)}")
+        return self
+
+
+Arg = str | Value
+
+
+class Literal(Frozen):
+    predicate: str = Field(pattern=r"^[A-Z][A-Za-z]*$")
+    args: tuple[Arg, ...] = ()
+
+    def __str__(self) -> str:
+        parts = [a.id if isinstance(a, Value) else a for a in self.args]
+        return f"{self.predicate}({', '.join(parts)})"
+
+    @property
+    def objects(self) -> tuple[str, ...]:
+        """The object arguments (not constants, not values)."""
+        return tuple(a for a in self.args if isinstance(a, str) and not a.startswith("@"))

@@ -1,0 +1,176 @@
+"""The World: a Scene built in its own PyBullet client, with state save/restore.
+
+There is no global physics client: every World owns one, so several can live side by side
+(one per worker thread, one for the validator). Physics is never stepped: bodies are
+kinematic, placed and queried.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+
+from shared.world.robot import Robot
+from shared.schemas.geometry import Pose
+from shared.schemas.scene import Body, Scene
+from shared.world import bullet
+from shared.world.bullet import pb
+
+# Penetration deeper than this is a collision; resting contact (distance ~0) is not.
+COLLISION_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Everything that changes while planning: movable poses, door angles, robot config."""
+
+    poses: dict[str, Pose]
+    doors: dict[str, float]
+    robot_base: tuple[float, float, float]
+    robot_arm: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Part:
+    """A collision part: a whole body (link None) or one link of it (doors)."""
+
+    body: str
+    link: str | None = None
+
+    @property
+    def name(self) -> str:
+        return self.body if self.link is None else f"{self.body}::{self.link}"
+
+
+@dataclass
+class World:
+    scene: Scene
+    gui: bool = False
+    client: bullet.BulletClient = field(init=False)
+    body_ids: dict[str, int] = field(init=False, default_factory=dict)
+    link_indices: dict[tuple[str, str], int] = field(init=False, default_factory=dict)
+    robot: Robot = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.client = bullet.connect(self.gui)
+        for body in self.scene.bodies:
+            self.body_ids[body.name] = self._build(body)
+        self.robot = Robot.load(self.client)
+        self.robot.set_base(*self.scene.robot.base)
+        if self.scene.robot.arm:
+            self.robot.set_arm(self.scene.robot.arm)
+
+    def _build(self, body: Body) -> int:
+        c = self.client
+        index = {link.name: i for i, link in enumerate(body.links)}
+        body_id = c.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=bullet.collision_shape(c, body.shapes),
+            baseVisualShapeIndex=bullet.visual_shape(c, body.shapes),
+            basePosition=body.pose.position,
+            baseOrientation=bullet.quaternion(body.pose.yaw),
+            linkMasses=[0.1] * len(body.links),
+            linkCollisionShapeIndices=[bullet.collision_shape(c, ln.shapes) for ln in body.links],
+            linkVisualShapeIndices=[bullet.visual_shape(c, ln.shapes) for ln in body.links],
+            linkPositions=[ln.joint.origin.position for ln in body.links],
+            linkOrientations=[bullet.quaternion(ln.joint.origin.yaw) for ln in body.links],
+            linkInertialFramePositions=[(0.0, 0.0, 0.0)] * len(body.links),
+            linkInertialFrameOrientations=[(0.0, 0.0, 0.0, 1.0)] * len(body.links),
+            linkParentIndices=[0 if ln.parent is None else index[ln.parent] + 1 for ln in body.links],
+            linkJointTypes=[
+                pb.JOINT_REVOLUTE if ln.joint.type == "revolute" else pb.JOINT_FIXED
+                for ln in body.links
+            ],
+            linkJointAxis=[ln.joint.axis for ln in body.links],
+        )
+        c.changeVisualShape(body_id, -1, rgbaColor=body.rgba)
+        for i, link in enumerate(body.links):
+            c.changeVisualShape(body_id, i, rgbaColor=link.rgba)
+            self.link_indices[(body.name, link.name)] = i
+            if link.joint.type == "revolute":
+                c.resetJointState(body_id, i, link.joint.position)
+        return body_id
+
+    # --- lifecycle -------------------------------------------------------------------
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- bodies and doors ------------------------------------------------------------
+    def set_pose(self, body: str, pose: Pose) -> None:
+        bullet.place(self.client, self.body_ids[body], pose)
+
+    def pose(self, body: str) -> Pose:
+        pos, quat = self.client.getBasePositionAndOrientation(self.body_ids[body])
+        return Pose(x=pos[0], y=pos[1], z=pos[2], yaw=bullet.yaw_of(quat))
+
+    def _door(self, door: str) -> tuple[int, int]:
+        body, _, link = door.partition("::")
+        return self.body_ids[body], self.link_indices[(body, link)]
+
+    def set_door(self, door: str, angle: float) -> None:
+        self.client.resetJointState(*self._door(door), angle)
+
+    def door_angle(self, door: str) -> float:
+        return self.client.getJointState(*self._door(door))[0]
+
+    # --- state -----------------------------------------------------------------------
+    def state(self) -> WorldState:
+        return WorldState(
+            poses={name: self.pose(name) for name in self.scene.movable_names()},
+            doors={door: self.door_angle(door) for door in self.scene.door_names()},
+            robot_base=self.robot.base(),
+            robot_arm=self.robot.arm(),
+        )
+
+    def restore(self, state: WorldState) -> None:
+        for name, pose in state.poses.items():
+            self.set_pose(name, pose)
+        for door, angle in state.doors.items():
+            self.set_door(door, angle)
+        self.robot.set_base(*state.robot_base)
+        self.robot.set_arm(state.robot_arm)
+
+    @contextmanager
+    def saved(self) -> Iterator[WorldState]:
+        """Restore the world to its current state on exit, whatever happened inside."""
+        state = self.state()
+        try:
+            yield state
+        finally:
+            self.restore(state)
+
+    # --- collisions ------------------------------------------------------------------
+    def part(self, body_id: int, link_index: int) -> Part:
+        """Name the part hit by a contact: doors are parts of their own; the robot is `robot`."""
+        if body_id in self.robot.body_ids:
+            return Part("robot")
+        name = next(n for n, i in self.body_ids.items() if i == body_id)
+        for (body, link), index in self.link_indices.items():
+            if body == name and index == link_index and self.scene.body(body).links[index].is_door:
+                return Part(body, link)
+        return Part(name)
+
+    def collisions(self) -> list[tuple[str, str]]:
+        """Every pair of distinct bodies (doors named on their own) that interpenetrate."""
+        ids = [*self.body_ids.values(), *self.robot.body_ids]
+        robot = set(self.robot.body_ids)
+        pairs: set[tuple[str, str]] = set()
+        for i, a in enumerate(ids):
+            for b in ids[i + 1 :]:
+                if a in robot and b in robot:
+                    continue  # the arm rests on its platform by construction
+                for point in self.client.getClosestPoints(a, b, distance=0.0):
+                    if point[8] < -COLLISION_TOLERANCE:
+                        pair = sorted((self.part(a, point[3]).name, self.part(b, point[4]).name))
+                        pairs.add((pair[0], pair[1]))
+        return sorted(pairs)
