@@ -38,15 +38,21 @@ def _task_plans(args: argparse.Namespace) -> None:
     except (TaskPlanningError, ValueError) as err:
         raise CliError(str(err)) from None
     if args.json:
-        print(json.dumps({
-            "seconds": result.seconds,
-            "plans": [p.skeleton for p in result.plans],
-        }))
+        print(
+            json.dumps(
+                {
+                    "seconds": result.seconds,
+                    "plans": [p.skeleton for p in result.plans],
+                }
+            )
+        )
         return
     for i, plan in enumerate(result.plans, start=1):
         print(f"{i:4d}  [{len(plan)}]  {plan}")
-    print(f"{len(result.plans)} task plans in {result.seconds:.3f} s"
-          + (" (all there are)" if result.exhausted else ""))
+    print(
+        f"{len(result.plans)} task plans in {result.seconds:.3f} s"
+        + (" (all there are)" if result.exhausted else "")
+    )
 
 
 def _positive(text: str) -> int:

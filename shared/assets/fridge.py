@@ -65,8 +65,14 @@ class FridgeAsset:
     def levels(self, params: dict) -> list[tuple[float, float]]:
         """Where items can stand inside: (height of the resting face, free height above)."""
         h = params["height"]
-        boards = [WALL, *(h * k / (self.shelves + 1) + SHELF / 2 for k in range(1, self.shelves + 1))]
-        ceilings = [*(h * k / (self.shelves + 1) - SHELF / 2 for k in range(1, self.shelves + 1)), h - WALL]
+        boards = [
+            WALL,
+            *(h * k / (self.shelves + 1) + SHELF / 2 for k in range(1, self.shelves + 1)),
+        ]
+        ceilings = [
+            *(h * k / (self.shelves + 1) - SHELF / 2 for k in range(1, self.shelves + 1)),
+            h - WALL,
+        ]
         return [(z, top - z) for z, top in zip(boards, ceilings, strict=True)]
 
     def build(
@@ -114,9 +120,7 @@ class FridgeAsset:
             )
         return shapes
 
-    def _door(
-        self, i: int, params: dict, bottom: float, height: float, span: str, rgba
-    ) -> Link:
+    def _door(self, i: int, params: dict, bottom: float, height: float, span: str, rgba) -> Link:
         w, d, h = params["width"], params["depth"], params["height"]
         door_w = w if span == "full" else w / 2
         door_h = h * height - 0.004  # a small gap between stacked doors
@@ -132,8 +136,10 @@ class FridgeAsset:
         )
         grip_h = min(0.12, door_h / 3)
         handle_y = toward_free_edge * (door_w - 0.04)
-        handle_z = door_h / 2 if span != "full" or height == 1.0 else (
-            0.15 * door_h if bottom > 0 else 0.85 * door_h
+        handle_z = (
+            door_h / 2
+            if span != "full" or height == 1.0
+            else (0.15 * door_h if bottom > 0 else 0.85 * door_h)
         )
         handle = [
             Box(
@@ -157,12 +163,12 @@ class FridgeAsset:
             joint=Joint(
                 type="revolute",
                 origin=Pose(x=d / 2, y=hinge_y, z=h * bottom + 0.002),
-                axis=(0.0, 0.0, -sign),
+                axis=(0.0, 0.0, sign),
                 lower=0.0,
                 upper=params[f"door{i}_upper"],
             ),
             shapes=[panel, *handle],
-            rgba=tuple(min(1.0, c * 0.95) for c in rgba[:3]) + (1.0,),
+            rgba=(*(min(1.0, c * 0.95) for c in rgba[:3]), 1.0),
             is_door=True,
         )
 
@@ -174,12 +180,75 @@ def _f(i: int, label: str, layout: str, shelves: int, width, depth, height, rgb)
 FRIDGES: dict[str, FridgeAsset] = {
     a.id: a
     for a in [
-        _f(1, "cube fridge", "single", 0, (0.36, 0.46), (0.36, 0.44), (0.36, 0.46), (0.92, 0.92, 0.95)),
-        _f(2, "compact fridge", "single", 1, (0.4, 0.5), (0.38, 0.46), (0.45, 0.58), (0.75, 0.78, 0.8)),
-        _f(3, "french mini fridge", "french", 0, (0.46, 0.6), (0.38, 0.46), (0.38, 0.5), (0.85, 0.2, 0.2)),
-        _f(4, "french fridge", "french", 1, (0.5, 0.62), (0.4, 0.48), (0.46, 0.6), (0.2, 0.22, 0.25)),
-        _f(5, "two-door fridge", "stacked", 1, (0.4, 0.52), (0.38, 0.46), (0.5, 0.62), (0.9, 0.88, 0.8)),
-        _f(6, "three-door fridge", "triple", 1, (0.5, 0.62), (0.4, 0.48), (0.52, 0.64), (0.55, 0.75, 0.9)),
-        _f(7, "retro fridge", "single", 2, (0.42, 0.52), (0.38, 0.46), (0.5, 0.64), (0.55, 0.85, 0.75)),
+        _f(
+            1,
+            "cube fridge",
+            "single",
+            0,
+            (0.36, 0.46),
+            (0.36, 0.44),
+            (0.36, 0.46),
+            (0.92, 0.92, 0.95),
+        ),
+        _f(
+            2,
+            "compact fridge",
+            "single",
+            1,
+            (0.4, 0.5),
+            (0.38, 0.46),
+            (0.45, 0.58),
+            (0.75, 0.78, 0.8),
+        ),
+        _f(
+            3,
+            "french mini fridge",
+            "french",
+            0,
+            (0.46, 0.6),
+            (0.38, 0.46),
+            (0.38, 0.5),
+            (0.85, 0.2, 0.2),
+        ),
+        _f(
+            4,
+            "french fridge",
+            "french",
+            1,
+            (0.5, 0.62),
+            (0.4, 0.48),
+            (0.46, 0.6),
+            (0.2, 0.22, 0.25),
+        ),
+        _f(
+            5,
+            "two-door fridge",
+            "stacked",
+            1,
+            (0.4, 0.52),
+            (0.38, 0.46),
+            (0.5, 0.62),
+            (0.9, 0.88, 0.8),
+        ),
+        _f(
+            6,
+            "three-door fridge",
+            "triple",
+            1,
+            (0.5, 0.62),
+            (0.4, 0.48),
+            (0.52, 0.64),
+            (0.55, 0.75, 0.9),
+        ),
+        _f(
+            7,
+            "retro fridge",
+            "single",
+            2,
+            (0.42, 0.52),
+            (0.38, 0.46),
+            (0.5, 0.64),
+            (0.55, 0.85, 0.75),
+        ),
     ]
 }

@@ -41,8 +41,10 @@ class TableAsset:
             asset=AssetRef(id=self.id, params={"label": self.label, "legs": self.legs, **params}),
             pose=pose,
             shapes=[
-                Box(half_extents=(d / 2, w / 2, TOP_THICKNESS / 2),
-                    pose=Pose(z=h - TOP_THICKNESS / 2)),
+                Box(
+                    half_extents=(d / 2, w / 2, TOP_THICKNESS / 2),
+                    pose=Pose(z=h - TOP_THICKNESS / 2),
+                ),
                 *self._supports(h - TOP_THICKNESS, w, d),
             ],
             rgba=jitter_rgba(rng, self.rgb),
@@ -62,8 +64,10 @@ class TableAsset:
             case "four":
                 inset = 0.05
                 return [
-                    Box(half_extents=(0.025, 0.025, leg_h / 2),
-                        pose=Pose(x=sx * (d / 2 - inset), y=sy * (w / 2 - inset), z=leg_h / 2))
+                    Box(
+                        half_extents=(0.025, 0.025, leg_h / 2),
+                        pose=Pose(x=sx * (d / 2 - inset), y=sy * (w / 2 - inset), z=leg_h / 2),
+                    )
                     for sx in (-1, 1)
                     for sy in (-1, 1)
                 ]
@@ -74,8 +78,10 @@ class TableAsset:
                 ]
             case "panels":
                 return [
-                    Box(half_extents=(d / 2 - 0.03, 0.02, leg_h / 2),
-                        pose=Pose(y=sy * (w / 2 - 0.05), z=leg_h / 2))
+                    Box(
+                        half_extents=(d / 2 - 0.03, 0.02, leg_h / 2),
+                        pose=Pose(y=sy * (w / 2 - 0.05), z=leg_h / 2),
+                    )
                     for sy in (-1, 1)
                 ]
             case "solid":
@@ -98,7 +104,15 @@ TABLES: dict[str, TableAsset] = {
         _t(6, "side cabinet", "solid", (0.45, 0.6), (0.8, 1.1), (0.5, 0.65), (0.7, 0.55, 0.4)),
         _t(7, "bench", "panels", (0.35, 0.5), (1.1, 1.6), (0.5, 0.6), (0.5, 0.3, 0.2)),
         _t(8, "work table", "four", (0.7, 0.85), (1.2, 1.6), (0.65, 0.85), (0.45, 0.5, 0.55)),
-        _t(9, "round-base table", "pedestal", (0.5, 0.7), (0.8, 1.0), (0.65, 0.85), (0.8, 0.75, 0.6)),
+        _t(
+            9,
+            "round-base table",
+            "pedestal",
+            (0.5, 0.7),
+            (0.8, 1.0),
+            (0.65, 0.85),
+            (0.8, 0.75, 0.6),
+        ),
         _t(10, "island", "solid", (0.85, 0.9), (1.2, 1.6), (0.7, 0.9), (0.3, 0.35, 0.4)),
         _t(11, "picnic table", "four", (0.5, 0.65), (1.0, 1.5), (0.6, 0.8), (0.55, 0.65, 0.35)),
     ]

@@ -68,7 +68,10 @@ def locate_static(problem: Problem, body: str) -> str | None:
     if scene.body(body).category == Category.TABLE:
         return None
     for region in scene.regions:
-        if region.kind == RegionKind.SURFACE and region.body != body:
-            if holds(scene, region, scene.body(body).pose.position):
-                return region.name
+        if (
+            region.kind == RegionKind.SURFACE
+            and region.body != body
+            and holds(scene, region, scene.body(body).pose.position)
+        ):
+            return region.name
     return None

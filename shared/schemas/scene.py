@@ -47,7 +47,9 @@ class Joint(Frozen):
     def _check_limits(self) -> Joint:
         if self.type == "revolute":
             if not (self.lower <= self.upper <= math.pi):
-                raise ValueError(f"joint limits [{self.lower}, {self.upper}] must be ordered, <= pi")
+                raise ValueError(
+                    f"joint limits [{self.lower}, {self.upper}] must be ordered, <= pi"
+                )
             if not (self.lower - 1e-9 <= self.position <= self.upper + 1e-9):
                 raise ValueError(
                     f"joint position {self.position} outside limits [{self.lower}, {self.upper}]"

@@ -11,12 +11,11 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
-
-from shared.world.robot import Robot
 from shared.schemas.geometry import Pose
 from shared.schemas.scene import Body, Scene
 from shared.world import bullet
 from shared.world.bullet import pb
+from shared.world.robot import Robot
 
 # Penetration deeper than this is a collision; resting contact (distance ~0) is not.
 COLLISION_TOLERANCE = 1e-3
@@ -78,7 +77,9 @@ class World:
             linkOrientations=[bullet.quaternion(ln.joint.origin.yaw) for ln in body.links],
             linkInertialFramePositions=[(0.0, 0.0, 0.0)] * len(body.links),
             linkInertialFrameOrientations=[(0.0, 0.0, 0.0, 1.0)] * len(body.links),
-            linkParentIndices=[0 if ln.parent is None else index[ln.parent] + 1 for ln in body.links],
+            linkParentIndices=[
+                0 if ln.parent is None else index[ln.parent] + 1 for ln in body.links
+            ],
             linkJointTypes=[
                 pb.JOINT_REVOLUTE if ln.joint.type == "revolute" else pb.JOINT_FIXED
                 for ln in body.links

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from shared.schemas import Problem
 from services.planner.problems import fridges
 from services.planner.problems.errors import SamplingFailed, UnknownProblemSet
+from shared.schemas import Problem
 
 PROBLEM_SETS = tuple(fridges.SETS)
 

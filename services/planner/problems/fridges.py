@@ -15,13 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.planner.problems.errors import SamplingFailed
 from shared.assets import FOODS, FRIDGES, TABLES
 from shared.assets.fridge import WALL, FridgeAsset
 from shared.assets.sampling import uniform
-from shared.world.robot import TUCKED_ARM
 from shared.schemas import AABB, Body, Literal, Pose, Problem, Region, RobotConfig, Scene
 from shared.world import World
-from services.planner.problems.errors import SamplingFailed
+from shared.world.robot import TUCKED_ARM
 
 WORLD_BOUNDS = AABB(lower=(-2.0, -2.5, 0.0), upper=(2.0, 2.5, 2.0))
 MAX_DOORS = 5
@@ -67,7 +67,9 @@ def generate(spec: FridgesSet, seed: int) -> Problem:
     if n_food == 2:
         start_kind.append(("fridge", "table")[int(rng.integers(2))])
     start_fridge = int(rng.integers(len(furniture.fridges)))
-    goal_fridges = [i for i in range(len(fridge_spaces)) if not spec.goal_from_fridge or i != start_fridge]
+    goal_fridges = [
+        i for i in range(len(fridge_spaces)) if not spec.goal_from_fridge or i != start_fridge
+    ]
     goal_space = fridge_spaces[goal_fridges[int(rng.integers(len(goal_fridges)))]]
 
     scene = Scene(
@@ -161,7 +163,9 @@ def _settle(
             poses[food.name] = (
                 _pose_in_fridge(furniture.fridges[fridge], food, params, rng)
                 if kind == "fridge"
-                else _pose_on_table(furniture.tables[int(rng.integers(len(furniture.tables)))], food, params, rng)
+                else _pose_on_table(
+                    furniture.tables[int(rng.integers(len(furniture.tables)))], food, params, rng
+                )
             )
         base = _robot_base(furniture, rng)
         if any(p is None for p in poses.values()):
@@ -189,12 +193,18 @@ def _pose_on_table(table: tuple[Body, Region], food: Body, params: dict, rng) ->
     hx, hy = top.half_extents[0] - radius, top.half_extents[1] - radius
     if hx <= 0 or hy <= 0:
         return None
-    local = Pose(x=uniform(rng, (-hx, hx)), y=uniform(rng, (-hy, hy)), z=top.box_pose.z + LIFT,
-                 yaw=uniform(rng, (-math.pi, math.pi)))
+    local = Pose(
+        x=uniform(rng, (-hx, hx)),
+        y=uniform(rng, (-hy, hy)),
+        z=top.box_pose.z + LIFT,
+        yaw=uniform(rng, (-math.pi, math.pi)),
+    )
     return _rounded(body.pose.compose(local))
 
 
-def _pose_in_fridge(fridge: tuple[Body, FridgeAsset, Region], food: Body, params: dict, rng) -> Pose | None:
+def _pose_in_fridge(
+    fridge: tuple[Body, FridgeAsset, Region], food: Body, params: dict, rng
+) -> Pose | None:
     body, asset, _ = fridge
     p = body.asset.params
     food_asset = FOODS[food.asset.id]
@@ -237,9 +247,15 @@ def _with_state(scene: Scene, angles: dict[str, float], poses: dict[str, Pose], 
         if body.links:
             update["links"] = [
                 link.model_copy(
-                    update={"joint": link.joint.model_copy(
-                        update={"position": angles.get(f"{body.name}::{link.name}", link.joint.position)}
-                    )}
+                    update={
+                        "joint": link.joint.model_copy(
+                            update={
+                                "position": angles.get(
+                                    f"{body.name}::{link.name}", link.joint.position
+                                )
+                            }
+                        )
+                    }
                 )
                 for link in body.links
             ]

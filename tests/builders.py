@@ -1,0 +1,47 @@
+"""Hand-built golden problems for tests: small, readable, with known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from shared.assets import FOODS, FRIDGES, TABLES
+from shared.schemas import AABB, Literal, Pose, Problem, RobotConfig, Scene
+from shared.world.robot import TUCKED_ARM
+
+
+def one_fridge_problem(door_angle: float = 0.0, seed: int = 0) -> Problem:
+    """A table with a one-door fridge on it and a tomato beside it; goal: tomato in fridge."""
+    rng = np.random.default_rng(seed)
+    table_params = {"height": 0.7, "width": 1.2, "depth": 0.7}
+    table, top = TABLES["table-01"].build("table1", table_params, Pose(x=0.35), rng)
+    fridge_asset = FRIDGES["fridge-01"]
+    fridge_params = {
+        "width": 0.42,
+        "depth": 0.4,
+        "height": 0.42,
+        "layout": "single",
+        "shelves": 0,
+        "door1_hinge": "right",
+        "door1_upper": 2.0,
+    }
+    fridge, space = fridge_asset.build(
+        "fridge1", fridge_params, Pose(x=0.3, y=-0.25, z=0.701, yaw=math.pi), rng
+    )
+    door = fridge.links[0]
+    door = door.model_copy(update={"joint": door.joint.model_copy(update={"position": door_angle})})
+    fridge = fridge.model_copy(update={"links": [door]})
+    tomato = FOODS["food-01"].build("tomato1", {"r": 0.032}, Pose(x=0.25, y=0.3, z=0.701), rng)
+    scene = Scene(
+        bounds=AABB(lower=(-2.0, -2.0, 0.0), upper=(2.0, 2.0, 2.0)),
+        bodies=[table, fridge, tomato],
+        regions=[top, space],
+        robot=RobotConfig(base=(-0.8, 0.0, 0.0), arm=list(TUCKED_ARM)),
+    )
+    return Problem(
+        problem_set="table-to-fridge",
+        seed=seed,
+        scene=scene,
+        goal=[Literal(predicate="In", args=("tomato1", "fridge1::space1"))],
+    )

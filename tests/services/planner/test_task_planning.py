@@ -1,0 +1,42 @@
+import pytest
+
+from services.planner.problems import generate_problem
+from services.planner.task_planning import canonical, plan_topk
+from shared.domain.symbolic import ground
+from shared.schemas import TaskPlan
+from tests.builders import one_fridge_problem
+
+
+def test_one_closed_door_gives_both_plans_shortest_first():
+    result = plan_topk(one_fridge_problem(door_angle=0.0), k=10)
+    skeletons = [p.skeleton for p in result.plans]
+    assert skeletons == [
+        "pick(tomato1) place(tomato1, fridge1::space1)",
+        "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)",
+    ]
+    assert result.exhausted
+    assert result.seconds > 0
+
+
+@pytest.mark.parametrize("problem_set", ["table-to-fridge", "fridge-to-fridge"])
+def test_generated_problems_give_k_distinct_valid_plans(problem_set):
+    problem = generate_problem(problem_set, 5)
+    result = plan_topk(problem, k=40)
+    task = ground(problem)
+    skeletons = [p.skeleton for p in result.plans]
+    assert len(set(skeletons)) == len(skeletons)
+    assert all(task.solves(p) for p in result.plans)
+    lengths = [len(p) for p in result.plans]
+    assert lengths == sorted(lengths)
+    assert len(result.plans) == 40 or result.exhausted
+
+
+def test_consecutive_pulls_are_one_skeleton():
+    a = TaskPlan.parse("pull(f::door2) pull(f::door1) pick(x) place(x, f::space1)")
+    b = TaskPlan.parse("pull(f::door1) pull(f::door2) pick(x) place(x, f::space1)")
+    assert canonical(a) == canonical(b) == b
+
+
+def test_k_must_be_positive():
+    with pytest.raises(ValueError, match="k must be >= 1"):
+        plan_topk(one_fridge_problem(), k=0)

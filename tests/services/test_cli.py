@@ -1,0 +1,75 @@
+"""The `pigi` CLI as a user runs it: a real subprocess, exit codes and one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tests.builders import one_fridge_problem
+
+
+def pigi(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "services.cli.main", *args], capture_output=True, text=True
+    )
+
+
+def test_generate_then_list_task_plans(tmp_path):
+    out = tmp_path / "p.json"
+    done = pigi(
+        "generate-problem", "--problem-set", "table-to-fridge", "--seed", "7", "--out", str(out)
+    )
+    assert done.returncode == 0, done.stderr
+    assert json.loads(out.read_text())["seed"] == 7
+    listed = pigi("task-plans", str(out), "--k", "5", "--json")
+    assert listed.returncode == 0, listed.stderr
+    plans = json.loads(listed.stdout)["plans"]
+    assert plans[0].startswith("pick(")
+
+
+def _error_line(done: subprocess.CompletedProcess) -> str:
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    return lines[0]
+
+
+def test_unknown_problem_set(tmp_path):
+    line = _error_line(
+        pigi(
+            "generate-problem",
+            "--problem-set",
+            "nope",
+            "--seed",
+            "1",
+            "--out",
+            str(tmp_path / "x.json"),
+        )
+    )
+    assert "unknown problem set 'nope'" in line
+
+
+@pytest.mark.parametrize(
+    ("content", "expected"),
+    [
+        ("{not json", "not valid JSON"),
+        ('{"problem_set": "table-to-fridge"}', "seed: Field required"),
+    ],
+)
+def test_bad_problem_files(tmp_path, content, expected):
+    path = tmp_path / "p.json"
+    path.write_text(content)
+    assert expected in _error_line(pigi("task-plans", str(path)))
+
+
+def test_unknown_object_in_goal(tmp_path):
+    data = one_fridge_problem().model_dump(mode="json")
+    data["goal"][0]["args"] = ["ghost1", "fridge1::space1"]
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(data))
+    assert "unknown movable object 'ghost1'" in _error_line(pigi("task-plans", str(path)))
+
+
+def test_missing_file(tmp_path):
+    assert "cannot read" in _error_line(pigi("task-plans", str(tmp_path / "none.json")))

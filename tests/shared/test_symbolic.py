@@ -1,0 +1,68 @@
+import pytest
+
+from shared.domain.literals import init_literals
+from shared.domain.symbolic import ground
+from shared.schemas import Action, TaskPlan
+from tests.builders import one_fridge_problem
+
+
+@pytest.fixture
+def task():
+    return ground(one_fridge_problem())
+
+
+def test_initial_state(task):
+    assert {
+        ("handempty",),
+        ("at", "tomato1", "table1"),
+        ("pullable", "fridge1::door1"),
+    } <= task.init
+    assert task.goal == {("at", "tomato1", "fridge1::space1")}
+
+
+def test_applicable_and_apply(task):
+    pick = next(
+        op
+        for op in task.operators
+        if op.action
+        == Action.parse("pick(tomato1)").model_copy(update={"args": ("tomato1", "table1")})
+    )
+    assert pick.applicable(task.init)
+    after = pick.apply(task.init)
+    assert ("holding", "tomato1") in after and ("handempty",) not in after
+    assert not pick.applicable(after)
+
+
+def test_plans_are_simulated(task):
+    assert task.solves(TaskPlan.parse("pick(tomato1) place(tomato1, fridge1::space1)"))
+    assert task.solves(
+        TaskPlan.parse("pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)")
+    )
+    assert not task.solves(TaskPlan.parse("pick(tomato1) place(tomato1, table1)"))  # put back
+    assert not task.solves(TaskPlan.parse("pick(tomato1) pull(fridge1::door1)"))  # hand full
+
+
+def test_no_action_after_the_goal(task):
+    plan = TaskPlan.parse("pick(tomato1) place(tomato1, fridge1::space1) pull(fridge1::door1)")
+    with pytest.raises(ValueError, match="step 2"):
+        task.run(plan)
+
+
+def test_a_door_is_pulled_once(task):
+    plan = TaskPlan.parse("pull(fridge1::door1) pull(fridge1::door1)")
+    with pytest.raises(ValueError, match="step 1"):
+        task.run(plan)
+
+
+def test_fully_open_door_is_not_pullable():
+    task = ground(one_fridge_problem(door_angle=2.0))
+    assert ("pullable", "fridge1::door1") not in task.init
+
+
+def test_init_literals_carry_values():
+    literals = {str(lit): lit for lit in init_literals(one_fridge_problem(door_angle=0.5))}
+    assert "IsJointTo(fridge1::door1, fridge1)" in literals
+    assert "IsType(tomato1, @food)" in literals
+    assert "Supported(tomato1, table1, p2)" in literals
+    angle = literals["AtPosition(fridge1::door1, a0)"].args[1]
+    assert angle.values == (0.5,)

@@ -1,0 +1,62 @@
+import pytest
+
+from shared.domain.relations import locate
+from shared.schemas import Pose
+from shared.world import World
+from tests.builders import one_fridge_problem
+
+
+@pytest.fixture
+def world():
+    with World(one_fridge_problem().scene) as w:
+        yield w
+
+
+def test_builds_every_body_with_its_doors(world):
+    assert set(world.body_ids) == {"table1", "fridge1", "tomato1"}
+    assert world.door_angle("fridge1::door1") == pytest.approx(0.0)
+    world.set_door("fridge1::door1", 1.2)
+    assert world.door_angle("fridge1::door1") == pytest.approx(1.2)
+
+
+def test_initial_scene_is_collision_free(world):
+    assert world.collisions() == []
+
+
+def test_overlap_is_reported_by_name(world):
+    world.set_pose("tomato1", Pose(x=0.35, y=0.0, z=0.68))  # sunk into the table top
+    assert ("table1", "tomato1") in world.collisions()
+
+
+def test_an_opened_door_is_its_own_collision_part(world):
+    world.set_pose("tomato1", Pose(x=0.0, y=-0.38, z=0.702))  # just in front of the fridge
+    assert world.collisions() == []
+    world.set_door("fridge1::door1", 1.0)
+    assert ("fridge1::door1", "tomato1") in world.collisions()
+
+
+def test_saved_restores_the_state_even_after_an_error(world):
+    before = world.state()
+    with pytest.raises(RuntimeError), world.saved():
+        world.set_door("fridge1::door1", 1.5)
+        world.set_pose("tomato1", Pose(x=0.2, y=0.2, z=0.9, yaw=1.0))
+        world.robot.set_base(0.5, 0.5, 1.0)
+        raise RuntimeError("boom")
+    after = world.state()
+    assert after.doors == pytest.approx(before.doors)
+    assert after.poses["tomato1"].position == pytest.approx(before.poses["tomato1"].position)
+    assert after.robot_base == pytest.approx(before.robot_base)
+
+
+def test_worlds_do_not_share_a_client():
+    problem = one_fridge_problem()
+    with World(problem.scene) as a, World(problem.scene) as b:
+        a.set_door("fridge1::door1", 1.0)
+        assert b.door_angle("fridge1::door1") == pytest.approx(0.0)
+
+
+def test_relations_locate_items():
+    problem = one_fridge_problem()
+    assert locate(problem.scene, "tomato1").name == "table1"
+    inside = problem.scene.body("fridge1").pose.compose(Pose(x=0.0, z=0.03))
+    assert locate(problem.scene, "tomato1", inside).name == "fridge1::space1"
