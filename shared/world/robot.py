@@ -43,7 +43,7 @@ class Robot:
         arm_id = client.loadURDF(
             f"{pybullet_data.getDataPath()}/franka_panda/panda.urdf",
             useFixedBase=True,
-            flags=client.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
+            flags=client.URDF_USE_SELF_COLLISION | client.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
         )
         robot = cls(client=client, base_id=base_id, arm_id=arm_id)
         for joint in FINGER_JOINTS:

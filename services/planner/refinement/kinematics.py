@@ -1,0 +1,77 @@
+"""Inverse kinematics of the Panda on its base, checked by forward kinematics.
+
+PyBullet's damped-least-squares IK is seeded from the current joint state, so we restart
+it from random seeds (drawn from the caller's generator) and accept an answer only when
+forward kinematics puts the grasp frame within tolerance of the target.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from shared.world import World
+from shared.world.robot import ARM_JOINTS
+
+GRASP_LINK = 11  # panda_grasptarget: between the fingertips, z pointing out of the hand
+POSITION_TOLERANCE = 0.005
+ANGLE_TOLERANCE = 0.05
+Quat = tuple[float, float, float, float]
+Vec = tuple[float, float, float]
+
+
+def joint_limits(world: World) -> tuple[np.ndarray, np.ndarray]:
+    info = [world.client.getJointInfo(world.robot.arm_id, j) for j in ARM_JOINTS]
+    return np.array([i[8] for i in info]), np.array([i[9] for i in info])
+
+
+def grasp_frame(world: World) -> tuple[Vec, Quat]:
+    state = world.client.getLinkState(world.robot.arm_id, GRASP_LINK, computeForwardKinematics=True)
+    return state[4], state[5]
+
+
+def quat_angle(a: Quat, b: Quat) -> float:
+    dot = abs(sum(x * y for x, y in zip(a, b, strict=True)))
+    return 2 * math.acos(min(1.0, dot))
+
+
+class ArmIK:
+    def __init__(self, world: World, rng: np.random.Generator, restarts: int = 6) -> None:
+        self.world = world
+        self.rng = rng
+        self.restarts = restarts
+        self.lower, self.upper = joint_limits(world)
+        self.calls = 0
+        self.successes = 0
+
+    def solve(self, position: Vec, orientation: Quat, seed: tuple[float, ...] | None = None):
+        """Joint angles placing the grasp frame at the target, or None. Leaves the arm there."""
+        self.calls += 1
+        robot = self.world.robot
+        c = self.world.client
+        seeds = [seed] if seed is not None else []
+        seeds += [tuple(self.rng.uniform(self.lower, self.upper)) for _ in range(self.restarts)]
+        for start in seeds:
+            robot.set_arm(start)
+            for _ in range(3):  # a few refinement rounds from the previous answer
+                q = c.calculateInverseKinematics(
+                    robot.arm_id,
+                    GRASP_LINK,
+                    position,
+                    orientation,
+                    lowerLimits=list(self.lower),
+                    upperLimits=list(self.upper),
+                    jointRanges=list(self.upper - self.lower),
+                    restPoses=list(start),
+                    maxNumIterations=100,
+                    residualThreshold=1e-4,
+                )[: len(ARM_JOINTS)]
+                q = tuple(float(v) for v in np.clip(q, self.lower, self.upper))
+                robot.set_arm(q)
+                reached, quat = grasp_frame(self.world)
+                error = math.dist(reached, position)
+                if error < POSITION_TOLERANCE and quat_angle(quat, orientation) < ANGLE_TOLERANCE:
+                    self.successes += 1
+                    return q
+        return None

@@ -1,0 +1,72 @@
+"""Arm motion planning with OMPL's RRTConnect in the 7-D joint space of the Panda."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+ou.setLogLevel(ou.LogLevel.LOG_WARN)
+# OMPL's generator can be seeded once per process only: fix it here, so a run of the same
+# problems with the same seeds and budgets repeats itself.
+ou.RNG.setSeed(1)
+
+Conf = tuple[float, ...]
+
+
+def plan_arm_motion(
+    start: Conf,
+    goal: Conf,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    valid: Callable[[Conf], bool],
+    seconds: float,
+    resolution: float = 0.05,
+) -> list[Conf] | None:
+    """A collision-free joint path from start to goal, or None within `seconds`.
+
+    The path is simplified, then interpolated so consecutive waypoints differ by at most
+    about `resolution` rad per joint, which is what the validator replays.
+    """
+    if not (valid(start) and valid(goal)):
+        return None
+    if _segment_valid(start, goal, valid, resolution):
+        return _interpolate([start, goal], resolution)
+    dim = len(start)
+    space = ob.RealVectorStateSpace(dim)
+    bounds = ob.RealVectorBounds(dim)
+    for i in range(dim):
+        bounds.setLow(i, float(lower[i]))
+        bounds.setHigh(i, float(upper[i]))
+    space.setBounds(bounds)
+    space.setLongestValidSegmentFraction(resolution / float(np.linalg.norm(upper - lower)))
+    setup = og.SimpleSetup(space)
+    setup.setStateValidityChecker(lambda s: valid(tuple(s[i] for i in range(dim))))
+    a, b = space.allocState(), space.allocState()
+    for i in range(dim):
+        a[i], b[i] = start[i], goal[i]
+    setup.setStartAndGoalStates(a, b)
+    setup.setPlanner(og.RRTConnect(setup.getSpaceInformation()))
+    if not setup.solve(seconds) or not setup.haveExactSolutionPath():
+        return None
+    setup.simplifySolution(min(0.5, seconds))
+    path = setup.getSolutionPath()
+    states = [tuple(path.getState(k)[i] for i in range(dim)) for k in range(path.getStateCount())]
+    return _interpolate(states, resolution)
+
+
+def _interpolate(states: list[Conf], resolution: float) -> list[Conf]:
+    out: list[Conf] = [tuple(states[0])]
+    for a, b in itertools.pairwise(states):
+        a_, b_ = np.asarray(a), np.asarray(b)
+        steps = max(1, int(np.ceil(np.max(np.abs(b_ - a_)) / resolution)))
+        out += [tuple(float(v) for v in a_ + (b_ - a_) * t / steps) for t in range(1, steps + 1)]
+    return out
+
+
+def _segment_valid(a: Conf, b: Conf, valid: Callable[[Conf], bool], resolution: float) -> bool:
+    return all(valid(q) for q in _interpolate([a, b], resolution))

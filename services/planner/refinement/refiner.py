@@ -1,0 +1,518 @@
+"""Refining a task plan: bind each action's continuous values by sampling, with
+backtracking, inside a per-plan budget of time and attempts.
+
+Each action has a sampler that yields candidate bindings (base pose, grasp, IK solution,
+approach and OMPL arm motion); a candidate is taken only when every step is
+collision-free. When an action runs out of candidates the search backtracks to the
+previous action and draws a new candidate there.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.planner.refinement.collision import Attachment, CollisionChecker
+from services.planner.refinement.frames import gripper_orientation, offset
+from services.planner.refinement.kinematics import ArmIK, grasp_frame, joint_limits
+from services.planner.refinement.motion import plan_arm_motion
+from services.planner.refinement.outcome import Binding, Refinement, Segment, Status
+from shared.assets import FOODS, FRIDGES
+from shared.assets.fridge import WALL
+from shared.domain.relations import region_frame
+from shared.schemas import Action, ActionName, Pose, Problem, RegionKind, TaskPlan
+from shared.world import World
+from shared.world.robot import TUCKED_ARM
+
+APPROACH = 0.08
+PULL_STEP = 0.06
+BASE_STEP = 0.05
+SIDE_GRASP_CLEARANCE = 0.05
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Per-plan refinement budget: default sized so an infeasible plan costs a few seconds."""
+
+    seconds: float = 6.0
+    attempts: int = 40  # candidate draws over the whole plan
+    samples_per_action: int = 6  # candidate draws before an action gives up (backtracks)
+    motion_seconds: float = 0.5
+
+
+class OutOfBudget(Exception):
+    pass
+
+
+@dataclass
+class _Step:
+    binding: Binding
+    segments: list[Segment]
+    held: Attachment | None
+
+
+class Refiner:
+    def __init__(self, problem: Problem, budget: Budget = Budget(), seed: int = 0) -> None:
+        self.problem = problem
+        self.budget = budget
+        self.seed = seed
+        self.world = World(problem.scene)
+
+    def close(self) -> None:
+        self.world.close()
+
+    def __enter__(self) -> Refiner:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- the plan-level search --------------------------------------------------------
+    def refine(self, plan: TaskPlan) -> Refinement:
+        rng = np.random.default_rng([self.seed, *(ord(ch) for ch in plan.skeleton[:64])])
+        self.rng = rng
+        self.ik = ArmIK(self.world, rng)
+        self.checker = CollisionChecker(self.world)
+        self.lower, self.upper = joint_limits(self.world)
+        self.failures: Counter[tuple[int, str]] = Counter()
+        self.deadline = time.perf_counter() + self.budget.seconds
+        self.attempts = 0
+        start = time.perf_counter()
+        steps: list[_Step] = []
+        status = Status.FAILURE
+        with self.world.saved():
+            try:
+                if self._search(plan.actions, 0, None, steps):
+                    status = Status.SUCCESS
+            except OutOfBudget:
+                status = Status.TIMEOUT
+        seconds = time.perf_counter() - start
+        if status == Status.SUCCESS:
+            return Refinement(
+                plan=plan,
+                status=status,
+                seconds=seconds,
+                attempts=self.attempts,
+                bindings=[s.binding for s in steps],
+                segments=[seg for s in steps for seg in s.segments],
+            )
+        (_failed_action, sampler), _ = (self.failures.most_common(1) or [((0, "none"), 0)])[0]
+        deepest = max((a for a, _ in self.failures), default=0)
+        sampler = max(
+            ((n, s) for (a, s), n in self.failures.items() if a == deepest), default=(0, sampler)
+        )[1]
+        colliding = [name for name, _ in Counter(self.checker.seen).most_common(3)]
+        return Refinement(
+            plan=plan,
+            status=status,
+            seconds=seconds,
+            attempts=self.attempts,
+            failed_action=deepest,
+            failed_sampler=sampler,
+            colliding=colliding,
+        )
+
+    def _search(self, actions, index: int, held: Attachment | None, steps: list[_Step]) -> bool:
+        if index == len(actions):
+            return True
+        for _ in range(self.budget.samples_per_action):
+            self._tick()
+            with self.world.saved():
+                step = self._sample(actions[index], index, held)
+                if step is None:
+                    continue
+                self._apply(step, actions[index])
+                steps.append(step)
+                if self._search(actions, index + 1, step.held, steps):
+                    return True
+                steps.pop()
+        return False
+
+    def _tick(self) -> None:
+        self.attempts += 1
+        if time.perf_counter() > self.deadline or self.attempts > self.budget.attempts:
+            raise OutOfBudget
+
+    def _fail(self, index: int, sampler: str) -> None:
+        self.failures[(index, sampler)] += 1
+
+    def _apply(self, step: _Step, action: Action) -> None:
+        """Leave the world as the action leaves it (held items move with the hand later)."""
+        b = step.binding
+        if action.name == ActionName.PLACE and b.pose is not None:
+            x, y, z, yaw = b.pose
+            self.world.set_pose(action.args[0], Pose(x=x, y=y, z=z, yaw=yaw))
+        if action.name == ActionName.PULL and b.door_angle is not None:
+            self.world.set_door(action.args[0], b.door_angle)
+        self.world.robot.set_base(*b.base)
+        self.world.robot.set_arm(TUCKED_ARM)
+        if step.held is not None:
+            self.checker.place_attached(step.held)
+
+    def _sample(self, action: Action, index: int, held: Attachment | None) -> _Step | None:
+        match action.name:
+            case ActionName.PICK:
+                return self._pick(action, index)
+            case ActionName.PLACE:
+                return self._place(action, index, held)
+            case ActionName.PULL:
+                return self._pull(action, index)
+        return None
+
+    # --- shared pieces ----------------------------------------------------------------
+    def _base_for(self, target, approach: np.ndarray, index: int, held) -> tuple | None:
+        """Inverse reachability: a collision-free base pose behind the approach direction."""
+        d = np.array([approach[0], approach[1]])
+        if np.linalg.norm(d) < 1e-6:
+            d = np.array([1.0, 0.0])
+        d /= np.linalg.norm(d)
+        for _ in range(8):
+            r = self.rng.uniform(0.3, 0.7)
+            side = self.rng.uniform(-0.15, 0.15)
+            xy = np.array(target[:2]) - r * d + side * np.array([-d[1], d[0]])
+            yaw = math.atan2(d[1], d[0]) + self.rng.uniform(-0.35, 0.35)
+            base = (float(xy[0]), float(xy[1]), float(yaw))
+            self.world.robot.set_base(*base)
+            self.world.robot.set_arm(TUCKED_ARM)
+            if self.checker.free(held):
+                return base
+        self._fail(index, "base pose")
+        return None
+
+    def _base_path(self, start, goal, held, index: int) -> list | None:
+        steps = max(1, int(math.dist(start[:2], goal[:2]) / BASE_STEP))
+        path = []
+        for t in range(steps + 1):
+            s = t / steps
+            yaw = start[2] + s * math.remainder(goal[2] - start[2], 2 * math.pi)
+            base = (start[0] + s * (goal[0] - start[0]), start[1] + s * (goal[1] - start[1]), yaw)
+            self.world.robot.set_base(*base)
+            self.world.robot.set_arm(TUCKED_ARM)
+            if not self.checker.free(held):
+                self._fail(index, "base motion")
+                return None
+            path.append(base)
+        return path
+
+    def _valid_fn(self, held, allowed=frozenset()):
+        def valid(q) -> bool:
+            self.world.robot.set_arm(q)
+            return self.checker.free(held, allowed)
+
+        return valid
+
+    def _reach(self, base, grasp_pos, quat, approach, index, held, allowed):
+        """IK at the grasp and pre-grasp, a collision-free straight approach, and an OMPL
+        motion from the tucked arm to the pre-grasp. Returns (motion, approach) paths."""
+        self.world.robot.set_base(*base)
+        q_grasp = self.ik.solve(grasp_pos, quat)
+        if q_grasp is None:
+            self._fail(index, "inverse kinematics")
+            return None
+        pre = offset(grasp_pos, approach, -APPROACH)
+        q_pre = self.ik.solve(pre, quat, seed=q_grasp)
+        if q_pre is None:
+            self._fail(index, "inverse kinematics")
+            return None
+        line = [tuple(np.asarray(q_pre) + (np.asarray(q_grasp) - q_pre) * t / 8) for t in range(9)]
+        valid_near = self._valid_fn(held, allowed)
+        if not all(valid_near(q) for q in line):
+            self._fail(index, "approach")
+            return None
+        motion = plan_arm_motion(
+            TUCKED_ARM,
+            q_pre,
+            self.lower,
+            self.upper,
+            self._valid_fn(held),
+            self.budget.motion_seconds,
+        )
+        if motion is None:
+            self._fail(index, "arm motion")
+            return None
+        return motion, line
+
+    def _retreat(self, line, held, index):
+        back = list(reversed(line))
+        valid = self._valid_fn(held)
+        motion = plan_arm_motion(
+            back[-1],
+            TUCKED_ARM,
+            self.lower,
+            self.upper,
+            valid,
+            self.budget.motion_seconds,
+        )
+        if motion is None:
+            self._fail(index, "arm motion")
+        return motion
+
+    # --- pick ---------------------------------------------------------------------------
+    def _grasps(self, body: str) -> Iterator[tuple[str, np.ndarray, np.ndarray, float]]:
+        """Candidate grasps: (name, approach direction, finger opening axis, height)."""
+        food = self.problem.scene.body(body)
+        params = food.asset.params
+        height = FOODS[food.asset.id].height(params)
+        # High enough that the hand clears the surface under the item.
+        side_height = min(height - 0.01, max(height / 2, SIDE_GRASP_CLEARANCE))
+        for _ in range(4):
+            if self.rng.random() < 0.4:
+                yaw = self.rng.uniform(-math.pi, math.pi)
+                yield (
+                    f"top-{yaw:.2f}",
+                    np.array([0.0, 0.0, -1.0]),
+                    np.array([math.cos(yaw), math.sin(yaw), 0.0]),
+                    max(height - 0.025, height / 2),
+                )
+            else:
+                theta = self.rng.uniform(-0.6, 0.6)  # roughly along +x, from the robot's side
+                d = np.array([math.cos(theta), math.sin(theta), 0.0])
+                yield (f"side-{theta:.2f}", d, np.array([-d[1], d[0], 0.0]), side_height)
+
+    def _pick(self, action: Action, index: int) -> _Step | None:
+        (obj,) = action.args
+        pose = self.world.pose(obj)
+        for name, approach, opening, h in self._grasps(obj):
+            grasp_pos = (pose.x, pose.y, pose.z + h)
+            quat = gripper_orientation(approach, opening)
+            start_base = self.world.robot.base()
+            base = self._base_for(grasp_pos, approach, index, None)
+            if base is None:
+                continue
+            reached = self._reach(base, grasp_pos, quat, approach, index, None, frozenset({obj}))
+            if reached is None:
+                continue
+            motion, line = reached
+            c = self.world.client
+            self.world.robot.set_arm(line[-1])
+            hand_pos, hand_quat = grasp_frame(self.world)
+            body_pos, body_quat = c.getBasePositionAndOrientation(self.world.body_ids[obj])
+            inv = c.invertTransform(hand_pos, hand_quat)
+            held = Attachment(obj, c.multiplyTransforms(*inv, body_pos, body_quat))
+            lift = self._retreat(line, held, index)
+            if lift is None:
+                continue
+            base_path = self._base_path(start_base, base, None, index)
+            if base_path is None:
+                continue
+            segments = [
+                Segment(kind="base", action=index, base=base_path, arm=[TUCKED_ARM]),
+                Segment(kind="arm", action=index, base=[base], arm=motion),
+                Segment(kind="approach", action=index, base=[base], arm=line),
+                Segment(
+                    kind="retreat", action=index, base=[base], arm=list(reversed(line)), held=obj
+                ),
+                Segment(kind="arm", action=index, base=[base], arm=lift, held=obj),
+            ]
+            binding = Binding(action=index, text=str(action), base=base, grasp=name)
+            return _Step(binding, segments, held)
+        self._fail(index, "grasp")
+        return None
+
+    # --- place --------------------------------------------------------------------------
+    def _placement(self, obj: str, region_name: str) -> tuple[float, float, float, float] | None:
+        scene = self.problem.scene
+        region = scene.region(region_name)
+        food = scene.body(obj)
+        radius = FOODS[food.asset.id].footprint_radius(food.asset.params) + 0.01
+        height = FOODS[food.asset.id].height(food.asset.params)
+        frame = region_frame(scene, region)
+        hx, hy, _hz = region.half_extents
+        if region.kind == RegionKind.SURFACE:
+            levels = [0.0]
+        else:
+            body = scene.body(region.body)
+            asset = FRIDGES[body.asset.id]
+            levels = [
+                z - region.box_pose.z
+                for z, free in asset.levels(body.asset.params)
+                if free > height + 0.02
+            ]
+            hx -= WALL / 2
+        if not levels or hx <= radius or hy <= radius:
+            return None
+        local = Pose(
+            x=float(self.rng.uniform(-hx + radius, hx - radius)),
+            y=float(self.rng.uniform(-hy + radius, hy - radius)),
+            z=float(levels[int(self.rng.integers(len(levels)))]) + 0.002,
+        )
+        world = frame.compose(local)
+        return (world.x, world.y, world.z, 0.0)
+
+    def _place(self, action: Action, index: int, held: Attachment | None) -> _Step | None:
+        obj, region = action.args
+        if held is None or held.body != obj:
+            self._fail(index, "holding")
+            return None
+        c = self.world.client
+        for _ in range(4):
+            spot = self._placement(obj, region)
+            if spot is None:
+                self._fail(index, "placement")
+                return None
+            x, y, z, _ = spot
+            # Keep the grasp: the item's new pose fixes where the hand must be.
+            inv = c.invertTransform(*held.grasp_to_body)
+            body_quat = c.getQuaternionFromEuler((0, 0, float(self.rng.uniform(-math.pi, math.pi))))
+            hand_pos, hand_quat = c.multiplyTransforms((x, y, z), body_quat, *inv)
+            rot = np.array(c.getMatrixFromQuaternion(hand_quat)).reshape(3, 3)
+            approach = rot[:, 2]
+            if approach[2] > -0.7 and approach[0] < 0.2:  # side grasps must face away from us
+                self._fail(index, "placement")
+                continue
+            with self.world.saved():
+                self.world.robot.set_base(100, 100, 0)
+                self.world.set_pose(
+                    obj, Pose(x=x, y=y, z=z, yaw=c.getEulerFromQuaternion(body_quat)[2])
+                )
+                blocked = [
+                    a for pair in self.world.collisions() for a in pair if obj in pair and a != obj
+                ]
+            if blocked:
+                self.checker.seen.update({b: 1 for b in blocked})
+                self._fail(index, "placement")
+                continue
+            start_base = self.world.robot.base()
+            base = self._base_for(hand_pos, approach, index, held)
+            if base is None:
+                continue
+            reached = self._reach(base, hand_pos, hand_quat, approach, index, held, frozenset())
+            if reached is None:
+                continue
+            motion, line = reached
+            self.world.robot.set_arm(line[-1])
+            self.checker.place_attached(held)
+            placed = self.world.pose(obj)
+            retreat = self._retreat(line, None, index)
+            if retreat is None:
+                continue
+            base_path = self._base_path(start_base, base, held, index)
+            if base_path is None:
+                continue
+            segments = [
+                Segment(kind="base", action=index, base=base_path, arm=[TUCKED_ARM], held=obj),
+                Segment(kind="arm", action=index, base=[base], arm=motion, held=obj),
+                Segment(kind="approach", action=index, base=[base], arm=line, held=obj),
+                Segment(kind="retreat", action=index, base=[base], arm=list(reversed(line))),
+                Segment(kind="arm", action=index, base=[base], arm=retreat),
+            ]
+            binding = Binding(action=index, text=str(action), base=base, pose=placed.as_tuple())
+            return _Step(binding, segments, None)
+        return None
+
+    # --- pull ---------------------------------------------------------------------------
+    def _handle(self, door: str, angle: float):
+        """World grasp pose of a door's handle at `angle`: approach into the door face."""
+        body_name, _, link = door.partition("::")
+        body = self.problem.scene.body(body_name)
+        spec = next(ln for ln in body.links if ln.name == link)
+        handle = spec.shapes[1].pose  # the bar, in the door's hinge frame
+        self.world.set_door(door, angle)
+        c = self.world.client
+        state = c.getLinkState(
+            self.world.body_ids[body_name], self.world.link_indices[(body_name, link)]
+        )
+        frame_pos, frame_quat = state[4], state[5]
+        pos, _ = c.multiplyTransforms(frame_pos, frame_quat, handle.position, (0, 0, 0, 1))
+        rot = np.array(c.getMatrixFromQuaternion(frame_quat)).reshape(3, 3)
+        approach = -rot[:, 0]  # into the door
+        return pos, gripper_orientation(approach, rot[:, 1]), approach
+
+    def _pull(self, action: Action, index: int) -> _Step | None:
+        (door,) = action.args
+        body_name, _, link = door.partition("::")
+        spec = next(ln for ln in self.problem.scene.body(body_name).links if ln.name == link)
+        a0 = self.world.door_angle(door)
+        lo = min(spec.joint.upper, max(a0 + 0.5, 1.2))
+        if lo <= a0 + 0.1:
+            self._fail(index, "door angle")
+            return None
+        a1 = float(self.rng.uniform(lo, spec.joint.upper))
+        pos, quat, approach = self._handle(door, a0)
+        start_base = self.world.robot.base()
+        base = self._base_for(pos, approach, index, None)
+        if base is None:
+            return None
+        allowed = frozenset({door})
+        reached = self._reach(base, pos, quat, approach, index, None, allowed)
+        if reached is None:
+            return None
+        motion, line = reached
+        arc_q, arc_a = [line[-1]], [a0]
+        steps = max(1, int((a1 - a0) / PULL_STEP))
+        for t in range(1, steps + 1):
+            angle = a0 + (a1 - a0) * t / steps
+            p, q_, _ = self._handle(door, angle)
+            q = self.ik.solve(p, q_, seed=arc_q[-1])
+            if q is None or max(abs(np.asarray(q) - arc_q[-1])) > 0.5:
+                self._fail(index, "pull arc")
+                return None
+            if not self.checker.free(None, allowed) or self._door_blocked(door):
+                self._fail(index, "pull arc")
+                return None
+            arc_q.append(q)
+            arc_a.append(angle)
+        _, _, end_approach = self._handle(door, a1)
+        self.world.robot.set_arm(arc_q[-1])
+        hand, _ = grasp_frame(self.world)
+        q_back = self.ik.solve(
+            offset(hand, end_approach, -APPROACH), _handle_quat(self, door, a1), seed=arc_q[-1]
+        )
+        if q_back is None:
+            self._fail(index, "pull arc")
+            return None
+        back = [
+            tuple(np.asarray(arc_q[-1]) + (np.asarray(q_back) - arc_q[-1]) * t / 8)
+            for t in range(9)
+        ]
+        retreat = self._retreat(list(reversed(back)), None, index)
+        if retreat is None:
+            return None
+        self.world.set_door(door, a0)
+        base_path = self._base_path(start_base, base, None, index)
+        if base_path is None:
+            return None
+        segments = [
+            Segment(kind="base", action=index, base=base_path, arm=[TUCKED_ARM]),
+            Segment(kind="arm", action=index, base=[base], arm=motion),
+            Segment(kind="approach", action=index, base=[base], arm=line, grasped_handle=None),
+            Segment(
+                kind="pull",
+                action=index,
+                base=[base],
+                arm=arc_q,
+                door=door,
+                door_angles=arc_a,
+                grasped_handle=door,
+            ),
+            Segment(
+                kind="retreat",
+                action=index,
+                base=[base],
+                arm=back,
+                door=door,
+                door_angles=[a1] * len(back),
+            ),
+            Segment(kind="arm", action=index, base=[base], arm=retreat),
+        ]
+        binding = Binding(action=index, text=str(action), base=base, door_angle=a1)
+        return _Step(binding, segments, None)
+
+    def _door_blocked(self, door: str) -> bool:
+        body_name, _, link = door.partition("::")
+        c = self.world.client
+        fid, li = self.world.body_ids[body_name], self.world.link_indices[(body_name, link)]
+        for point in c.getContactPoints(bodyA=fid, linkIndexA=li):
+            if point[8] < -1e-3 and point[2] not in self.world.robot.body_ids:
+                self.checker.seen[self.world.part(point[2], point[4]).name] = 1
+                return True
+        return False
+
+
+def _handle_quat(refiner: Refiner, door: str, angle: float):
+    return refiner._handle(door, angle)[1]
