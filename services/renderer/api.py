@@ -1,0 +1,193 @@
+"""The renderer as an HTTP service: `create_app(settings)` builds it, `serve` runs it.
+
+POST /v1/render takes a scene (or a problem) and a camera preset or explicit cameras and
+returns each planning object's crops (PNG base64, or one base64 npz), the object-to-segment
+map and which renderer ran. Limits from Settings are checked before rendering and refused
+with a 422 that names the limit. Metrics go to a registry of the app's own.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+import numpy as np
+import uvicorn
+from fastapi import FastAPI, HTTPException, Response
+from prometheus_client import (
+    CONTENT_TYPE_LATEST,
+    CollectorRegistry,
+    Counter,
+    Histogram,
+    generate_latest,
+)
+from pydantic import BaseModel, Field, model_validator
+
+from services.renderer.camera import CameraSpec
+from services.renderer.encode import b64, npz_bytes, png_bytes
+from services.renderer.pipeline import Renderer, RenderResult, expected_ids
+from services.renderer.presets import PRESETS, cameras_for, preset_for_problem_set
+from services.renderer.segments import plan_segments
+from services.renderer.settings import Settings
+from shared.schemas.problem import Problem
+from shared.schemas.scene import Scene
+
+
+class RenderRequest(BaseModel):
+    """A scene or a problem (exactly one), and a preset or explicit cameras (at most one)."""
+
+    scene: Scene | None = None
+    problem: Problem | None = None
+    preset: str | None = None
+    cameras: list[CameraSpec] | None = Field(None, min_length=1)
+    crop_size: int | None = Field(None, ge=8)
+    format: Literal["png", "npz"] = "png"
+    include_views: bool = False
+
+    @model_validator(mode="after")
+    def _check(self) -> RenderRequest:
+        if (self.scene is None) == (self.problem is None):
+            raise ValueError("give exactly one of `scene` and `problem`")
+        if self.preset is not None and self.cameras is not None:
+            raise ValueError("give at most one of `preset` and `cameras`")
+        return self
+
+    def the_scene(self) -> Scene:
+        return self.scene if self.scene is not None else self.problem.scene
+
+    def the_preset(self) -> str:
+        if self.preset is not None:
+            return self.preset
+        return preset_for_problem_set(self.problem.problem_set) if self.problem else "fridges"
+
+
+class ObjectCrops(BaseModel):
+    kind: str
+    segment: list[dict]
+    visible: list[bool]
+    bbox: list[list[int] | None]
+    crops: list[str] | None = None  # base64 PNG per camera (format "png")
+
+
+class RenderResponse(BaseModel):
+    renderer: str
+    scene_hash: str
+    format: Literal["png", "npz"]
+    crop_size: int
+    cameras: list[CameraSpec]
+    cached: list[bool]
+    objects: dict[str, ObjectCrops]
+    npz: str | None = None  # base64 npz: one (cameras, S, S, 3) array per object name
+    views: list[str] | None = None  # base64 PNG of each camera's full RGB view
+
+
+class Metrics:
+    def __init__(self) -> None:
+        self.registry = CollectorRegistry()
+        self.requests = Counter(
+            "pigi_renderer_requests", "Render requests", ["outcome"], registry=self.registry
+        )
+        self.views = Counter(
+            "pigi_renderer_views", "Camera views served", ["cached"], registry=self.registry
+        )
+        self.seconds = Histogram(
+            "pigi_renderer_render_seconds", "Time to render a request", registry=self.registry
+        )
+
+
+def _limit(name: str, value: int, limit: int, what: str) -> None:
+    if value > limit:
+        raise HTTPException(422, f"{what} {value} exceeds the limit {name}={limit}")
+
+
+def _check_limits(settings: Settings, cameras: list[CameraSpec], n_objects: int, crop: int):
+    _limit("max_cameras", len(cameras), settings.max_cameras, "number of cameras")
+    _limit("max_objects", n_objects, settings.max_objects, "number of planning objects")
+    _limit("max_crop_size", crop, settings.max_crop_size, "crop size")
+    for cam in cameras:
+        _limit("max_width", cam.width, settings.max_width, f"camera {cam.name!r} width")
+        _limit("max_height", cam.height, settings.max_height, f"camera {cam.name!r} height")
+
+
+def _response(result: RenderResult, request: RenderRequest, crop: int) -> RenderResponse:
+    objects = {}
+    for seg in result.segments:
+        seen = [view.objects[seg.name] for view in result.views]
+        objects[seg.name] = ObjectCrops(
+            kind=seg.kind.value,
+            segment=seg.as_dict()["parts"],
+            visible=[o.visible for o in seen],
+            bbox=[list(o.bbox) if o.bbox else None for o in seen],
+            crops=[b64(png_bytes(o.crop)) for o in seen] if request.format == "png" else None,
+        )
+    npz = None
+    if request.format == "npz":
+        npz = b64(npz_bytes({name: np.stack(result.crops(name)) for name in objects}))
+    return RenderResponse(
+        renderer=result.renderer,
+        scene_hash=result.scene_hash,
+        format=request.format,
+        crop_size=crop,
+        cameras=[v.camera for v in result.views],
+        cached=[v.cached for v in result.views],
+        objects=objects,
+        npz=npz,
+        views=[b64(png_bytes(v.rgb)) for v in result.views] if request.include_views else None,
+    )
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """A renderer app with its own Renderer (and cache) and its own metrics registry."""
+    settings = settings or Settings()
+    renderer = Renderer(
+        renderer=settings.renderer,
+        crop_size=settings.crop_size,
+        padding=settings.padding,
+        cache_entries=settings.cache_entries,
+        cache_dir=settings.cache_dir,
+    )
+    metrics = Metrics()
+    app = FastAPI(title="pigi renderer", version="1", description=__doc__)
+    app.state.settings, app.state.renderer, app.state.metrics = settings, renderer, metrics
+
+    @app.get("/healthz")
+    def healthz() -> dict:
+        return {"status": "ok"}
+
+    @app.get("/readyz")
+    def readyz() -> dict:
+        return {"status": "ready", "renderer": settings.renderer, "presets": sorted(PRESETS)}
+
+    @app.get("/metrics")
+    def metrics_endpoint() -> Response:
+        return Response(generate_latest(metrics.registry), media_type=CONTENT_TYPE_LATEST)
+
+    @app.post("/v1/render", response_model=RenderResponse, response_model_exclude_none=True)
+    def render(request: RenderRequest) -> RenderResponse:
+        scene = request.the_scene()
+        try:
+            cameras = request.cameras or cameras_for(request.the_preset(), scene)
+        except KeyError as err:
+            metrics.requests.labels("refused").inc()
+            raise HTTPException(422, f"preset: {err.args[0]}") from None
+        crop = request.crop_size or settings.crop_size
+        n_objects = len(plan_segments(scene, *expected_ids(scene)))
+        try:
+            _check_limits(settings, cameras, n_objects, crop)
+        except HTTPException:
+            metrics.requests.labels("refused").inc()
+            raise
+        start = time.perf_counter()
+        result = renderer.render(scene, cameras, crop_size=crop)
+        metrics.seconds.observe(time.perf_counter() - start)
+        for view in result.views:
+            metrics.views.labels(str(view.cached).lower()).inc()
+        metrics.requests.labels("ok").inc()
+        return _response(result, request, crop)
+
+    return app
+
+
+def serve(settings: Settings | None = None, host: str = "127.0.0.1", port: int = 8003) -> None:
+    """Run the renderer service with uvicorn until interrupted."""
+    uvicorn.run(create_app(settings), host=host, port=port, log_level="warning")

@@ -1,0 +1,28 @@
+"""Renderer service settings, from the environment (prefix `PIGI_RENDERER_`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Everything the service is configured by; limits refuse requests with a 422."""
+
+    model_config = SettingsConfigDict(env_prefix="PIGI_RENDERER_")
+
+    # "tiny" by default: deterministic and, on CPU-only hosts, faster per scene than EGL,
+    # whose plugin costs ~0.7 s to load per render world (see bench/results/render.json).
+    renderer: Literal["auto", "tiny", "egl"] = "tiny"
+    crop_size: int = Field(64, ge=8)
+    padding: float = Field(0.15, ge=0.0, le=2.0)
+    cache_entries: int = Field(128, ge=0)
+    cache_dir: Path | None = None
+    max_width: int = Field(1280, ge=8)
+    max_height: int = Field(1024, ge=8)
+    max_cameras: int = Field(8, ge=1)
+    max_objects: int = Field(64, ge=1)
+    max_crop_size: int = Field(256, ge=8)
