@@ -1,0 +1,128 @@
+"""The renderer library: segments name the right objects, hidden means background only,
+the same scene and cameras give the same pixels, and the cache gives them back."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from services.planner.problems import generate_problem
+from services.renderer import BACKGROUND, Renderer, cameras_for
+from services.renderer.crops import crop_square
+from services.renderer.encode import png_array, png_bytes
+from services.renderer.segments import ObjectKind, decode
+from tests.services.renderer.conftest import tomato_in_fridge
+
+
+def is_background(image: np.ndarray) -> bool:
+    return bool((image == np.array(BACKGROUND, dtype=np.uint8)).all())
+
+
+@pytest.fixture(scope="module")
+def open_result(open_problem):
+    return Renderer().render(open_problem.scene, "fridges")
+
+
+def test_every_planning_object_has_a_segment(open_result):
+    kinds = {s.name: s.kind for s in open_result.segments}
+    assert kinds == {
+        "tomato1": ObjectKind.MOVABLE,
+        "table1": ObjectKind.SURFACE,
+        "fridge1::space1": ObjectKind.SPACE,
+        "fridge1::door1": ObjectKind.DOOR,
+    }
+
+
+def test_door_is_a_segment_apart_from_its_fridge(open_problem, open_result):
+    fridge_id = [b.name for b in open_problem.scene.bodies].index("fridge1")
+    door, space = open_result.segment("fridge1::door1"), open_result.segment("fridge1::space1")
+    assert door.parts == ((fridge_id, 0),)
+    assert space.parts == ((fridge_id, -1),)
+    view = open_result.views[0]
+    door_px = door.pixels(view.mask)
+    assert door_px.sum() > 100 and not (door_px & space.pixels(view.mask)).any()
+    assert not is_background(view.objects["fridge1::door1"].crop)
+    assert not np.array_equal(
+        view.objects["fridge1::door1"].crop, view.objects["fridge1::space1"].crop
+    )
+
+
+def test_segmented_images_keep_only_their_object(open_result):
+    view = open_result.views[0]
+    for segment in open_result.segments:
+        obj = view.objects[segment.name]
+        pixels = segment.pixels(view.mask)
+        assert obj.visible, segment.name
+        assert np.array_equal(obj.segmented[pixels], view.rgb[pixels])
+        assert is_background(obj.segmented[~pixels])
+        assert obj.crop.shape == (64, 64, 3) and obj.crop.dtype == np.uint8
+
+
+def test_robot_is_not_rendered(open_problem, open_result):
+    values = np.unique(open_result.views[0].mask)
+    bodies = {decode(int(v))[0] for v in values if v != -1}
+    assert bodies == set(range(len(open_problem.scene.bodies)))
+
+
+def test_occluded_object_is_background_only():
+    closed = Renderer().render(tomato_in_fridge(door_angle=0.0).scene, "fridges")
+    tomato = closed.views[0].objects["tomato1"]
+    assert not tomato.visible and tomato.bbox is None
+    assert is_background(tomato.crop) and is_background(tomato.segmented)
+    opened = Renderer().render(tomato_in_fridge(door_angle=2.0).scene, "fridges")
+    assert opened.views[0].objects["tomato1"].visible
+
+
+def test_same_scene_same_pixels(open_problem, open_result):
+    again = Renderer().render(open_problem.scene, "fridges")
+    assert not again.views[0].cached
+    assert np.array_equal(again.views[0].rgb, open_result.views[0].rgb)
+    assert np.array_equal(again.views[0].mask, open_result.views[0].mask)
+    for name in open_result.object_names:
+        assert np.array_equal(again.crops(name)[0], open_result.crops(name)[0])
+
+
+def test_cache_memory_and_disk(open_problem, open_result, tmp_path):
+    renderer = Renderer(cache_dir=tmp_path)
+    first = renderer.render(open_problem.scene, "fridges")
+    assert renderer.render(open_problem.scene, "fridges").views[0].cached
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+    fresh = Renderer(cache_dir=tmp_path).render(open_problem.scene, "fridges", crop_size=32)
+    assert fresh.views[0].cached
+    assert np.array_equal(fresh.views[0].rgb, first.views[0].rgb)
+    assert fresh.crops("tomato1")[0].shape == (32, 32, 3)
+
+
+def test_fridges_preset_sees_every_object_of_a_generated_scene():
+    problem = generate_problem("table-to-fridge", 7)
+    (camera,) = cameras_for("fridges", problem.scene)
+    small = camera.resized(320, 240)
+    result = Renderer().render(problem.scene, [small])
+    assert all(o.visible for o in result.views[0].objects.values())
+
+
+def test_kitchens_preset_is_a_row_plus_close_ups():
+    problem = generate_problem("fridge-to-fridge", 3)
+    cameras = cameras_for("kitchens", problem.scene)
+    assert [c.name for c in cameras[:4]] == ["row1", "row2", "row3", "row4"]
+    assert len(cameras) == 6 and cameras[4].name.startswith("close-")
+
+
+def test_unknown_preset_names_the_known_ones(open_problem):
+    with pytest.raises(KeyError, match="fridges"):
+        cameras_for("attic", open_problem.scene)
+
+
+def test_crop_is_centred_and_padded_at_the_image_edge():
+    image = np.zeros((40, 60, 3), dtype=np.uint8)
+    image[...] = BACKGROUND
+    image[0:10, 0:10] = 255  # a white square in the corner
+    crop = crop_square(image, (0, 0, 10, 10), size=30, padding=0.5)
+    white = (crop == 255).all(-1)
+    rows, cols = np.flatnonzero(white.any(1)), np.flatnonzero(white.any(0))
+    assert abs((rows[0] + rows[-1]) / 2 - 14.5) <= 1 and abs((cols[0] + cols[-1]) / 2 - 14.5) <= 1
+
+
+def test_png_round_trip(open_result):
+    crop = open_result.crops("tomato1")[0]
+    assert np.array_equal(png_array(png_bytes(crop)), crop)
