@@ -116,7 +116,8 @@ class RenderWorld:
         return RawView(camera, rgb, mask, self.renderer)
 
     def close(self) -> None:
-        self.world.close()
+        with quiet_stdout():  # the EGL plugin says goodbye on stdout
+            self.world.close()
 
     def __enter__(self) -> RenderWorld:
         return self

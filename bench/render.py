@@ -1,0 +1,102 @@
+"""Renderer throughput: images per second, TinyRenderer vs EGL (where the plugin loads).
+
+Two rows per renderer:
+- `pipeline`: what a request costs uncached: build the render world, render the Fridges
+  preset camera (640x480), segment and cut every object to a 64 px crop;
+- `raw_640x480`: RGB + segmentation mask renders in an already built world.
+
+Prints JSON and writes bench/results/render.json.  Usage: python bench/render.py [--scenes N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+from services.planner.problems import generate_problem
+from services.renderer import Renderer, cameras_for
+from services.renderer.crops import DEFAULT_CROP
+from services.renderer.engine import RenderWorld
+
+RESULTS = Path(__file__).parent / "results" / "render.json"
+
+
+def pipeline_row(renderer: str, problems) -> dict:
+    pipeline = Renderer(renderer=renderer, cache_entries=0)
+    views = crops = 0
+    ran = set()
+    start = time.perf_counter()
+    for problem in problems:
+        result = pipeline.render_problem(problem)
+        views += len(result.views)
+        crops += len(result.views) * len(result.segments)
+        ran.add(result.renderer)
+    seconds = time.perf_counter() - start
+    return {
+        "ran": sorted(ran),
+        "scenes": len(problems),
+        "views_per_s": round(views / seconds, 2),
+        "crops_per_s": round(crops / seconds, 2),
+        "ms_per_scene": round(1000 * seconds / len(problems), 1),
+        "crop_size": DEFAULT_CROP,
+    }
+
+
+def raw_row(renderer: str, problem, frames: int) -> dict:
+    (camera,) = cameras_for("fridges", problem.scene)
+    camera = camera.resized(640, 480)
+    start = time.perf_counter()
+    with RenderWorld(problem.scene, renderer) as world:
+        built = time.perf_counter() - start
+        world.render(camera)  # warm-up (EGL compiles shaders on the first frame)
+        start = time.perf_counter()
+        for _ in range(frames):
+            world.render(camera)
+        seconds = time.perf_counter() - start
+        ran = world.renderer
+    return {
+        "ran": ran,
+        "frames": frames,
+        "images_per_s": round(frames / seconds, 2),
+        "ms_per_image": round(1000 * seconds / frames, 1),
+        "world_build_s": round(built, 3),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--scenes", type=int, default=8)
+    parser.add_argument("--frames", type=int, default=20)
+    args = parser.parse_args()
+    problems = [
+        generate_problem(("table-to-fridge", "fridge-to-fridge")[i % 2], i)
+        for i in range(args.scenes)
+    ]
+    rows: dict[str, dict] = {}
+    for renderer in ("tiny", "egl"):
+        try:
+            rows[renderer] = {
+                "pipeline": pipeline_row(renderer, problems),
+                "raw_640x480": raw_row(renderer, problems[0], args.frames),
+            }
+        except RuntimeError as err:
+            rows[renderer] = {"unavailable": str(err)}
+    report = {
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
+        "renderers": rows,
+        "note": (
+            "EGL here is Mesa llvmpipe (software GL, no GPU): faster per frame at 640x480 but "
+            "its plugin load per render world makes uncached requests slower than TinyRenderer"
+        ),
+    }
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps(report, indent=1) + "\n")
+    print(json.dumps(report, indent=1))
+
+
+if __name__ == "__main__":
+    main()
