@@ -13,10 +13,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from services.planner.problems import generate_problem  # noqa: E402
-from services.renderer import Renderer  # noqa: E402
+from services.planner.problems import generate_problem
+from services.renderer import Renderer
 
 OUT = Path(__file__).parents[1] / "docs" / "images" / "renderer_fridges.png"
 

@@ -126,3 +126,10 @@ def test_crop_is_centred_and_padded_at_the_image_edge():
 def test_png_round_trip(open_result):
     crop = open_result.crops("tomato1")[0]
     assert np.array_equal(png_array(png_bytes(crop)), crop)
+
+
+def test_auto_renderer_says_which_ran_and_segments_alike(open_problem, open_result):
+    result = Renderer(renderer="auto").render(open_problem.scene, "fridges")
+    assert result.renderer in {"egl", "tiny"}
+    for name in open_result.object_names:
+        assert result.views[0].objects[name].visible == open_result.views[0].objects[name].visible
