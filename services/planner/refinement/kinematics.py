@@ -17,6 +17,12 @@ from shared.world.robot import ARM_JOINTS
 GRASP_LINK = 11  # panda_grasptarget: between the fingertips, z pointing out of the hand
 POSITION_TOLERANCE = 0.005
 ANGLE_TOLERANCE = 0.05
+# Arm postures that IK converges well from: reaching forward low, level and high.
+NOMINAL_SEEDS = (
+    (0.0, 0.4, 0.0, -2.0, 0.0, 2.4, 0.785),
+    (0.0, 0.2, 0.0, -1.6, 0.0, 1.8, 0.785),
+    (0.0, -0.3, 0.0, -1.8, 0.0, 1.5, 0.785),
+)
 Quat = tuple[float, float, float, float]
 Vec = tuple[float, float, float]
 
@@ -51,7 +57,10 @@ class ArmIK:
         robot = self.world.robot
         c = self.world.client
         seeds = [seed] if seed is not None else []
-        seeds += [tuple(self.rng.uniform(self.lower, self.upper)) for _ in range(self.restarts)]
+        seeds += [
+            *NOMINAL_SEEDS,
+            *(tuple(self.rng.uniform(self.lower, self.upper)) for _ in range(self.restarts)),
+        ]
         for start in seeds:
             robot.set_arm(start)
             for _ in range(3):  # a few refinement rounds from the previous answer

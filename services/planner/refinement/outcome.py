@@ -7,37 +7,13 @@ from enum import StrEnum
 from pydantic import BaseModel
 
 from shared.schemas import TaskPlan
+from shared.schemas.solution import Binding, Segment
 
 
 class Status(StrEnum):
     SUCCESS = "success"
     FAILURE = "failure"
     TIMEOUT = "timeout"
-
-
-class Segment(BaseModel):
-    """One piece of motion. `arm` waypoints are 7-D; base waypoints are (x, y, yaw);
-    `door` holds the door angle per waypoint while pulling; `held` names the item in hand."""
-
-    kind: str  # base, arm, approach, retreat, pull
-    action: int
-    base: list[tuple[float, float, float]]
-    arm: list[tuple[float, ...]]
-    held: str | None = None
-    door: str | None = None
-    door_angles: list[float] = []
-    grasped_handle: str | None = None
-
-
-class Binding(BaseModel):
-    """The continuous values one action was bound to."""
-
-    action: int
-    text: str
-    base: tuple[float, float, float]
-    grasp: str | None = None  # grasp name, e.g. "top-0" or "side-3"
-    pose: tuple[float, float, float, float] | None = None  # placement (x, y, z, yaw)
-    door_angle: float | None = None
 
 
 class Refinement(BaseModel):

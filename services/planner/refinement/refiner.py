@@ -9,6 +9,7 @@ previous action and draws a new candidate there.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections import Counter
@@ -21,26 +22,30 @@ from services.planner.refinement.collision import Attachment, CollisionChecker
 from services.planner.refinement.frames import gripper_orientation, offset
 from services.planner.refinement.kinematics import ArmIK, grasp_frame, joint_limits
 from services.planner.refinement.motion import plan_arm_motion
-from services.planner.refinement.outcome import Binding, Refinement, Segment, Status
+from services.planner.refinement.outcome import Refinement, Status
 from shared.assets import FOODS, FRIDGES
 from shared.assets.fridge import WALL
 from shared.domain.relations import region_frame
 from shared.schemas import Action, ActionName, Pose, Problem, RegionKind, TaskPlan
+from shared.schemas.solution import Binding, Segment
 from shared.world import World
 from shared.world.robot import TUCKED_ARM
 
 APPROACH = 0.08
 PULL_STEP = 0.06
 BASE_STEP = 0.05
+ROOM_X = -0.9  # open floor in front of the furniture, for base detours
 SIDE_GRASP_CLEARANCE = 0.05
+MAX_JOINT_JUMP = 0.6  # rad per pull step: more means IK jumped to another branch
+TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
 
 
 @dataclass(frozen=True)
 class Budget:
     """Per-plan refinement budget: default sized so an infeasible plan costs a few seconds."""
 
-    seconds: float = 6.0
-    attempts: int = 40  # candidate draws over the whole plan
+    seconds: float = 8.0
+    attempts: int = 60  # candidate draws over the whole plan
     samples_per_action: int = 6  # candidate draws before an action gives up (backtracks)
     motion_seconds: float = 0.5
 
@@ -155,6 +160,11 @@ class Refiner:
             self.checker.place_attached(step.held)
 
     def _sample(self, action: Action, index: int, held: Attachment | None) -> _Step | None:
+        """One candidate binding for `action`; the world is left as it was found."""
+        with self.world.saved():
+            return self._sample_in_place(action, index, held)
+
+    def _sample_in_place(self, action: Action, index: int, held: Attachment | None):
         match action.name:
             case ActionName.PICK:
                 return self._pick(action, index)
@@ -173,7 +183,7 @@ class Refiner:
         d /= np.linalg.norm(d)
         for _ in range(8):
             r = self.rng.uniform(0.3, 0.7)
-            side = self.rng.uniform(-0.15, 0.15)
+            side = self.rng.uniform(-0.35, 0.35)
             xy = np.array(target[:2]) - r * d + side * np.array([-d[1], d[0]])
             yaw = math.atan2(d[1], d[0]) + self.rng.uniform(-0.35, 0.35)
             base = (float(xy[0]), float(xy[1]), float(yaw))
@@ -185,18 +195,30 @@ class Refiner:
         return None
 
     def _base_path(self, start, goal, held, index: int) -> list | None:
-        steps = max(1, int(math.dist(start[:2], goal[:2]) / BASE_STEP))
-        path = []
-        for t in range(steps + 1):
-            s = t / steps
-            yaw = start[2] + s * math.remainder(goal[2] - start[2], 2 * math.pi)
-            base = (start[0] + s * (goal[0] - start[0]), start[1] + s * (goal[1] - start[1]), yaw)
-            self.world.robot.set_base(*base)
-            self.world.robot.set_arm(TUCKED_ARM)
-            if not self.checker.free(held):
-                self._fail(index, "base motion")
-                return None
-            path.append(base)
+        """A collision-free base path with the arm tucked: straight if that is free, else
+        back out into the room (-x), across, and in again."""
+        safe_x = min(start[0], goal[0], ROOM_X)
+        detour = [start, (safe_x, start[1], start[2]), (safe_x, goal[1], goal[2]), goal]
+        for corners in ([start, goal], detour):
+            path = self._base_polyline(corners, held)
+            if path is not None:
+                return path
+        self._fail(index, "base motion")
+        return None
+
+    def _base_polyline(self, corners, held) -> list | None:
+        path = [corners[0]]
+        for a, b in itertools.pairwise(corners):
+            steps = max(1, math.ceil(math.dist(a[:2], b[:2]) / BASE_STEP))
+            turn = math.remainder(b[2] - a[2], 2 * math.pi)
+            for t in range(1, steps + 1):
+                s = t / steps
+                base = (a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * turn)
+                self.world.robot.set_base(*base)
+                self.world.robot.set_arm(TUCKED_ARM)
+                if not self.checker.free(held):
+                    return None
+                path.append(base)
         return path
 
     def _valid_fn(self, held, allowed=frozenset()):
@@ -261,7 +283,7 @@ class Refiner:
         # High enough that the hand clears the surface under the item.
         side_height = min(height - 0.01, max(height / 2, SIDE_GRASP_CLEARANCE))
         for _ in range(4):
-            if self.rng.random() < 0.4:
+            if self.rng.random() < TOP_GRASP_PROBABILITY:
                 yaw = self.rng.uniform(-math.pi, math.pi)
                 yield (
                     f"top-{yaw:.2f}",
@@ -278,6 +300,7 @@ class Refiner:
         (obj,) = action.args
         pose = self.world.pose(obj)
         for name, approach, opening, h in self._grasps(obj):
+            self.world.set_pose(obj, pose)  # a failed candidate may have carried it off
             grasp_pos = (pose.x, pose.y, pose.z + h)
             quat = gripper_orientation(approach, opening)
             start_base = self.world.robot.base()
@@ -344,6 +367,15 @@ class Refiner:
         world = frame.compose(local)
         return (world.x, world.y, world.z, 0.0)
 
+    def _inward_heading(self, region_name: str) -> float:
+        """Direction to reach into a region: through a fridge's open front, or across a
+        table from the room side (-x)."""
+        scene = self.problem.scene
+        region = scene.region(region_name)
+        if region.kind == RegionKind.SPACE:
+            return scene.body(region.body).pose.yaw + math.pi
+        return 0.0
+
     def _place(self, action: Action, index: int, held: Attachment | None) -> _Step | None:
         obj, region = action.args
         if held is None or held.body != obj:
@@ -356,15 +388,19 @@ class Refiner:
                 self._fail(index, "placement")
                 return None
             x, y, z, _ = spot
-            # Keep the grasp: the item's new pose fixes where the hand must be.
+            # Keep the grasp: the item's new pose fixes where the hand must be. Turn the
+            # item so that a side grasp reaches in from the open side of the region.
             inv = c.invertTransform(*held.grasp_to_body)
-            body_quat = c.getQuaternionFromEuler((0, 0, float(self.rng.uniform(-math.pi, math.pi))))
+            _, hand0 = c.multiplyTransforms((0, 0, 0), (0, 0, 0, 1), *inv)
+            approach0 = np.array(c.getMatrixFromQuaternion(hand0)).reshape(3, 3)[:, 2]
+            if abs(approach0[2]) > 0.7:
+                yaw = float(self.rng.uniform(-math.pi, math.pi))
+            else:
+                heading = self._inward_heading(region) + float(self.rng.uniform(-0.5, 0.5))
+                yaw = heading - math.atan2(approach0[1], approach0[0])
+            body_quat = c.getQuaternionFromEuler((0, 0, yaw))
             hand_pos, hand_quat = c.multiplyTransforms((x, y, z), body_quat, *inv)
-            rot = np.array(c.getMatrixFromQuaternion(hand_quat)).reshape(3, 3)
-            approach = rot[:, 2]
-            if approach[2] > -0.7 and approach[0] < 0.2:  # side grasps must face away from us
-                self._fail(index, "placement")
-                continue
+            approach = np.array(c.getMatrixFromQuaternion(hand_quat)).reshape(3, 3)[:, 2]
             with self.world.saved():
                 self.world.robot.set_base(100, 100, 0)
                 self.world.set_pose(
@@ -424,6 +460,8 @@ class Refiner:
         return pos, gripper_orientation(approach, rot[:, 1]), approach
 
     def _pull(self, action: Action, index: int) -> _Step | None:
+        """Grasp the handle, then open the door to a sampled angle with the arm held still
+        and the holonomic base following the handle's arc (as a person walks a door open)."""
         (door,) = action.args
         body_name, _, link = door.partition("::")
         spec = next(ln for ln in self.problem.scene.body(body_name).links if ln.name == link)
@@ -443,35 +481,52 @@ class Refiner:
         if reached is None:
             return None
         motion, line = reached
-        arc_q, arc_a = [line[-1]], [a0]
-        steps = max(1, int((a1 - a0) / PULL_STEP))
+        q_hold = line[-1]
+        heading0 = math.atan2(approach[1], approach[0])
+        offset0 = np.array(base[:2]) - np.array(pos[:2])
+        arc_base, arc_angles = [base], [a0]
+        steps = max(1, math.ceil((a1 - a0) / PULL_STEP))
         for t in range(1, steps + 1):
             angle = a0 + (a1 - a0) * t / steps
-            p, q_, _ = self._handle(door, angle)
-            q = self.ik.solve(p, q_, seed=arc_q[-1])
-            if q is None or max(abs(np.asarray(q) - arc_q[-1])) > 0.5:
-                self._fail(index, "pull arc")
-                return None
+            p, _, d = self._handle(door, angle)
+            turn = math.atan2(d[1], d[0]) - heading0
+            c, s_ = math.cos(turn), math.sin(turn)
+            xy = np.array(p[:2]) + np.array(
+                [c * offset0[0] - s_ * offset0[1], s_ * offset0[0] + c * offset0[1]]
+            )
+            b = (float(xy[0]), float(xy[1]), float(math.remainder(base[2] + turn, 2 * math.pi)))
+            self.world.robot.set_base(*b)
+            self.world.robot.set_arm(q_hold)
             if not self.checker.free(None, allowed) or self._door_blocked(door):
                 self._fail(index, "pull arc")
                 return None
-            arc_q.append(q)
-            arc_a.append(angle)
+            arc_base.append(b)
+            arc_angles.append(angle)
+        end = arc_base[-1]
         _, _, end_approach = self._handle(door, a1)
-        self.world.robot.set_arm(arc_q[-1])
-        hand, _ = grasp_frame(self.world)
-        q_back = self.ik.solve(
-            offset(hand, end_approach, -APPROACH), _handle_quat(self, door, a1), seed=arc_q[-1]
-        )
-        if q_back is None:
-            self._fail(index, "pull arc")
-            return None
         back = [
-            tuple(np.asarray(arc_q[-1]) + (np.asarray(q_back) - arc_q[-1]) * t / 8)
-            for t in range(9)
+            (
+                end[0] - end_approach[0] * APPROACH * t / 4,
+                end[1] - end_approach[1] * APPROACH * t / 4,
+                end[2],
+            )
+            for t in range(5)
         ]
-        retreat = self._retreat(list(reversed(back)), None, index)
+        for b in back:
+            self.world.robot.set_base(*b)
+            if not self.checker.free(None, allowed):
+                self._fail(index, "pull retreat")
+                return None
+        retreat = plan_arm_motion(
+            q_hold,
+            TUCKED_ARM,
+            self.lower,
+            self.upper,
+            self._valid_fn(None),
+            self.budget.motion_seconds,
+        )
         if retreat is None:
+            self._fail(index, "arm motion")
             return None
         self.world.set_door(door, a0)
         base_path = self._base_path(start_base, base, None, index)
@@ -480,27 +535,20 @@ class Refiner:
         segments = [
             Segment(kind="base", action=index, base=base_path, arm=[TUCKED_ARM]),
             Segment(kind="arm", action=index, base=[base], arm=motion),
-            Segment(kind="approach", action=index, base=[base], arm=line, grasped_handle=None),
+            Segment(kind="approach", action=index, base=[base], arm=line),
             Segment(
                 kind="pull",
                 action=index,
-                base=[base],
-                arm=arc_q,
+                base=arc_base,
+                arm=[q_hold],
                 door=door,
-                door_angles=arc_a,
+                door_angles=arc_angles,
                 grasped_handle=door,
             ),
-            Segment(
-                kind="retreat",
-                action=index,
-                base=[base],
-                arm=back,
-                door=door,
-                door_angles=[a1] * len(back),
-            ),
-            Segment(kind="arm", action=index, base=[base], arm=retreat),
+            Segment(kind="retreat", action=index, base=back, arm=[q_hold], grasped_handle=door),
+            Segment(kind="arm", action=index, base=[back[-1]], arm=retreat),
         ]
-        binding = Binding(action=index, text=str(action), base=base, door_angle=a1)
+        binding = Binding(action=index, text=str(action), base=back[-1], door_angle=a1)
         return _Step(binding, segments, None)
 
     def _door_blocked(self, door: str) -> bool:
@@ -512,7 +560,3 @@ class Refiner:
                 self.checker.seen[self.world.part(point[2], point[4]).name] = 1
                 return True
         return False
-
-
-def _handle_quat(refiner: Refiner, door: str, angle: float):
-    return refiner._handle(door, angle)[1]
