@@ -299,11 +299,11 @@ class Refiner:
     def _pick(self, action: Action, index: int) -> _Step | None:
         (obj,) = action.args
         pose = self.world.pose(obj)
+        start_base = self.world.robot.base()
         for name, approach, opening, h in self._grasps(obj):
             self.world.set_pose(obj, pose)  # a failed candidate may have carried it off
             grasp_pos = (pose.x, pose.y, pose.z + h)
             quat = gripper_orientation(approach, opening)
-            start_base = self.world.robot.base()
             base = self._base_for(grasp_pos, approach, index, None)
             if base is None:
                 continue
@@ -382,6 +382,7 @@ class Refiner:
             self._fail(index, "holding")
             return None
         c = self.world.client
+        start_base = self.world.robot.base()
         for _ in range(4):
             spot = self._placement(obj, region)
             if spot is None:
@@ -413,7 +414,6 @@ class Refiner:
                 self.checker.seen.update({b: 1 for b in blocked})
                 self._fail(index, "placement")
                 continue
-            start_base = self.world.robot.base()
             base = self._base_for(hand_pos, approach, index, held)
             if base is None:
                 continue

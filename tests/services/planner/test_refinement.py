@@ -1,7 +1,7 @@
 """Refinement on the golden one-fridge problem (issue 3 is in progress: see docs/status)."""
 
-from shared.schemas import TaskPlan
 from services.planner.refinement.refiner import Refiner
+from shared.schemas import TaskPlan
 from tests.builders import one_fridge_problem
 
 

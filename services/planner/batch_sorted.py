@@ -1,0 +1,116 @@
+"""The batch-sorted TAMP planner (Algorithm 1 of the paper).
+
+A batch of k task plans from K*, scored together; plans scored below the threshold are
+set aside, the rest refined in descending score (ties: shorter first); the first plan
+that refines is the solution. When a batch is used up, the next batch comes from K*; when
+K* has no more, the set-aside plans are refined too, at lower priority, so the planner
+stays complete.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from services.planner.refinement.refiner import Budget, Refiner
+from services.planner.scoring import Scorer
+from services.planner.task_planning import plan_topk
+from shared.schemas import Problem, TaskPlan
+from shared.schemas.solution import PlanAttempt, Solution, Statistics
+
+THRESHOLD = 0.5
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    k: int = 100
+    budget: Budget = field(default_factory=Budget)
+    threshold: float = THRESHOLD
+    max_batches: int = 3
+    max_seconds: float | None = None  # overall cap; None plans until the plans run out
+    seed: int = 0
+
+
+def _ordered(plans: list[TaskPlan], scores: list[float]) -> list[tuple[float, TaskPlan]]:
+    return sorted(zip(scores, plans, strict=True), key=lambda sp: (-sp[0], len(sp[1])))
+
+
+def plan(
+    problem: Problem,
+    scorer: Scorer,
+    config: PlannerConfig = PlannerConfig(),
+    on_attempt: Callable[[PlanAttempt], None] | None = None,
+) -> Solution:
+    start = time.perf_counter()
+    stats = Statistics()
+    seen: set[str] = set()
+    deferred: list[tuple[float, TaskPlan]] = []
+    with Refiner(problem, budget=config.budget, seed=config.seed) as refiner:
+
+        def attempt(score: float, task_plan: TaskPlan) -> Solution | None:
+            result = refiner.refine(task_plan)
+            stats.refinement_seconds += result.seconds
+            record = PlanAttempt(
+                plan=task_plan.skeleton,
+                score=score,
+                outcome=str(result.status),
+                seconds=result.seconds,
+                reason=result.reason(),
+            )
+            stats.attempts.append(record)
+            if on_attempt:
+                on_attempt(record)
+            if not result.success:
+                stats.infeasible_refined += 1
+                return None
+            stats.success = True
+            return Solution(
+                problem=problem,
+                planner=scorer.name,
+                plan=task_plan,
+                bindings=result.bindings,
+                segments=result.segments,
+                statistics=stats,
+            )
+
+        def out_of_time() -> bool:
+            return config.max_seconds is not None and (
+                time.perf_counter() - start > config.max_seconds
+            )
+
+        for batch in range(1, config.max_batches + 1):
+            found = plan_topk(problem, k=config.k * batch)
+            stats.task_planning_seconds += found.seconds
+            fresh = [p for p in found.plans if p.skeleton not in seen]
+            seen.update(p.skeleton for p in fresh)
+            stats.plans_considered = len(seen)
+            if fresh:
+                t = time.perf_counter()
+                scores = scorer.score(problem, fresh)
+                stats.scoring_seconds += time.perf_counter() - t
+                for score, task_plan in _ordered(fresh, scores):
+                    if score < config.threshold:
+                        deferred.append((score, task_plan))
+                        continue
+                    if out_of_time():
+                        break
+                    solution = attempt(score, task_plan)
+                    if solution is not None:
+                        return _finish(solution, stats, start)
+            if found.exhausted or out_of_time():
+                break
+        for score, task_plan in sorted(deferred, key=lambda sp: (-sp[0], len(sp[1]))):
+            if out_of_time():
+                break
+            solution = attempt(score, task_plan)
+            if solution is not None:
+                return _finish(solution, stats, start)
+    stats.total_seconds = time.perf_counter() - start
+    return Solution(problem=problem, planner=scorer.name, statistics=stats)
+
+
+def _finish(solution: Solution, stats: Statistics, start: float) -> Solution:
+    stats.total_seconds = time.perf_counter() - start
+    solution.statistics = stats
+    return solution

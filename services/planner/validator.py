@@ -1,0 +1,216 @@
+"""The validator: an independent referee that replays a Solution in a fresh World.
+
+It shares no code with refinement's checks. Every waypoint is collision-free (allowed
+contacts: the hand with the item it holds or the door handle it grasps), consecutive
+segments join up, grasps and door states stay consistent from step to step, and the goal
+literals hold at the end.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from shared.domain.relations import holds
+from shared.schemas import Pose
+from shared.schemas.solution import Segment, Solution
+from shared.world import World
+
+PENETRATION = 1e-3
+JOIN_TOLERANCE = 1e-3
+HAND = frozenset({8, 9, 10, 11})  # panda hand, fingers, grasp target
+GRASP_LINK = 11
+FINGERS = (9, 10)
+GRASP_REACH = 0.06  # the grasp frame must be this close to what it picks up
+HANDLE_REACH = 0.03
+
+
+class Violation(Exception):
+    """The first thing wrong with a solution, said in one line."""
+
+
+@dataclass
+class _Held:
+    body: str
+    transform: tuple  # the item's pose in the grasp frame
+
+
+class _Replay:
+    def __init__(self, solution: Solution) -> None:
+        self.solution = solution
+        self.scene = solution.problem.scene
+        self.world = World(self.scene)
+        self.c = self.world.client
+        self.arm = self.world.robot.arm_id
+        self.base = self.world.robot.base_id
+        self.held: _Held | None = None
+        self.doors = {d: self.world.door_angle(d) for d in self.scene.door_names()}
+        self.last: tuple | None = (self.scene.robot.base, None)
+
+    def close(self) -> None:
+        self.world.close()
+
+    # --- geometry -----------------------------------------------------------------------
+    def _hand(self):
+        state = self.c.getLinkState(self.arm, GRASP_LINK, computeForwardKinematics=True)
+        return state[4], state[5]
+
+    def _set(self, base, arm, door: str | None, angle: float | None) -> None:
+        self.world.robot.set_base(*base)
+        self.world.robot.set_arm(arm)
+        if door is not None and angle is not None:
+            self.world.set_door(door, angle)
+        if self.held is not None:
+            pos, quat = self.c.multiplyTransforms(*self._hand(), *self.held.transform)
+            self.c.resetBasePositionAndOrientation(self.world.body_ids[self.held.body], pos, quat)
+
+    def _name(self, body_id: int, link: int) -> str:
+        if body_id in (self.arm, self.base):
+            return "robot"
+        return self.world.part(body_id, link).name
+
+    def _contacts(self, handle: str | None) -> list[str]:
+        ids = [*self.world.body_ids.values(), self.base, self.arm]
+        held = self.world.body_ids[self.held.body] if self.held else None
+        bad: list[str] = []
+        for i, a in enumerate(ids):
+            for b in ids[i + 1 :]:
+                if {a, b} == {self.base, self.arm}:
+                    continue
+                for p in self.c.getClosestPoints(a, b, distance=0.0):
+                    if p[8] >= -PENETRATION:
+                        continue
+                    if self._allowed(p, held, handle):
+                        continue
+                    bad.append(f"{self._name(a, p[3])} with {self._name(b, p[4])}")
+        for la in range(11):
+            for lb in range(la + 3, 12):
+                if {la, lb} <= HAND:
+                    continue
+                points = self.c.getClosestPoints(self.arm, self.arm, 0.0, la, lb)
+                if any(p[8] < -PENETRATION for p in points):
+                    bad.append(f"robot self-collision (links {la}, {lb})")
+        for p in self.c.getClosestPoints(self.arm, self.base, distance=0.0):
+            if p[8] < -PENETRATION and p[3] > 0:
+                bad.append("robot arm with its base")
+        return bad
+
+    def _allowed(self, p, held: int | None, handle: str | None) -> bool:
+        a, b, la, lb = p[1], p[2], p[3], p[4]
+        if self.arm not in (a, b):
+            return False
+        other, link, arm_link = (b, lb, la) if a == self.arm else (a, la, lb)
+        if arm_link not in HAND:
+            return False
+        if other == held:
+            return True
+        return handle is not None and self.world.part(other, link).name == handle
+
+    # --- the replay -----------------------------------------------------------------------
+    def run(self) -> None:
+        if self.solution.plan is None:
+            raise Violation("the solution has no plan (the planner did not succeed)")
+        for k, segment in enumerate(self.solution.segments):
+            where = f"segment {k} ({segment.kind} of action {segment.action})"
+            self._join(segment, where)
+            self._grasp_state(segment, where)
+            for i in range(len(segment)):
+                base, arm, angle = segment.waypoint(i)
+                if angle is not None and segment.grasped_handle != segment.door:
+                    raise Violation(f"{where}: door {segment.door} moves without its handle held")
+                self._set(base, arm, segment.door, angle)
+                if i == 0 and segment.grasped_handle:
+                    self._check_handle(segment.grasped_handle, where)
+                bad = self._contacts(segment.grasped_handle)
+                if bad:
+                    raise Violation(f"{where}, waypoint {i}: collision: {bad[0]}")
+            if segment.door is not None and segment.door_angles:
+                self.doors[segment.door] = segment.door_angles[-1]
+            self.last = segment.waypoint(len(segment) - 1)[:2]
+        self._release_if_done(None, "end")
+        self._goal()
+
+    def _join(self, segment: Segment, where: str) -> None:
+        base, arm, angle = segment.waypoint(0)
+        last_base, last_arm = self.last
+        if (
+            max(
+                abs(math.remainder(u - v, 2 * math.pi)) if j == 2 else abs(u - v)
+                for j, (u, v) in enumerate(zip(base, last_base, strict=True))
+            )
+            > JOIN_TOLERANCE
+        ):
+            raise Violation(f"{where}: base jumps from {last_base} to {base}")
+        if (
+            last_arm is not None
+            and max(abs(u - v) for u, v in zip(arm, last_arm, strict=True)) > JOIN_TOLERANCE
+        ):
+            raise Violation(f"{where}: arm jumps between segments")
+        if (
+            segment.door is not None
+            and angle is not None
+            and abs(angle - self.doors[segment.door]) > JOIN_TOLERANCE
+        ):
+            raise Violation(
+                f"{where}: door {segment.door} starts at {angle:.3f}, "
+                f"but was left at {self.doors[segment.door]:.3f}"
+            )
+
+    def _grasp_state(self, segment: Segment, where: str) -> None:
+        if segment.held is None:
+            self._release_if_done(segment, where)
+            return
+        if self.held is not None:
+            if self.held.body != segment.held:
+                raise Violation(f"{where}: holds {segment.held} while holding {self.held.body}")
+            return
+        base, arm, _ = segment.waypoint(0)
+        self._set(base, arm, None, None)
+        hand_pos, hand_quat = self._hand()
+        body = self.world.body_ids[segment.held]
+        pos, quat = self.c.getBasePositionAndOrientation(body)
+        if not self._fingers_near(body, -1, GRASP_REACH):
+            raise Violation(f"{where}: grasps {segment.held} from too far away")
+        inv = self.c.invertTransform(hand_pos, hand_quat)
+        self.held = _Held(segment.held, self.c.multiplyTransforms(*inv, pos, quat))
+
+    def _release_if_done(self, segment: Segment | None, where: str) -> None:
+        if self.held is None:
+            return
+        name = self.held.body
+        self.held = None
+        pos, quat = self.c.getBasePositionAndOrientation(self.world.body_ids[name])
+        roll, pitch, yaw = self.c.getEulerFromQuaternion(quat)
+        if max(abs(roll), abs(pitch)) > 0.1:
+            raise Violation(f"{where}: {name} is released tilted")
+        if not any(holds(self.scene, r, pos) for r in self.scene.regions):
+            raise Violation(f"{where}: {name} is released where nothing supports it")
+        self.world.set_pose(name, Pose(x=pos[0], y=pos[1], z=pos[2], yaw=yaw))
+
+    def _fingers_near(self, body_id: int, link: int, reach: float) -> bool:
+        return all(
+            self.c.getClosestPoints(self.arm, body_id, reach, finger, link) for finger in FINGERS
+        )
+
+    def _check_handle(self, door: str, where: str) -> None:
+        body, _, link = door.partition("::")
+        body_id = self.world.body_ids[body]
+        index = self.world.link_indices[(body, link)]
+        if not self._fingers_near(body_id, index, HANDLE_REACH):
+            raise Violation(f"{where}: the hand is not at the handle of {door}")
+
+    def _goal(self) -> None:
+        for literal in self.solution.problem.goal:
+            item, region_name = literal.args
+            position = self.world.pose(item).position
+            if not holds(self.scene, self.scene.region(region_name), position):
+                raise Violation(f"goal {literal} does not hold at the end")
+
+
+def validate(solution: Solution) -> None:
+    """Return quietly if the solution is valid; raise Violation naming the first problem."""
+    replay = _Replay(solution)
+    try:
+        replay.run()
+    finally:
+        replay.close()
