@@ -1,4 +1,4 @@
-"""`pigi`: generate problems, list their task plans (later: plan, serve, train ...)."""
+"""`pigi`: generate problems, list their task plans, plan and validate solutions."""
 
 from __future__ import annotations
 
@@ -55,10 +55,105 @@ def _task_plans(args: argparse.Namespace) -> None:
     )
 
 
+def _problem_from_args(args: argparse.Namespace) -> Problem:
+    from services.planner.problems import SamplingFailed, UnknownProblemSet, generate_problem
+
+    if args.problem:
+        if args.problem_set or args.seed is not None:
+            raise CliError("give either a problem file or --problem-set/--seed, not both")
+        return load(Problem, args.problem)
+    if not args.problem_set or args.seed is None:
+        raise CliError("give a problem file, or both --problem-set and --seed")
+    try:
+        return generate_problem(args.problem_set, args.seed)
+    except (UnknownProblemSet, ValueError, SamplingFailed) as err:
+        raise CliError(str(err)) from None
+
+
+def _scorer(args: argparse.Namespace):
+    from services.planner.scoring import BaselineScorer, OracleScorer
+
+    if args.planner == "baseline":
+        return BaselineScorer()
+    if args.planner == "oracle":
+        if not args.labels:
+            raise CliError("--planner oracle needs --labels FILE")
+        try:
+            return OracleScorer.from_file(args.labels)
+        except ValueError as err:
+            raise CliError(str(err)) from None
+    raise CliError(f"--planner: unknown planner {args.planner!r}")
+
+
+def _plan(args: argparse.Namespace) -> None:
+    from services.planner.batch_sorted import PlannerConfig, plan
+    from services.planner.refinement.refiner import Budget
+
+    problem = _problem_from_args(args)
+    scorer = _scorer(args)
+    config = PlannerConfig(
+        k=args.k,
+        budget=Budget(seconds=args.plan_seconds, attempts=args.plan_attempts),
+        max_seconds=args.max_seconds,
+        seed=args.refine_seed,
+    )
+    print(
+        f"{problem.problem_set} seed {problem.seed}: goal {' '.join(map(str, problem.goal))}; "
+        f"planner {scorer.name}, k={args.k}",
+        flush=True,
+    )
+
+    def started(i: int, score: float, task_plan) -> None:
+        print(f"{i:3d}  score {score:.2f}  refining {task_plan}", flush=True)
+
+    def finished(record) -> None:
+        print(f"     {record.outcome} in {record.seconds:.2f} s: {record.reason}", flush=True)
+
+    try:
+        solution = plan(problem, scorer, config, on_attempt=finished, on_start=started)
+    except KeyError as err:
+        raise CliError(str(err).strip("'\"")) from None
+    s = solution.statistics
+    print(
+        f"{'solved' if s.success else 'not solved'}: {len(s.attempts)} plans refined, "
+        f"{s.infeasible_refined} infeasible before the solution; task planning "
+        f"{s.task_planning_seconds:.2f} s, scoring {s.scoring_seconds:.2f} s, refinement "
+        f"{s.refinement_seconds:.2f} s, total {s.total_seconds:.2f} s"
+    )
+    if args.out:
+        dump(solution, args.out)
+        print(f"solution -> {args.out}")
+    if not s.success:
+        raise SystemExit(1)
+
+
+def _validate(args: argparse.Namespace) -> None:
+    from services.planner.validator import Violation, validate
+    from shared.schemas.solution import Solution
+
+    solution = load(Solution, args.solution)
+    try:
+        validate(solution)
+    except Violation as err:
+        print(f"invalid: {err}")
+        raise SystemExit(1) from None
+    print(
+        f"valid: {solution.plan} ({len(solution.segments)} segments, "
+        f"{sum(len(s) for s in solution.segments)} waypoints)"
+    )
+
+
 def _positive(text: str) -> int:
     value = int(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
     return value
 
 
@@ -84,6 +179,31 @@ def build_parser() -> argparse.ArgumentParser:
     plans.add_argument("--k", type=_positive, default=100)
     plans.add_argument("--json", action="store_true", help="print JSON instead of a table")
     plans.set_defaults(run=_task_plans)
+
+    run = sub.add_parser("plan", help="solve a problem with the batch-sorted TAMP planner")
+    run.add_argument("problem", nargs="?", help="problem JSON file (or use --problem-set/--seed)")
+    run.add_argument("--problem-set")
+    run.add_argument("--seed", type=_seed)
+    run.add_argument("--planner", default="baseline", choices=["baseline", "oracle"])
+    run.add_argument("--labels", help="oracle label file")
+    run.add_argument("--k", type=_positive, default=100)
+    run.add_argument(
+        "--plan-seconds",
+        type=_positive_float,
+        default=8.0,
+        help="refinement time budget per task plan",
+    )
+    run.add_argument(
+        "--plan-attempts", type=_positive, default=60, help="refinement sample budget per task plan"
+    )
+    run.add_argument("--max-seconds", type=_positive_float, help="overall time cap")
+    run.add_argument("--refine-seed", type=_seed, default=0)
+    run.add_argument("--out", help="where to write the solution JSON")
+    run.set_defaults(run=_plan)
+
+    check = sub.add_parser("validate", help="replay a solution and check it independently")
+    check.add_argument("solution", help="solution JSON file")
+    check.set_defaults(run=_validate)
     return parser
 
 

@@ -28,7 +28,8 @@ class PlannerConfig:
     budget: Budget = field(default_factory=Budget)
     threshold: float = THRESHOLD
     max_batches: int = 3
-    max_seconds: float | None = None  # overall cap; None plans until the plans run out
+    max_seconds: float | None = None  # overall cap; None plans until the rounds run out
+    rounds: int = 3  # passes over all plans, each with fresh refinement samples
     seed: int = 0
 
 
@@ -41,7 +42,12 @@ def plan(
     scorer: Scorer,
     config: PlannerConfig = PlannerConfig(),
     on_attempt: Callable[[PlanAttempt], None] | None = None,
+    on_start: Callable[[int, float, TaskPlan], None] | None = None,
 ) -> Solution:
+    """Plan until a task plan refines (or the plans or `max_seconds` run out).
+
+    `on_start(i, score, plan)` and `on_attempt(record)` report progress as it happens.
+    """
     start = time.perf_counter()
     stats = Statistics()
     seen: set[str] = set()
@@ -49,6 +55,8 @@ def plan(
     with Refiner(problem, budget=config.budget, seed=config.seed) as refiner:
 
         def attempt(score: float, task_plan: TaskPlan) -> Solution | None:
+            if on_start:
+                on_start(len(stats.attempts) + 1, score, task_plan)
             result = refiner.refine(task_plan)
             stats.refinement_seconds += result.seconds
             record = PlanAttempt(
@@ -106,6 +114,17 @@ def plan(
             solution = attempt(score, task_plan)
             if solution is not None:
                 return _finish(solution, stats, start)
+        # Refinement samples: a plan that failed may refine with fresh samples. Go round
+        # again, in the same order, with new seeds, while rounds and time remain.
+        ranked = [(a.score, TaskPlan.parse(a.plan)) for a in stats.attempts]
+        for round_ in range(1, config.rounds):
+            refiner.seed = config.seed + round_
+            for score, task_plan in ranked:
+                if out_of_time():
+                    break
+                solution = attempt(score, task_plan)
+                if solution is not None:
+                    return _finish(solution, stats, start)
     stats.total_seconds = time.perf_counter() - start
     return Solution(problem=problem, planner=scorer.name, statistics=stats)
 

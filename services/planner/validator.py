@@ -44,6 +44,7 @@ class _Replay:
         self.arm = self.world.robot.arm_id
         self.base = self.world.robot.base_id
         self.held: _Held | None = None
+        self.released: str | None = None  # the hand may still touch it while backing off
         self.doors = {d: self.world.door_angle(d) for d in self.scene.door_names()}
         self.last: tuple | None = (self.scene.robot.base, None)
 
@@ -104,6 +105,8 @@ class _Replay:
             return False
         if other == held:
             return True
+        if self.released is not None and other == self.world.body_ids[self.released]:
+            return True
         return handle is not None and self.world.part(other, link).name == handle
 
     # --- the replay -----------------------------------------------------------------------
@@ -157,6 +160,7 @@ class _Replay:
             )
 
     def _grasp_state(self, segment: Segment, where: str) -> None:
+        self.released = None
         if segment.held is None:
             self._release_if_done(segment, where)
             return
@@ -179,6 +183,7 @@ class _Replay:
             return
         name = self.held.body
         self.held = None
+        self.released = name
         pos, quat = self.c.getBasePositionAndOrientation(self.world.body_ids[name])
         roll, pitch, yaw = self.c.getEulerFromQuaternion(quat)
         if max(abs(roll), abs(pitch)) > 0.1:

@@ -26,6 +26,7 @@ from shared.world.robot import TUCKED_ARM
 WORLD_BOUNDS = AABB(lower=(-2.0, -2.5, 0.0), upper=(2.0, 2.5, 2.0))
 MAX_DOORS = 5
 MAX_ATTEMPTS = 300
+REACH_BAND = 0.3  # how deep onto a table items are placed, from its front edge
 LIFT = 0.001  # objects are placed this far above their support, so resting is not contact
 
 
@@ -193,8 +194,9 @@ def _pose_on_table(table: tuple[Body, Region], food: Body, params: dict, rng) ->
     hx, hy = top.half_extents[0] - radius, top.half_extents[1] - radius
     if hx <= 0 or hy <= 0:
         return None
+    # Items stand near the front edge (the room side, -x), where an arm can reach them.
     local = Pose(
-        x=uniform(rng, (-hx, hx)),
+        x=uniform(rng, (-hx, min(hx, -hx + REACH_BAND))),
         y=uniform(rng, (-hy, hy)),
         z=top.box_pose.z + LIFT,
         yaw=uniform(rng, (-math.pi, math.pi)),

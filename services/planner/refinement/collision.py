@@ -1,8 +1,7 @@
 """Collision checks for the robot, and for what it holds, against the world.
 
-One `performCollisionDetection` pass per query, then contacts per robot body; contacts
-that a step is allowed to make (fingers on the grasped item or on a door handle) are
-named by the caller.
+Contacts that a step is allowed to make (fingers on the grasped item or on a door
+handle) are named by the caller.
 """
 
 from __future__ import annotations
@@ -13,6 +12,8 @@ from shared.world import World
 from shared.world.world import COLLISION_TOLERANCE
 
 HAND_LINKS = frozenset({8, 9, 10, 11})  # hand and fingers: may touch what they grasp
+# Arm link pairs that can meet: not neighbours (within two indices), not both in the hand.
+SELF_PAIRS = tuple((a, b) for a in range(11) for b in range(a + 3, 12) if not {a, b} <= HAND_LINKS)
 
 
 @dataclass
@@ -41,41 +42,50 @@ class CollisionChecker:
     def robot_collisions(
         self, attachment: Attachment | None = None, allowed: frozenset[str] = frozenset()
     ) -> list[str]:
-        """Parts the robot (or its held item) penetrates; empty when the step is valid."""
+        """Parts the robot (or its held item) penetrates; empty when the step is valid.
+
+        Distance queries, not contact points: PyBullet computes no contacts between two
+        static bodies, and the base platform, the items and the furniture all are.
+        """
         world, c = self.world, self.world.client
         self.place_attached(attachment)
-        c.performCollisionDetection()
         arm, base = world.robot.arm_id, world.robot.base_id
         held = world.body_ids[attachment.body] if attachment else None
         hits: set[str] = set()
-        for point in c.getContactPoints(bodyA=arm):
-            if point[8] >= -COLLISION_TOLERANCE:
-                continue
-            other, link_a, link_b = point[2], point[3], point[4]
-            if other == arm:
-                if abs(link_a - link_b) > 2 and not ({link_a, link_b} <= HAND_LINKS):
-                    hits.add("robot")
-                continue
-            if other == base:
-                if link_a > 0:
-                    hits.add("robot-base")
-                continue
-            name = world.part(other, link_b).name
-            if other == held and link_a in HAND_LINKS:
-                continue
-            if name in allowed and link_a in HAND_LINKS:
-                continue
-            hits.add(name)
-        for point in c.getContactPoints(bodyA=base):
-            if point[8] < -COLLISION_TOLERANCE and point[2] != arm:
-                hits.add(world.part(point[2], point[4]).name)
+        for body_id in world.body_ids.values():
+            for robot_part in (arm, base):
+                for point in c.getClosestPoints(robot_part, body_id, distance=0.0):
+                    if point[8] >= -COLLISION_TOLERANCE:
+                        continue
+                    link, robot_link = point[4], point[3]
+                    name = world.part(body_id, link).name
+                    in_hand = robot_part == arm and robot_link in HAND_LINKS
+                    if in_hand and (body_id == held or name in allowed):
+                        continue
+                    hits.add(name)
+            if held is not None and body_id != held:
+                for point in c.getClosestPoints(held, body_id, distance=0.0):
+                    if point[8] < -COLLISION_TOLERANCE:
+                        hits.add(world.part(body_id, point[4]).name)
         if held is not None:
-            for point in c.getContactPoints(bodyA=held):
-                if point[8] < -COLLISION_TOLERANCE and point[2] not in (arm,):
-                    hits.add(world.part(point[2], point[4]).name)
+            for point in c.getClosestPoints(held, base, distance=0.0):
+                if point[8] < -COLLISION_TOLERANCE:
+                    hits.add("robot-base")
+        hits.update(self._self_collisions())
         for name in hits:
             self.seen[name] = self.seen.get(name, 0) + 1
         return sorted(hits)
+
+    def _self_collisions(self) -> set[str]:
+        c, arm, base = self.world.client, self.world.robot.arm_id, self.world.robot.base_id
+        hits: set[str] = set()
+        for a, b in SELF_PAIRS:
+            if any(p[8] < -COLLISION_TOLERANCE for p in c.getClosestPoints(arm, arm, 0.0, a, b)):
+                hits.add("robot")
+        for point in c.getClosestPoints(arm, base, distance=0.0):
+            if point[8] < -COLLISION_TOLERANCE and point[3] > 0:
+                hits.add("robot-base")
+        return hits
 
     def free(
         self, attachment: Attachment | None = None, allowed: frozenset[str] = frozenset()

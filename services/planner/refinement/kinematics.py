@@ -51,16 +51,23 @@ class ArmIK:
         self.calls = 0
         self.successes = 0
 
-    def solve(self, position: Vec, orientation: Quat, seed: tuple[float, ...] | None = None):
-        """Joint angles placing the grasp frame at the target, or None. Leaves the arm there."""
+    def solve(
+        self,
+        position: Vec,
+        orientation: Quat,
+        seed: tuple[float, ...] | None = None,
+        restart: bool = True,
+    ):
+        """Joint angles placing the grasp frame at the target, or None. Leaves the arm there.
+
+        With `restart=False` only `seed` is tried: for continuing a path smoothly."""
         self.calls += 1
         robot = self.world.robot
         c = self.world.client
         seeds = [seed] if seed is not None else []
-        seeds += [
-            *NOMINAL_SEEDS,
-            *(tuple(self.rng.uniform(self.lower, self.upper)) for _ in range(self.restarts)),
-        ]
+        if restart or seed is None:
+            seeds += NOMINAL_SEEDS
+            seeds += [tuple(self.rng.uniform(self.lower, self.upper)) for _ in range(self.restarts)]
         for start in seeds:
             robot.set_arm(start)
             for _ in range(3):  # a few refinement rounds from the previous answer

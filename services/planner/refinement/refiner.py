@@ -32,6 +32,7 @@ from shared.world import World
 from shared.world.robot import TUCKED_ARM
 
 APPROACH = 0.08
+APPROACH_STEPS = 8
 PULL_STEP = 0.06
 BASE_STEP = 0.05
 ROOM_X = -0.9  # open floor in front of the furniture, for base detours
@@ -241,7 +242,10 @@ class Refiner:
         if q_pre is None:
             self._fail(index, "inverse kinematics")
             return None
-        line = [tuple(np.asarray(q_pre) + (np.asarray(q_grasp) - q_pre) * t / 8) for t in range(9)]
+        line = self._cartesian_line(grasp_pos, quat, approach, q_pre)
+        if line is None:
+            self._fail(index, "approach")
+            return None
         valid_near = self._valid_fn(held, allowed)
         if not all(valid_near(q) for q in line):
             self._fail(index, "approach")
@@ -259,8 +263,25 @@ class Refiner:
             return None
         return motion, line
 
-    def _retreat(self, line, held, index):
+    def _cartesian_line(self, grasp_pos, quat, approach, q_pre) -> list | None:
+        """Joint waypoints moving the hand in a straight line from the pre-grasp to the grasp,
+        each solved by IK from the one before (so the path stays on one IK branch)."""
+        line = [q_pre]
+        for t in range(1, APPROACH_STEPS + 1):
+            target = offset(grasp_pos, approach, -APPROACH * (1 - t / APPROACH_STEPS))
+            q = self.ik.solve(target, quat, seed=line[-1], restart=False)
+            if q is None or max(abs(np.asarray(q) - line[-1])) > MAX_JOINT_JUMP:
+                return None
+            line.append(q)
+        return line
+
+    def _retreat(self, line, held, index, touching: frozenset[str] = frozenset()):
+        """Back out along the approach line, then an OMPL motion to the tucked arm."""
         back = list(reversed(line))
+        near = self._valid_fn(held, touching)
+        if not all(near(q) for q in back):
+            self._fail(index, "retreat")
+            return None
         valid = self._valid_fn(held)
         motion = plan_arm_motion(
             back[-1],
@@ -424,7 +445,7 @@ class Refiner:
             self.world.robot.set_arm(line[-1])
             self.checker.place_attached(held)
             placed = self.world.pose(obj)
-            retreat = self._retreat(line, None, index)
+            retreat = self._retreat(line, None, index, touching=frozenset({obj}))
             if retreat is None:
                 continue
             base_path = self._base_path(start_base, base, held, index)

@@ -1,0 +1,134 @@
+"""Baseline planner over seeds per Fridges set: success, refinement cost, wasted plans.
+
+Two configurations in one run, interleaved per problem so machine noise hits both alike:
+the default per-plan refinement budget and twice that budget. Results per problem are
+appended to a JSON-lines file as they finish, so a rerun resumes where it stopped.
+
+    python bench/planning_baseline.py --seeds 20 --out bench/results/planning_baseline.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+from collections import Counter
+from dataclasses import replace
+from pathlib import Path
+
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from services.planner.batch_sorted import PlannerConfig, plan  # noqa: E402
+from services.planner.problems import PROBLEM_SETS, generate_problem  # noqa: E402
+from services.planner.refinement.refiner import Budget  # noqa: E402
+from services.planner.scoring import BaselineScorer  # noqa: E402
+from services.planner.validator import Violation, validate  # noqa: E402
+
+MAX_SECONDS = 120.0
+DEFAULT = PlannerConfig(max_seconds=MAX_SECONDS)
+CONFIGS = {
+    "default-budget": DEFAULT,
+    "double-budget": replace(DEFAULT, budget=Budget(seconds=16.0, attempts=120)),
+}
+
+
+def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
+    problem = generate_problem(problem_set, seed)
+    solution = plan(problem, BaselineScorer(), config)
+    s = solution.statistics
+    valid = None
+    if s.success:
+        try:
+            validate(solution)
+            valid = True
+        except Violation as err:
+            valid = str(err)
+    success_seconds = [a.seconds for a in s.attempts if a.outcome == "success"]
+    return {
+        "success": s.success,
+        "valid": valid,
+        "total_seconds": s.total_seconds,
+        "task_planning_seconds": s.task_planning_seconds,
+        "refinement_seconds": s.refinement_seconds,
+        "plans_refined": len(s.attempts),
+        "infeasible_refined": s.infeasible_refined if s.success else None,
+        "success_refinement_seconds": success_seconds[0] if success_seconds else None,
+        "failures": Counter(
+            a.reason.split(":")[2].strip()
+            for a in s.attempts
+            if a.outcome != "success" and a.reason.count(":") >= 2
+        ),
+    }
+
+
+def summarise(rows: list[dict]) -> dict:
+    solved = [r for r in rows if r["success"]]
+    wasted = [r["infeasible_refined"] for r in solved]
+    return {
+        "problems": len(rows),
+        "success_rate": round(len(solved) / len(rows), 3) if rows else None,
+        "valid_solutions": sum(r["valid"] is True for r in solved),
+        "median_total_seconds": round(statistics.median(r["total_seconds"] for r in rows), 2),
+        "median_seconds_per_successful_refinement": round(
+            statistics.median(r["success_refinement_seconds"] for r in solved), 3
+        )
+        if solved
+        else None,
+        "median_infeasible_before_success": statistics.median(wasted) if wasted else None,
+        "infeasible_before_success_histogram": dict(sorted(Counter(wasted).items())),
+        "fraction_with_2_or_more_infeasible": round(sum(w >= 2 for w in wasted) / len(solved), 3)
+        if solved
+        else None,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--out", type=Path, default=Path("bench/results/planning_baseline.json"))
+    args = parser.parse_args()
+    rows_path = args.out.with_suffix(".rows.jsonl")
+    done: dict[tuple, dict] = {}
+    if rows_path.exists():
+        for line in rows_path.read_text().splitlines():
+            row = json.loads(line)
+            done[(row["problem_set"], row["seed"], row["config"])] = row
+    jobs = [
+        (ps, seed, name) for ps in PROBLEM_SETS for seed in range(args.seeds) for name in CONFIGS
+    ]
+    with rows_path.open("a") as sink:
+        for ps, seed, name in tqdm([j for j in jobs if j not in done], desc="problems"):
+            row = {
+                "problem_set": ps,
+                "seed": seed,
+                "config": name,
+                **run_one(ps, seed, CONFIGS[name]),
+            }
+            sink.write(json.dumps(row) + "\n")
+            sink.flush()
+            done[(ps, seed, name)] = row
+    results = {
+        "machine": platform.platform(),
+        "seeds": args.seeds,
+        "max_seconds_per_problem": MAX_SECONDS,
+        "sets": {},
+    }
+    for ps in PROBLEM_SETS:
+        results["sets"][ps] = {
+            name: summarise(
+                [r for (p, s, n), r in done.items() if p == ps and n == name and s < args.seeds]
+            )
+            for name in CONFIGS
+        }
+    text = json.dumps(results, indent=2)
+    print(text)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
