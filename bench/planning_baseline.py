@@ -22,11 +22,11 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from services.planner.batch_sorted import PlannerConfig, plan  # noqa: E402
-from services.planner.problems import PROBLEM_SETS, generate_problem  # noqa: E402
-from services.planner.refinement.refiner import Budget  # noqa: E402
-from services.planner.scoring import BaselineScorer  # noqa: E402
-from services.planner.validator import Violation, validate  # noqa: E402
+from services.planner.batch_sorted import PlannerConfig, plan
+from services.planner.problems import PROBLEM_SETS, generate_problem
+from services.planner.refinement.refiner import Budget
+from services.planner.scoring import BaselineScorer
+from services.planner.validator import Violation, validate
 
 MAX_SECONDS = 120.0
 DEFAULT = PlannerConfig(max_seconds=MAX_SECONDS)

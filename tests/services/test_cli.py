@@ -73,3 +73,40 @@ def test_unknown_object_in_goal(tmp_path):
 
 def test_missing_file(tmp_path):
     assert "cannot read" in _error_line(pigi("task-plans", str(tmp_path / "none.json")))
+
+
+def test_plan_then_validate(tmp_path):
+    problem = tmp_path / "p.json"
+    problem.write_text(one_fridge_problem(door_angle=2.0).model_dump_json())
+    out = tmp_path / "s.json"
+    done = pigi("plan", str(problem), "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    assert "refining pick(tomato1) place(tomato1, fridge1::space1)" in done.stdout
+    assert "solved:" in done.stdout
+    checked = pigi("validate", str(out))
+    assert checked.returncode == 0 and checked.stdout.startswith("valid:")
+
+
+def test_plan_input_errors(tmp_path):
+    problem = tmp_path / "p.json"
+    problem.write_text(one_fridge_problem().model_dump_json())
+    assert "needs --labels" in _error_line(pigi("plan", str(problem), "--planner", "oracle"))
+    assert "not both" in _error_line(
+        pigi("plan", str(problem), "--problem-set", "table-to-fridge", "--seed", "1")
+    )
+    assert "unknown problem set" in _error_line(pigi("plan", "--problem-set", "x", "--seed", "1"))
+    labels = tmp_path / "labels.json"
+    labels.write_text("[]")
+    assert "labels: expected" in _error_line(
+        pigi("plan", str(problem), "--planner", "oracle", "--labels", str(labels))
+    )
+
+
+def test_validate_rejects_a_failed_solution(tmp_path):
+    from shared.schemas.solution import Solution
+
+    path = tmp_path / "s.json"
+    path.write_text(Solution(problem=one_fridge_problem(), planner="baseline").model_dump_json())
+    done = pigi("validate", str(path))
+    assert done.returncode == 1
+    assert "no plan" in done.stdout

@@ -25,6 +25,11 @@ from shared.world.robot import TUCKED_ARM
 
 WORLD_BOUNDS = AABB(lower=(-2.0, -2.5, 0.0), upper=(2.0, 2.5, 2.0))
 MAX_DOORS = 5
+# table-to-fridge: how often a second table, and a second fridge on it, stand in the scene.
+# Their doors are what a length-ordered planner wastes time on (issue 3 asks that most
+# problems leave room for learning), so they are common.
+SECOND_TABLE = 0.75
+SECOND_FRIDGE = 0.75
 MAX_ATTEMPTS = 300
 REACH_BAND = 0.3  # how deep onto a table items are placed, from its front edge
 LIFT = 0.001  # objects are placed this far above their support, so resting is not contact
@@ -96,7 +101,7 @@ def _food_names(labels: list[str]) -> list[str]:
 
 
 def _furniture(spec: FridgesSet, rng: np.random.Generator) -> _Furniture:
-    n_tables = 2 if spec.goal_from_fridge else 1 + int(rng.random() < 0.5)
+    n_tables = 2 if spec.goal_from_fridge else 1 + int(rng.random() < SECOND_TABLE)
     table_assets = [TABLES[k] for k in rng.choice(sorted(TABLES), size=n_tables)]
     table_params = [a.sample_params(rng) for a in table_assets]
     gap = uniform(rng, (0.2, 0.6))
@@ -107,7 +112,9 @@ def _furniture(spec: FridgesSet, rng: np.random.Generator) -> _Furniture:
         x = params["depth"] / 2 + (0.0 if i == 0 else uniform(rng, (-0.1, 0.1)))
         tables.append(asset.build(f"table{i + 1}", params, Pose(x=x, y=round(y, 4)), rng))
 
-    has_fridge = [True] if n_tables == 1 else [True, spec.goal_from_fridge or rng.random() < 0.5]
+    has_fridge = (
+        [True] if n_tables == 1 else [True, spec.goal_from_fridge or rng.random() < SECOND_FRIDGE]
+    )
     fridges = []
     doors = 0
     for i, ((table, _), wanted) in enumerate(zip(tables, has_fridge, strict=True)):

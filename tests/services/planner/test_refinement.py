@@ -1,24 +1,96 @@
-"""Refinement on the golden one-fridge problem (issue 3 is in progress: see docs/status)."""
+"""Refinement and the batch-sorted planner on the golden one-fridge problem."""
 
+import json
+import subprocess
+import sys
+
+import pytest
+
+from services.planner.batch_sorted import PlannerConfig, plan
 from services.planner.refinement.refiner import Refiner
+from services.planner.scoring import BaselineScorer, OracleScorer
+from services.planner.validator import Violation, validate
 from shared.schemas import TaskPlan
+from shared.schemas.solution import Solution
 from tests.builders import one_fridge_problem
+
+PICK_PLACE = "pick(tomato1) place(tomato1, fridge1::space1)"
+PULL_PICK_PLACE = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
+
+
+@pytest.fixture(scope="module")
+def solved() -> Solution:
+    """The baseline planner on the closed-door problem: pick-place fails, the pull plan works."""
+    return plan(one_fridge_problem(door_angle=0.0), BaselineScorer(), PlannerConfig(seed=0))
 
 
 def test_placing_into_a_closed_fridge_fails_and_names_the_door():
     with Refiner(one_fridge_problem(door_angle=0.0), seed=0) as refiner:
-        result = refiner.refine(TaskPlan.parse("pick(tomato1) place(tomato1, fridge1::space1)"))
+        result = refiner.refine(TaskPlan.parse(PICK_PLACE))
     assert not result.success
     assert result.failed_action == 1
     assert "fridge1::door1" in result.colliding
     assert "fridge1::door1" in result.reason()
 
 
-def test_picking_from_the_table_is_refined_with_collision_free_motions():
-    with Refiner(one_fridge_problem(door_angle=0.0), seed=0) as refiner:
-        result = refiner.refine(TaskPlan.parse("pick(tomato1)"))
-    assert result.success, result.reason()
-    kinds = [s.kind for s in result.segments]
-    assert kinds == ["base", "arm", "approach", "retreat", "arm"]
-    assert result.segments[-1].held == "tomato1"
-    assert result.bindings[0].grasp
+def test_a_door_half_open_that_still_blocks_fails():
+    with Refiner(one_fridge_problem(door_angle=0.3), seed=0) as refiner:
+        result = refiner.refine(TaskPlan.parse(PICK_PLACE))
+    assert not result.success
+    assert "fridge1::door1" in result.colliding
+
+
+def test_pull_pick_place_succeeds_and_validates(solved):
+    stats = solved.statistics
+    assert stats.success
+    assert [a.plan for a in stats.attempts] == [PICK_PLACE, PULL_PICK_PLACE]
+    assert stats.attempts[0].outcome != "success" and "fridge1::door1" in stats.attempts[0].reason
+    assert stats.infeasible_refined == 1
+    assert solved.plan.skeleton == PULL_PICK_PLACE
+    assert solved.bindings[0].door_angle > 1.0  # the door is left open
+    validate(solved)  # raises on any violation
+
+
+def test_the_validator_rejects_a_waypoint_moved_into_a_wall(solved):
+    tampered = solved.model_copy(deep=True)
+    motion = next(s for s in tampered.segments if s.kind == "base" and len(s.base) > 4)
+    middle = len(motion.base) // 2
+    fridge = tampered.problem.scene.body("fridge1").pose
+    motion.base[middle] = (fridge.x, fridge.y, 0.0)  # the base parked inside the fridge
+    with pytest.raises(Violation, match="collision"):
+        validate(tampered)
+
+
+def test_the_validator_rejects_a_broken_grasp(solved):
+    tampered = solved.model_copy(deep=True)
+    for segment in tampered.segments:
+        if segment.held:
+            segment.held = None  # the item is never carried: the goal cannot hold
+    with pytest.raises(Violation):
+        validate(tampered)
+
+
+def test_oracle_refines_only_plans_labelled_feasible():
+    problem = one_fridge_problem(door_angle=0.0)
+    oracle = OracleScorer({"table-to-fridge:0": {PULL_PICK_PLACE: 1.0}})
+    solution = plan(problem, oracle, PlannerConfig(seed=0))
+    assert solution.statistics.success
+    assert [a.plan for a in solution.statistics.attempts] == [PULL_PICK_PLACE]
+
+
+def _outcomes(tmp_path, name: str) -> list[tuple[str, str]]:
+    problem = tmp_path / "p.json"
+    problem.write_text(one_fridge_problem(door_angle=0.0).model_dump_json())
+    out = tmp_path / f"{name}.json"
+    done = subprocess.run(
+        [sys.executable, "-m", "services.cli.main", "plan", str(problem), "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    attempts = json.loads(out.read_text())["statistics"]["attempts"]
+    return [(a["plan"], a["outcome"]) for a in attempts]
+
+
+def test_same_seed_and_budget_give_the_same_outcome_sequence(tmp_path):
+    assert _outcomes(tmp_path, "a") == _outcomes(tmp_path, "b")
