@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import inspect
 import os
+from functools import partial
 
 from shared.world.quiet import quiet_stdout
 
 with quiet_stdout():
     import pybullet as pb
-    from pybullet_utils.bullet_client import BulletClient
 
 from shared.schemas.geometry import Box, Capsule, Cylinder, Pose, Shape, Sphere
 
@@ -83,8 +84,33 @@ def place(client, body_id: int, pose: Pose) -> None:
     client.resetBasePositionAndOrientation(body_id, pose.position, quaternion(pose.yaw))
 
 
-def connect(gui: bool = False) -> BulletClient:
+class Client:
+    """One PyBullet physics client: every pybullet function, bound to this client's id.
+
+    Like pybullet_utils' BulletClient, but the functions are bound once, here, instead of
+    on every attribute access: collision checking calls them millions of times.
+    """
+
+    def __init__(self, mode: int) -> None:
+        self._client = pb.connect(mode)
+        for name, value in vars(pb).items():
+            if name.startswith("_") or name in ("connect", "disconnect"):
+                continue
+            if inspect.isbuiltin(value):
+                setattr(self, name, partial(value, physicsClientId=self._client))
+            else:
+                setattr(self, name, value)
+
+    @property
+    def id(self) -> int:
+        return self._client
+
+    def disconnect(self) -> None:
+        pb.disconnect(physicsClientId=self._client)
+
+
+def connect(gui: bool = False) -> Client:
     """A new physics client of its own: GUI when asked and a display exists, else DIRECT."""
     mode = pb.GUI if gui and os.environ.get("DISPLAY") else pb.DIRECT
     with quiet_stdout():
-        return BulletClient(connection_mode=mode)
+        return Client(mode)

@@ -47,7 +47,7 @@ class Part:
 class World:
     scene: Scene
     gui: bool = False
-    client: bullet.BulletClient = field(init=False)
+    client: bullet.Client = field(init=False)
     body_ids: dict[str, int] = field(init=False, default_factory=dict)
     link_indices: dict[tuple[str, str], int] = field(init=False, default_factory=dict)
     robot: Robot = field(init=False)

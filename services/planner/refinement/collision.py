@@ -6,14 +6,34 @@ handle) are named by the caller.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from shared.world import World
 from shared.world.world import COLLISION_TOLERANCE
 
 HAND_LINKS = frozenset({8, 9, 10, 11})  # hand and fingers: may touch what they grasp
-# Arm link pairs that can meet: not neighbours (within two indices), not both in the hand.
-SELF_PAIRS = tuple((a, b) for a in range(11) for b in range(a + 3, 12) if not {a, b} <= HAND_LINKS)
+# Arm link pairs that can meet within the joint limits (link indices: 0-6 the arm links,
+# 8 the hand, 9-10 the fingers). Found as MoveIt's setup assistant does: of all pairs that
+# are not neighbours, these are the ones seen in collision over 30,000 random
+# configurations; the others never were (tests re-check a sample).
+SELF_PAIRS = (  # fmt: skip
+    (0, 4),
+    (0, 5),
+    (0, 6),
+    (0, 8),
+    (0, 9),
+    (0, 10),
+    (1, 4),
+    (1, 5),
+    (1, 6),
+    (1, 8),
+    (1, 9),
+    (1, 10),
+    (4, 8),
+    (4, 9),
+    (4, 10),
+)
 
 
 @dataclass
@@ -42,7 +62,23 @@ class CollisionChecker:
     def robot_collisions(
         self, attachment: Attachment | None = None, allowed: frozenset[str] = frozenset()
     ) -> list[str]:
-        """Parts the robot (or its held item) penetrates; empty when the step is valid.
+        """Every part the robot (or its held item) penetrates; empty when the step is valid."""
+        hits = sorted(set(self._hits(attachment, allowed)))
+        for name in hits:
+            self.seen[name] = self.seen.get(name, 0) + 1
+        return hits
+
+    def free(
+        self, attachment: Attachment | None = None, allowed: frozenset[str] = frozenset()
+    ) -> bool:
+        """Whether the step is valid; stops at the first collision (the motion planner's hot path)."""
+        hit = next(self._hits(attachment, allowed), None)
+        if hit is not None:
+            self.seen[hit] = self.seen.get(hit, 0) + 1
+        return hit is None
+
+    def _hits(self, attachment: Attachment | None, allowed: frozenset[str]) -> Iterator[str]:
+        """Colliding parts, lazily: the world first, then the held item, then the robot itself.
 
         Distance queries, not contact points: PyBullet computes no contacts between two
         static bodies, and the base platform, the items and the furniture all are.
@@ -51,43 +87,26 @@ class CollisionChecker:
         self.place_attached(attachment)
         arm, base = world.robot.arm_id, world.robot.base_id
         held = world.body_ids[attachment.body] if attachment else None
-        hits: set[str] = set()
         for body_id in world.body_ids.values():
             for robot_part in (arm, base):
                 for point in c.getClosestPoints(robot_part, body_id, distance=0.0):
                     if point[8] >= -COLLISION_TOLERANCE:
                         continue
-                    link, robot_link = point[4], point[3]
-                    name = world.part(body_id, link).name
-                    in_hand = robot_part == arm and robot_link in HAND_LINKS
-                    if in_hand and (body_id == held or name in allowed):
-                        continue
-                    hits.add(name)
+                    name = world.part(body_id, point[4]).name
+                    in_hand = robot_part == arm and point[3] in HAND_LINKS
+                    if not (in_hand and (body_id == held or name in allowed)):
+                        yield name
             if held is not None and body_id != held:
                 for point in c.getClosestPoints(held, body_id, distance=0.0):
                     if point[8] < -COLLISION_TOLERANCE:
-                        hits.add(world.part(body_id, point[4]).name)
+                        yield world.part(body_id, point[4]).name
         if held is not None:
             for point in c.getClosestPoints(held, base, distance=0.0):
                 if point[8] < -COLLISION_TOLERANCE:
-                    hits.add("robot-base")
-        hits.update(self._self_collisions())
-        for name in hits:
-            self.seen[name] = self.seen.get(name, 0) + 1
-        return sorted(hits)
-
-    def _self_collisions(self) -> set[str]:
-        c, arm, base = self.world.client, self.world.robot.arm_id, self.world.robot.base_id
-        hits: set[str] = set()
-        for a, b in SELF_PAIRS:
-            if any(p[8] < -COLLISION_TOLERANCE for p in c.getClosestPoints(arm, arm, 0.0, a, b)):
-                hits.add("robot")
+                    yield "robot-base"
         for point in c.getClosestPoints(arm, base, distance=0.0):
             if point[8] < -COLLISION_TOLERANCE and point[3] > 0:
-                hits.add("robot-base")
-        return hits
-
-    def free(
-        self, attachment: Attachment | None = None, allowed: frozenset[str] = frozenset()
-    ) -> bool:
-        return not self.robot_collisions(attachment, allowed)
+                yield "robot-base"
+        for a, b in SELF_PAIRS:
+            if any(p[8] < -COLLISION_TOLERANCE for p in c.getClosestPoints(arm, arm, 0.0, a, b)):
+                yield "robot"

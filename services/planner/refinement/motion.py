@@ -16,6 +16,8 @@ ou.setLogLevel(ou.LogLevel.LOG_WARN)
 ou.RNG.setSeed(1)
 
 Conf = tuple[float, ...]
+PLANNER_STRIDE = 2.0  # OMPL's edge-check spacing, in output resolutions
+SIMPLIFY_SECONDS = 0.05  # shortcutting converges fast; more time buys little here
 
 
 def plan_arm_motion(
@@ -29,8 +31,9 @@ def plan_arm_motion(
 ) -> list[Conf] | None:
     """A collision-free joint path from start to goal, or None within `seconds`.
 
-    The path is simplified, then interpolated so consecutive waypoints differ by at most
-    about `resolution` rad per joint, which is what the validator replays.
+    OMPL checks its edges at twice `resolution` (in the L2 metric); the simplified path is
+    then interpolated so consecutive waypoints differ by at most `resolution` rad per
+    joint, which is what the validator replays, and every one of those is checked here.
     """
     if not (valid(start) and valid(goal)):
         return None
@@ -43,7 +46,8 @@ def plan_arm_motion(
         bounds.setLow(i, float(lower[i]))
         bounds.setHigh(i, float(upper[i]))
     space.setBounds(bounds)
-    space.setLongestValidSegmentFraction(resolution / float(np.linalg.norm(upper - lower)))
+    extent = float(np.linalg.norm(upper - lower))
+    space.setLongestValidSegmentFraction(PLANNER_STRIDE * resolution / extent)
     setup = og.SimpleSetup(space)
     setup.setStateValidityChecker(lambda s: valid(tuple(s[i] for i in range(dim))))
     a, b = space.allocState(), space.allocState()
@@ -53,10 +57,11 @@ def plan_arm_motion(
     setup.setPlanner(og.RRTConnect(setup.getSpaceInformation()))
     if not setup.solve(seconds) or not setup.haveExactSolutionPath():
         return None
-    setup.simplifySolution(min(0.5, seconds))
+    setup.simplifySolution(min(SIMPLIFY_SECONDS, seconds))
     path = setup.getSolutionPath()
     states = [tuple(path.getState(k)[i] for i in range(dim)) for k in range(path.getStateCount())]
-    return _interpolate(states, resolution)
+    waypoints = _interpolate(states, resolution)
+    return waypoints if all(valid(q) for q in waypoints) else None
 
 
 def _interpolate(states: list[Conf], resolution: float) -> list[Conf]:

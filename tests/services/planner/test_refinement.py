@@ -94,3 +94,28 @@ def _outcomes(tmp_path, name: str) -> list[tuple[str, str]]:
 
 def test_same_seed_and_budget_give_the_same_outcome_sequence(tmp_path):
     assert _outcomes(tmp_path, "a") == _outcomes(tmp_path, "b")
+
+
+def test_self_collision_pairs_left_out_never_meet():
+    """The arm link pairs the checker skips stay apart over random configurations."""
+    import numpy as np
+
+    from services.planner.refinement.collision import HAND_LINKS, SELF_PAIRS
+    from services.planner.refinement.kinematics import joint_limits
+    from shared.world import World
+
+    skipped = [
+        (a, b)
+        for a in range(11)
+        for b in range(a + 3, 11)
+        if (a, b) not in SELF_PAIRS and not {a, b} <= HAND_LINKS and 7 not in (a, b)
+    ]
+    rng = np.random.default_rng(7)
+    with World(one_fridge_problem().scene) as world:
+        lower, upper = joint_limits(world)
+        arm = world.robot.arm_id
+        for _ in range(2000):
+            world.robot.set_arm(tuple(rng.uniform(lower, upper)))
+            for a, b in skipped:
+                points = world.client.getClosestPoints(arm, arm, 0.0, a, b)
+                assert not any(p[8] < -1e-3 for p in points), (a, b)
