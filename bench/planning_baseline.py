@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import re
 import statistics
 import sys
 from collections import Counter
@@ -36,6 +37,13 @@ CONFIGS = {
 }
 
 
+def _sampler(reason: str) -> str:
+    """The sampler that ran out, from a failure reason such as
+    "failure: action 1 (place(x, fridge1::space1)): approach ran out; ..."."""
+    match = re.search(r"\): ([a-z ]+) ran out", reason)
+    return match.group(1) if match else "unknown"
+
+
 def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
     problem = generate_problem(problem_set, seed)
     solution = plan(problem, BaselineScorer(), config)
@@ -57,10 +65,8 @@ def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
         "plans_refined": len(s.attempts),
         "infeasible_refined": s.infeasible_refined if s.success else None,
         "success_refinement_seconds": success_seconds[0] if success_seconds else None,
-        "failures": Counter(
-            a.reason.split(":")[2].strip()
-            for a in s.attempts
-            if a.outcome != "success" and a.reason.count(":") >= 2
+        "samplers_out": dict(
+            Counter(_sampler(a.reason) for a in s.attempts if a.outcome != "success")
         ),
     }
 

@@ -17,7 +17,7 @@ HAND_LINKS = frozenset({8, 9, 10, 11})  # hand and fingers: may touch what they 
 # 8 the hand, 9-10 the fingers). Found as MoveIt's setup assistant does: of all pairs that
 # are not neighbours, these are the ones seen in collision over 30,000 random
 # configurations; the others never were (tests re-check a sample).
-SELF_PAIRS = (  # fmt: skip
+SELF_PAIRS = (
     (0, 4),
     (0, 5),
     (0, 6),
