@@ -143,6 +143,18 @@ def _validate(args: argparse.Namespace) -> None:
     )
 
 
+SERVICES = ("renderer",)
+
+
+def _serve(args: argparse.Namespace) -> None:
+    if args.service == "renderer":
+        from services.renderer.api import serve
+        from services.renderer.settings import Settings
+
+        print(f"renderer on http://{args.host}:{args.port} (OpenAPI at /docs)", flush=True)
+        serve(Settings(), host=args.host, port=args.port)
+
+
 def _positive(text: str) -> int:
     value = int(text)
     if value < 1:
@@ -154,6 +166,13 @@ def _positive_float(text: str) -> float:
     value = float(text)
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a port number (1-65535), got {value}")
     return value
 
 
@@ -204,6 +223,12 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("validate", help="replay a solution and check it independently")
     check.add_argument("solution", help="solution JSON file")
     check.set_defaults(run=_validate)
+
+    serve = sub.add_parser("serve", help="run a service over HTTP")
+    serve.add_argument("service", choices=SERVICES)
+    serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--port", type=_port, default=8003)
+    serve.set_defaults(run=_serve)
     return parser
 
 

@@ -101,7 +101,7 @@ def test_real_server_on_loopback(scene_json):
     port = free_port()
     env = {**os.environ, "PIGI_RENDERER_CROP_SIZE": "48"}
     process = subprocess.Popen(
-        [sys.executable, "-m", "services.renderer", "--port", str(port)],
+        [sys.executable, "-m", "services.cli.main", "serve", "renderer", "--port", str(port)],
         cwd=ROOT,
         env=env,
         stdout=subprocess.DEVNULL,
