@@ -13,8 +13,10 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PIGI) generate-problem --problem-set table-to-fridge --seed 7 --out build/demo/problem.json
-	$(PIGI) task-plans build/demo/problem.json --k 20
+	$(PIGI) generate-problem --problem-set table-to-fridge --seed 1 --out build/demo/problem.json
+	$(PIGI) task-plans build/demo/problem.json --k 10
+	$(PIGI) plan build/demo/problem.json --planner baseline --out build/demo/solution.json
+	$(PIGI) validate build/demo/solution.json
 
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
@@ -32,6 +34,8 @@ format: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/task_planning.py --out bench/results/task_planning.json
+	$(PY) bench/planning_baseline.py --seeds 20 --out bench/results/planning_baseline.json
+	$(PY) bench/render.py
 
 clean:
 	rm -rf $(VENV) build .pytest_cache

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from shared.schemas import Problem
@@ -239,8 +240,23 @@ def main(argv: list[str] | None = None) -> int:
     except (CliError, SchemaError) as err:
         print(f"pigi {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except SystemExit as done:
+        return done.code if isinstance(done.code, int) else 1
     return 0
 
 
+def entry() -> None:
+    """The `pigi` console script."""
+    try:
+        code = main()
+    except SystemExit as done:  # argparse: usage errors and --help
+        code = done.code if isinstance(done.code, int) else 2
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # OMPL's nanobind bindings print spurious "leaked" warnings during interpreter
+    # shutdown; a finished command has nothing left to clean up, so skip it.
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
