@@ -31,7 +31,7 @@ MAX_DOORS = 5
 SECOND_TABLE = 0.75
 SECOND_FRIDGE = 0.75
 MAX_ATTEMPTS = 300
-REACH_BAND = 0.3  # how deep onto a table items are placed, from its front edge
+REACH_BAND = 0.22  # how deep onto a table items are placed, from its front edge
 LIFT = 0.001  # objects are placed this far above their support, so resting is not contact
 
 
