@@ -1,0 +1,97 @@
+"""Collate (problem features, plan tokens) into padded tensors for the model.
+
+Sequence = plan tokens, goal tokens, init tokens. When it is longer than `max_len`, init
+literals are dropped uniformly at random (with the given torch.Generator) and the kept
+ones stay in their original order. Objects and values of the problems in a batch are
+stacked once per distinct problem, so each object image is encoded once per batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from services.scorer.features import GOAL, INIT, OBJECT, PLAN, VALUE, Element, ProblemFeatures
+
+
+@dataclass
+class Item:
+    feats: ProblemFeatures
+    plan: list[list[Element]]
+    label: float | None = None
+
+
+def _keep_init(n_init: int, budget: int, generator: torch.Generator | None) -> list[int]:
+    if n_init <= budget:
+        return list(range(n_init))
+    if budget <= 0:
+        return []
+    chosen = torch.randperm(n_init, generator=generator)[:budget]
+    return sorted(chosen.tolist())
+
+
+def collate(
+    items: list[Item],
+    max_len: int = 32,
+    use_init: bool = True,
+    use_values: bool = True,
+    generator: torch.Generator | None = None,
+    with_images: bool = True,
+) -> dict[str, torch.Tensor]:
+    problems: dict[int, int] = {}  # id(feats) -> problem number
+    obj_offset, val_offset, feats_list = [], [], []
+    n_obj = n_val = 0
+    for item in items:
+        if id(item.feats) not in problems:
+            problems[id(item.feats)] = len(feats_list)
+            feats_list.append(item.feats)
+            obj_offset.append(n_obj)
+            val_offset.append(n_val)
+            n_obj += len(item.feats.objects)
+            n_val += len(item.feats.values)
+    sequences = []
+    for item in items:
+        p = problems[id(item.feats)]
+        f = item.feats
+        init = f.init if use_init else []
+        budget = max_len - len(item.plan) - len(f.goal)
+        init = [init[i] for i in _keep_init(len(init), budget, generator)]
+        seq = []
+        for step, tok in enumerate(item.plan):
+            seq.append((PLAN, step, tok))
+        seq += [(GOAL, 0, tok) for tok in f.goal] + [(INIT, 0, tok) for tok in init]
+        shifted = []
+        for ttype, step, tok in seq:
+            els = []
+            for kind, idx in tok:
+                if kind == VALUE and not use_values:
+                    continue
+                offset = obj_offset[p] if kind == OBJECT else val_offset[p] if kind == VALUE else 0
+                els.append((kind, idx + offset))
+            shifted.append((ttype, step, els))
+        sequences.append(shifted)
+    b = len(items)
+    t = max(len(s) for s in sequences)
+    m = max(len(els) for s in sequences for _, _, els in s)
+    kinds = torch.zeros(b, t, m, dtype=torch.long)
+    index = torch.zeros(b, t, m, dtype=torch.long)
+    ttype = torch.zeros(b, t, dtype=torch.long)
+    steps = torch.zeros(b, t, dtype=torch.long)
+    for i, seq in enumerate(sequences):
+        for j, (tt, step, els) in enumerate(seq):
+            ttype[i, j], steps[i, j] = tt, step
+            for k, (kind, idx) in enumerate(els):
+                kinds[i, j, k], index[i, j, k] = kind, idx
+    out = {"kinds": kinds, "index": index, "ttype": ttype, "steps": steps}
+    out["slots"] = torch.from_numpy(
+        np.concatenate([np.arange(len(f.objects)) for f in feats_list])
+    ).long()
+    out["has_image"] = torch.from_numpy(np.concatenate([f.has_image for f in feats_list]))
+    out["values"] = torch.from_numpy(np.concatenate([f.values for f in feats_list]))
+    if with_images:
+        out["crops"] = torch.from_numpy(np.concatenate([f.crops for f in feats_list]))
+    if all(item.label is not None for item in items):
+        out["labels"] = torch.tensor([float(item.label) for item in items])
+    return out

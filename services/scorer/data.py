@@ -1,0 +1,120 @@
+"""Training data: `ProblemRecord` JSON lines (gzip), crops pre-rendered once and cached.
+
+A dataset directory holds `problems.jsonl.gz` (one record per problem, as `pigi generate`
+writes). Each problem's crops are rendered once and kept in
+`<dataset>/cache/scorer-crops-<size>.npz`, so epochs (and later runs) never re-render.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from shared.schemas import Problem, TaskPlan
+from shared.schemas.dataset import ProblemRecord
+
+
+@dataclass
+class Example:
+    problem: Problem
+    key: str  # "<dataset dir>:<problem set>:<seed>", unique across datasets
+    plans: list[TaskPlan]
+    labels: list[int]
+
+
+def read_records(path: str | Path) -> list[ProblemRecord]:
+    path = Path(path)
+    file = path / "problems.jsonl.gz" if path.is_dir() else path
+    opener = gzip.open if file.suffix == ".gz" else open
+    with opener(file, "rt") as fh:
+        return [ProblemRecord.model_validate_json(line) for line in fh if line.strip()]
+
+
+def examples_from_records(records: list[ProblemRecord], tag: str = "") -> list[Example]:
+    """Problems with at least one labelled plan; unlabelled plans are left out."""
+    out = []
+    for rec in records:
+        if rec.problem is None:
+            continue
+        labelled = [(p.plan, p.label) for p in rec.plans if p.label is not None]
+        if not labelled:
+            continue
+        out.append(
+            Example(
+                problem=rec.problem,
+                key=f"{tag}:{rec.problem.problem_set}:{rec.problem.seed}",
+                plans=[TaskPlan.parse(text) for text, _ in labelled],
+                labels=[int(label) for _, label in labelled],
+            )
+        )
+    return out
+
+
+def render_crops(problem: Problem, renderer) -> dict[str, list[np.ndarray]]:
+    result = renderer.render_problem(problem)
+    return {name: result.crops(name) for name in result.object_names}
+
+
+def cached_crops(
+    dataset: str | Path, examples: list[Example], crop_size: int = 64, progress: bool = False
+) -> dict[str, dict[str, list[np.ndarray]]]:
+    """Each example's crops by key, rendering only those not yet in the dataset's cache."""
+    from services.renderer import Renderer
+
+    file = Path(dataset) / "cache" / f"scorer-crops-{crop_size}.npz"
+    stored: dict[str, np.ndarray] = {}
+    if file.exists():
+        with np.load(file) as npz:
+            stored = {k: npz[k] for k in npz.files}
+    out: dict[str, dict[str, list[np.ndarray]]] = {}
+    for k, arr in stored.items():
+        key, name = k.split("|", 1)
+        out.setdefault(key, {})[name] = list(arr)
+    missing = [e for e in examples if e.key not in out]
+    if missing:
+        renderer = Renderer(crop_size=crop_size)
+        iterator = missing
+        if progress:
+            from tqdm import tqdm
+
+            iterator = tqdm(missing, desc="rendering crops", unit="problem")
+        for ex in iterator:
+            out[ex.key] = render_crops(ex.problem, renderer)
+        arrays = {f"{k}|{n}": np.stack(v) for k, objs in out.items() for n, v in objs.items()}
+        file.parent.mkdir(parents=True, exist_ok=True)
+        tmp = file.with_suffix(".tmp.npz")
+        np.savez_compressed(tmp, **arrays)
+        tmp.replace(file)
+    return out
+
+
+def split_by_problem(
+    examples: list[Example], val_fraction: float = 0.1, seed: int = 0
+) -> tuple[list[Example], list[Example]]:
+    """A 9-to-1 split over problems (never over plans, so no scene is in both)."""
+    g = torch.Generator().manual_seed(seed)
+    order = torch.randperm(len(examples), generator=g).tolist()
+    n_val = round(len(examples) * val_fraction) if len(examples) > 1 else 0
+    n_val = max(n_val, 1) if len(examples) > 1 and val_fraction > 0 else n_val
+    val = [examples[i] for i in order[:n_val]]
+    train = [examples[i] for i in order[n_val:]]
+    return train, val
+
+
+def summary(examples: list[Example]) -> dict:
+    labels = [lab for e in examples for lab in e.labels]
+    return {"problems": len(examples), "plans": len(labels), "positives": int(sum(labels))}
+
+
+def dump_records(path: str | Path, records: list[ProblemRecord]) -> None:
+    """Write records as the gzip JSON lines `read_records` reads (tests, tools)."""
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    with gzip.open(path / "problems.jsonl.gz", "wt") as fh:
+        for rec in records:
+            fh.write(json.dumps(rec.model_dump(mode="json")) + "\n")

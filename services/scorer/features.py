@@ -1,0 +1,128 @@
+"""A problem and its plans as token element lists: what the model's collate step reads.
+
+Every token (a plan action, a goal literal, an init literal) is a list of elements, each
+(kind, index): TEXT indexes the vocabulary, OBJECT the problem's object table, VALUE the
+problem's value table. Objects with no image of their own (a fridge body: only its parts
+are rendered) borrow the crops of their first storage space, then of their first door;
+an object with neither gets the learned "no image" embedding (see docs/model.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from services.scorer.values import VALUE_DIM, value_vector
+from shared.domain.literals import init_literals
+from shared.schemas import Literal, Problem, TaskPlan, Value
+
+PAD, TEXT, OBJECT, VALUE = 0, 1, 2, 3
+PLAN, GOAL, INIT = 1, 2, 3  # token types (0 = padding)
+
+Element = tuple[int, int]
+
+
+class UnknownName(ValueError):
+    """A plan names an object the problem does not have."""
+
+
+@dataclass
+class ProblemFeatures:
+    key: str
+    objects: list[str]  # the object table, in order of first appearance
+    crops: np.ndarray  # (O, C, H, W, 3) uint8; zeros where has_image is False
+    has_image: np.ndarray  # (O,) bool
+    values: np.ndarray  # (V, VALUE_DIM) float32
+    goal: list[list[Element]]
+    init: list[list[Element]]
+    index: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.index = {name: i for i, name in enumerate(self.objects)}
+
+
+class Vocabulary:
+    def __init__(self, words: list[str]) -> None:
+        self.words = list(words)
+        self.ids = {w: i for i, w in enumerate(self.words)}
+        self.unknown = self.ids.get("<unknown>", 0)
+
+    def __call__(self, word: str) -> int:
+        return self.ids.get(word, self.unknown)
+
+
+def _literal_tokens(
+    literals: list[Literal],
+    vocab: Vocabulary,
+    objects: dict[str, int],
+    values: list[np.ndarray],
+    problem: Problem,
+) -> list[list[Element]]:
+    tokens = []
+    for lit in literals:
+        elements: list[Element] = [(TEXT, vocab(lit.predicate))]
+        for arg in lit.args:
+            if isinstance(arg, Value):
+                values.append(value_vector(arg, problem.scene, lit))
+                elements.append((VALUE, len(values) - 1))
+            elif arg.startswith("@"):
+                elements.append((TEXT, vocab(arg)))
+            else:
+                elements.append((OBJECT, objects.setdefault(arg, len(objects))))
+        tokens.append(elements)
+    return tokens
+
+
+def _borrowed(problem: Problem, name: str, crops: dict[str, list[np.ndarray]]) -> str | None:
+    """The rendered part whose crops stand for an unrendered body (see module doc)."""
+    scene = problem.scene
+    parts = [r.name for r in scene.regions if r.body == name and r.name != name]
+    with contextlib.suppress(KeyError):
+        parts += [f"{name}::{d.name}" for d in scene.body(name).doors]
+    return next((p for p in parts if p in crops), None)
+
+
+def featurize(
+    problem: Problem, crops: dict[str, list[np.ndarray]], vocab: Vocabulary, key: str = ""
+) -> ProblemFeatures:
+    """The object, value and token tables of one problem; `crops` maps name -> per-camera."""
+    objects: dict[str, int] = {}  # first appearance in goal then init: crop-independent
+    values: list[np.ndarray] = []
+    goal = _literal_tokens(list(problem.goal), vocab, objects, values, problem)
+    init = _literal_tokens(init_literals(problem), vocab, objects, values, problem)
+    for name in crops:
+        objects.setdefault(name, len(objects))
+    names = list(objects)
+    shape = next(iter(crops.values()))
+    n_cam, (h, w, _) = len(shape), shape[0].shape
+    images = np.zeros((len(names), n_cam, h, w, 3), dtype=np.uint8)
+    has = np.zeros(len(names), dtype=bool)
+    for i, name in enumerate(names):
+        source = name if name in crops else _borrowed(problem, name, crops)
+        if source is not None:
+            images[i] = np.stack(crops[source])
+            has[i] = True
+    table = np.stack(values) if values else np.zeros((0, VALUE_DIM), np.float32)
+    return ProblemFeatures(
+        key=key or f"{problem.problem_set}:{problem.seed}",
+        objects=names,
+        crops=images,
+        has_image=has,
+        values=table.astype(np.float32),
+        goal=goal,
+        init=init,
+    )
+
+
+def plan_tokens(plan: TaskPlan, vocab: Vocabulary, feats: ProblemFeatures) -> list[list[Element]]:
+    tokens = []
+    for action in plan.actions:
+        elements: list[Element] = [(TEXT, vocab(str(action.name)))]
+        for arg in action.args:
+            if arg not in feats.index:
+                raise UnknownName(f"plan action {action} names {arg!r}, not an object here")
+            elements.append((OBJECT, feats.index[arg]))
+        tokens.append(elements)
+    return tokens

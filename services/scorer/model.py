@@ -1,0 +1,171 @@
+"""PIGINet: plan, image, goal and init tokens through a transformer encoder to one score.
+
+nanoGPT-style: `PigiConfig` holds every choice and `PigiNet(config)` builds the model from
+it alone; `forward(batch, targets)` returns (logits, loss). The sentence embeddings of the
+vocabulary live in a buffer (`text_table`), so the state dict carries them and a loaded
+checkpoint needs no sentence encoder.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from services.scorer.features import GOAL, INIT, OBJECT, PLAN, TEXT, VALUE
+from services.scorer.images import build_image_encoder
+from services.scorer.values import VALUE_DIM
+from services.scorer.vocab import SENTENCE_DIM, default_words
+
+
+@dataclass
+class PigiConfig:
+    words: list[str] = field(default_factory=default_words)
+    n_cameras: int = 1
+    crop_size: int = 64
+    d_model: int = 128
+    n_layer: int = 3
+    n_head: int = 4
+    d_ff: int = 256
+    dropout: float = 0.1
+    max_len: int = 32  # Fridges (paper appendix); 56 for the larger Kitchens sets
+    max_objects: int = 128  # object slots, used for identity when images are off
+    image_encoder: str = "cnn"
+    cnn_channels: tuple[int, ...] = (32, 64, 96, 128)
+    use_images: bool = True
+    use_init: bool = True
+    use_values: bool = True
+    sentence_dim: int = SENTENCE_DIM
+    value_dim: int = VALUE_DIM
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["cnn_channels"] = list(self.cnn_channels)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> PigiConfig:
+        d = dict(d)
+        d["cnn_channels"] = tuple(d.get("cnn_channels", (32, 64, 96, 128)))
+        return cls(**d)
+
+
+def sinusoidal(steps: torch.Tensor, dim: int) -> torch.Tensor:
+    """Standard transformer sinusoidal encoding of integer positions: (..., dim)."""
+    half = torch.arange(0, dim, 2, device=steps.device, dtype=torch.float32)
+    freq = torch.exp(-math.log(10000.0) * half / dim)
+    angles = steps.float().unsqueeze(-1) * freq
+    pe = torch.zeros(*steps.shape, dim, device=steps.device)
+    pe[..., 0::2] = torch.sin(angles)
+    pe[..., 1::2] = torch.cos(angles)
+    return pe
+
+
+def attention_mask(ttype: torch.Tensor, n_head: int) -> torch.Tensor:
+    """(B * n_head, T, T) bool, True = may not attend.
+
+    Plan tokens see earlier (and their own) plan tokens and every goal and init token; goal
+    and init tokens see every real token. Padding is never attended to.
+    """
+    _b, t = ttype.shape
+    pos = torch.arange(t, device=ttype.device)
+    is_plan = ttype == PLAN
+    later = pos.view(1, 1, t) > pos.view(1, t, 1)
+    blocked = is_plan.unsqueeze(2) & is_plan.unsqueeze(1) & later
+    blocked = blocked | (ttype == 0).unsqueeze(1)
+    return blocked.repeat_interleave(n_head, dim=0)
+
+
+class PigiNet(nn.Module):
+    def __init__(self, config: PigiConfig) -> None:
+        super().__init__()
+        self.config = c = config
+        d = c.d_model
+        self.register_buffer("text_table", torch.zeros(len(c.words), c.sentence_dim))
+        self.text_mlp = nn.Sequential(nn.Linear(c.sentence_dim, d), nn.ReLU())
+        self.value_mlp = nn.Sequential(nn.Linear(c.value_dim, d), nn.ReLU())
+        if c.use_images:
+            self.image_encoder = build_image_encoder(c.image_encoder, c.cnn_channels)
+            f = self.image_encoder.out_dim * c.n_cameras
+            self.image_mlp = nn.Sequential(
+                nn.Linear(f, d), nn.ReLU(), nn.Linear(d, d), nn.ReLU(), nn.Linear(d, d)
+            )
+            self.no_image = nn.Parameter(torch.zeros(d))
+        else:
+            self.slot_embedding = nn.Embedding(c.max_objects, d)
+        self.pe_goal = nn.Parameter(torch.randn(d) * 0.02)
+        self.pe_init = nn.Parameter(torch.randn(d) * 0.02)
+        layer = nn.TransformerEncoderLayer(
+            d, c.n_head, c.d_ff, c.dropout, batch_first=True, norm_first=True
+        )
+        self.transformer = nn.TransformerEncoder(
+            layer, c.n_layer, norm=nn.LayerNorm(d), enable_nested_tensor=False
+        )
+        self.head = nn.Linear(d, 1)
+
+    def encode_objects(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """(O, d_model) embeddings of the batch's objects (from images, or slots)."""
+        c = self.config
+        if not c.use_images:
+            return self.slot_embedding(batch["slots"].clamp(max=c.max_objects - 1))
+        crops = batch["crops"]
+        if crops.dtype == torch.uint8:  # (O, C, H, W, 3) as stored
+            crops = crops.permute(0, 1, 4, 2, 3).float() / 255.0
+        o, n_cam = crops.shape[:2]
+        if o == 0:
+            return torch.zeros(0, c.d_model, device=crops.device)
+        feats = self.image_encoder(crops.reshape(o * n_cam, *crops.shape[2:]))
+        emb = self.image_mlp(feats.reshape(o, -1))
+        has = batch["has_image"].unsqueeze(1)
+        return torch.where(has, emb, self.no_image.expand_as(emb))
+
+    def tokens(self, batch: dict[str, torch.Tensor], objects: torch.Tensor) -> torch.Tensor:
+        """(B, T, d_model) input tokens: mean of element embeddings + positional encoding."""
+        kinds, index = batch["kinds"], batch["index"]
+        d = self.config.d_model
+        text = self.text_mlp(self.text_table)
+        values = batch["values"]
+        vals = self.value_mlp(values) if len(values) else values.new_zeros(0, d)
+        flat_k, flat_i = kinds.reshape(-1), index.reshape(-1)
+        emb = torch.zeros(flat_k.shape[0], d, device=kinds.device)
+        for kind, table in ((TEXT, text), (OBJECT, objects), (VALUE, vals)):
+            sel = flat_k == kind
+            if sel.any():
+                emb[sel] = table[flat_i[sel]]
+        emb = emb.view(*kinds.shape, d)
+        count = (kinds > 0).sum(-1, keepdim=True).clamp(min=1)
+        x = emb.sum(2) / count
+        ttype = batch["ttype"]
+        pe = sinusoidal(batch["steps"], d) * (ttype == PLAN).unsqueeze(-1)
+        pe = pe + (ttype == GOAL).unsqueeze(-1) * self.pe_goal
+        pe = pe + (ttype == INIT).unsqueeze(-1) * self.pe_init
+        return x + pe
+
+    def forward(
+        self,
+        batch: dict[str, torch.Tensor],
+        targets: torch.Tensor | None = None,
+        pos_weight: float | None = None,
+        objects: torch.Tensor | None = None,
+        return_hidden: bool = False,
+    ):
+        """Logits (B,) of plan feasibility and the BCE loss when targets are given.
+
+        `objects` reuses precomputed object embeddings (inference: once per problem).
+        """
+        if objects is None:
+            objects = self.encode_objects(batch)
+        x = self.tokens(batch, objects)
+        mask = attention_mask(batch["ttype"], self.config.n_head)
+        y = self.transformer(x, mask=mask)
+        logits = self.head(y[:, 0]).squeeze(-1)
+        loss = None
+        if targets is not None:
+            weight = None if pos_weight is None else torch.tensor(pos_weight, device=x.device)
+            loss = F.binary_cross_entropy_with_logits(logits, targets, pos_weight=weight)
+        if return_hidden:
+            return logits, loss, y
+        return logits, loss

@@ -1,0 +1,198 @@
+"""Train PIGINet on labelled datasets: BCE with positive weight, best-by-validation kept.
+
+Batches are groups of problems with all their labelled plans, so each object image is
+encoded (and augmented) once per batch. The split is 9-to-1 by problem. Every random
+choice (split, shuffling, augmentation, init-literal dropping, dropout, weights) is drawn
+from generators seeded by `TrainConfig.seed`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from services.scorer.augment import Augment
+from services.scorer.batch import Item, collate
+from services.scorer.checkpoint import save_checkpoint
+from services.scorer.data import (
+    Example,
+    cached_crops,
+    examples_from_records,
+    read_records,
+    split_by_problem,
+    summary,
+)
+from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
+from services.scorer.metrics import classification
+from services.scorer.model import PigiConfig, PigiNet
+from services.scorer.vocab import sentence_embeddings
+
+
+def pick_device(name: str = "auto") -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+@dataclass
+class TrainConfig:
+    datasets: list[str]
+    out: str
+    epochs: int = 30
+    batch_problems: int = 8
+    lr: float = 5e-4
+    weight_decay: float = 0.01
+    grad_clip: float = 1.0
+    val_fraction: float = 0.1
+    seed: int = 0
+    augment: bool = True
+    device: str = "auto"
+    progress: bool = True
+    max_minutes: float | None = None
+    model: dict = field(default_factory=dict)  # PigiConfig overrides (d_model, no_* ...)
+
+
+def load_examples(
+    datasets: list[str], crop_size: int, progress: bool
+) -> tuple[list[Example], dict[str, dict]]:
+    examples, crops = [], {}
+    for ds in datasets:
+        exs = examples_from_records(read_records(ds), tag=str(Path(ds)))
+        crops.update(cached_crops(ds, exs, crop_size, progress=progress))
+        examples += exs
+    return examples, crops
+
+
+def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]:
+    return [
+        Item(feats, plan_tokens(p, vocab, feats), float(lab))
+        for p, lab in zip(ex.plans, ex.labels, strict=True)
+    ]
+
+
+@torch.no_grad()
+def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: int = 32) -> dict:
+    model.eval()
+    c = model.config
+    g = torch.Generator().manual_seed(0)
+    scores, labels, losses = [], [], []
+    for i in range(0, len(groups), batch_problems):
+        items = [it for grp in groups[i : i + batch_problems] for it in grp]
+        batch = collate(items, c.max_len, c.use_init, c.use_values, generator=g)
+        batch = {k: v.to(device) for k, v in batch.items()}
+        logits, loss = model(batch, batch["labels"])
+        scores += torch.sigmoid(logits).cpu().tolist()
+        labels += batch["labels"].cpu().tolist()
+        losses.append(float(loss) * len(items))
+    out = classification(scores, labels) if labels else {}
+    out["loss"] = sum(losses) / max(len(labels), 1)
+    return out
+
+
+def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -> dict:
+    """Train and write the best checkpoint to cfg.out; returns the final progress record."""
+    start = time.perf_counter()
+    torch.manual_seed(cfg.seed)
+    device = pick_device(cfg.device)
+    model_cfg = PigiConfig(**cfg.model)
+    if examples is None:
+        examples, crops = load_examples(cfg.datasets, model_cfg.crop_size, cfg.progress)
+    if not examples:
+        raise ValueError(f"no labelled problems in {cfg.datasets}")
+    first = next(iter(crops[examples[0].key].values()))
+    model_cfg.n_cameras = len(first)
+    model_cfg.crop_size = first[0].shape[0]
+    vocab = Vocabulary(model_cfg.words)
+    feats = {e.key: featurize(e.problem, crops[e.key], vocab, e.key) for e in examples}
+    train_ex, val_ex = split_by_problem(examples, cfg.val_fraction, cfg.seed)
+    train_groups = [_items(e, feats[e.key], vocab) for e in train_ex]
+    val_groups = [_items(e, feats[e.key], vocab) for e in val_ex]
+    n_pos = sum(sum(e.labels) for e in train_ex)
+    n_neg = sum(len(e.labels) for e in train_ex) - n_pos
+    pos_weight = n_neg / n_pos if n_pos else 1.0
+
+    model = PigiNet(model_cfg)
+    model.text_table.copy_(torch.from_numpy(sentence_embeddings(model_cfg.words)))
+    model.to(device)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    steps_per_epoch = math.ceil(len(train_groups) / cfg.batch_problems)
+    total = max(cfg.epochs * steps_per_epoch, 1)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda s: 0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(s / total, 1.0)))
+    )
+    gen = torch.Generator().manual_seed(cfg.seed + 1)
+    augment = Augment() if cfg.augment and model_cfg.use_images else None
+    history: list[dict] = []
+    best: tuple | None = None
+    progress = {
+        "train": summary(train_ex),
+        "val": summary(val_ex),
+        "pos_weight": pos_weight,
+        "datasets": list(cfg.datasets),
+        "train_config": {k: v for k, v in asdict(cfg).items() if k != "model"},
+        "device": str(device),
+    }
+    epochs = range(cfg.epochs)
+    bar = None
+    if cfg.progress:
+        from tqdm import tqdm
+
+        epochs = bar = tqdm(epochs, desc="training", unit="epoch")
+    for epoch in epochs:
+        model.train()
+        order = torch.randperm(len(train_groups), generator=gen).tolist()
+        losses = []
+        for i in range(0, len(order), cfg.batch_problems):
+            items = [it for j in order[i : i + cfg.batch_problems] for it in train_groups[j]]
+            batch = collate(items, model_cfg.max_len, model_cfg.use_init, model_cfg.use_values, gen)
+            batch = {k: v.to(device) for k, v in batch.items()}
+            if augment is not None:
+                crops_t = batch["crops"].permute(0, 1, 4, 2, 3).float() / 255.0
+                o, n_cam = crops_t.shape[:2]
+                flat = augment(crops_t.reshape(o * n_cam, *crops_t.shape[2:]), gen)
+                batch["crops"] = flat.reshape(crops_t.shape)
+            _, loss = model(batch, batch["labels"], pos_weight)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            opt.step()
+            sched.step()
+            losses.append(float(loss.detach()))
+        row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else 0.0}
+        if val_groups:
+            row["val"] = evaluate(model, val_groups, device)
+            key = (row["val"]["accuracy"], np.nan_to_num(row["val"]["auroc"]), -row["val"]["loss"])
+        else:
+            key = (-row["train_loss"],)
+        row["seconds"] = time.perf_counter() - start
+        history.append(row)
+        if best is None or key > best:
+            best = key
+            progress.update(best_epoch=epoch + 1, metrics=row.get("val", {}), history=history)
+            progress["seconds"] = row["seconds"]
+            save_checkpoint(cfg.out, model, progress)
+        if bar is not None:
+            val = row.get("val", {})
+            bar.set_postfix(
+                loss=f"{row['train_loss']:.3f}",
+                acc=f"{val.get('accuracy', float('nan')):.3f}",
+                f1=f"{val.get('f1', float('nan')):.3f}",
+            )
+        if cfg.max_minutes is not None and row["seconds"] > cfg.max_minutes * 60:
+            break
+    progress.update(history=history, epochs_run=len(history))
+    progress["total_seconds"] = time.perf_counter() - start
+    # keep the best weights, but record the whole history in the file
+    from services.scorer.checkpoint import read_checkpoint
+
+    blob = read_checkpoint(cfg.out)
+    blob["progress"]["history"] = history
+    blob["progress"]["epochs_run"] = len(history)
+    blob["progress"]["total_seconds"] = progress["total_seconds"]
+    torch.save(blob, cfg.out)
+    return blob["progress"]

@@ -1,0 +1,69 @@
+"""Continuous values as typed tuples normalised to [-1, 1] (door angles to [0, 1]).
+
+Positions (x, y, z of a pose, x, y of a base configuration) are normalised against the
+scene's world box (`scene.bounds`); yaws are wrapped to [-pi, pi] and divided by pi; a
+door angle is divided by its joint's upper limit. The normalised tuple is zero-padded into
+one vector of sum(lengths) numbers and prefixed with a one-hot of its type (paper Sec. IV).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from shared.schemas import Literal, Scene, Value, ValueKind
+from shared.schemas.literals import VALUE_LENGTH
+
+KINDS = [ValueKind.POSE, ValueKind.ANGLE, ValueKind.BCONF]
+OFFSETS = {k: sum(VALUE_LENGTH[j] for j in KINDS[:i]) for i, k in enumerate(KINDS)}
+VALUE_DIM = len(KINDS) + sum(VALUE_LENGTH[k] for k in KINDS)  # 3 + 8 = 11
+
+NORMALISATION = {
+    "positions": "2 * (v - lower) / (upper - lower) - 1 against scene.bounds, clipped",
+    "yaw": "wrapped to [-pi, pi], divided by pi",
+    "angle": "divided by the door joint's upper limit, clipped to [0, 1]",
+    "layout": f"one-hot over {[str(k) for k in KINDS]} then the padded tuple ({VALUE_DIM})",
+}
+
+
+def _pos(v: float, lo: float, hi: float) -> float:
+    return float(np.clip(2.0 * (v - lo) / max(hi - lo, 1e-9) - 1.0, -1.0, 1.0))
+
+
+def _yaw(v: float) -> float:
+    return math.atan2(math.sin(v), math.cos(v)) / math.pi
+
+
+def door_limits(scene: Scene) -> dict[str, float]:
+    """Each door's upper joint limit by planning name (`fridge1::door1`)."""
+    return {f"{b.name}::{d.name}": d.joint.upper for b in scene.bodies for d in b.doors}
+
+
+def normalise(value: Value, scene: Scene, upper: float | None = None) -> list[float]:
+    lo, hi = scene.bounds.lower, scene.bounds.upper
+    v = value.values
+    if value.kind == ValueKind.POSE:
+        return [
+            _pos(v[0], lo[0], hi[0]),
+            _pos(v[1], lo[1], hi[1]),
+            _pos(v[2], lo[2], hi[2]),
+            _yaw(v[3]),
+        ]
+    if value.kind == ValueKind.BCONF:
+        return [_pos(v[0], lo[0], hi[0]), _pos(v[1], lo[1], hi[1]), _yaw(v[2])]
+    return [float(np.clip(v[0] / upper, 0.0, 1.0)) if upper else 0.0]
+
+
+def value_vector(value: Value, scene: Scene, literal: Literal | None = None) -> np.ndarray:
+    """The one-hot-typed, zero-padded feature vector of one value."""
+    upper = None
+    if value.kind == ValueKind.ANGLE and literal is not None:
+        limits = door_limits(scene)
+        upper = next((limits[a] for a in literal.objects if a in limits), None)
+    out = np.zeros(VALUE_DIM, dtype=np.float32)
+    out[KINDS.index(value.kind)] = 1.0
+    start = len(KINDS) + OFFSETS[value.kind]
+    numbers = normalise(value, scene, upper)
+    out[start : start + len(numbers)] = numbers
+    return out

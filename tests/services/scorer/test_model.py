@@ -1,0 +1,86 @@
+"""One forward pass: shapes, no NaNs, and the causal mask among plan tokens."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from services.scorer.batch import Item, collate
+from services.scorer.features import Vocabulary, featurize, plan_tokens
+from services.scorer.model import PigiConfig, PigiNet
+from shared.schemas import TaskPlan
+from tests.builders import one_fridge_problem
+
+SMALL = {"d_model": 32, "d_ff": 64, "cnn_channels": (8, 16), "dropout": 0.0}
+
+
+def _random_crops(problem, seed=0):
+    rng = np.random.default_rng(seed)
+    names = ["tomato1", "table1", "fridge1::space1", "fridge1::door1"]
+    return {n: [rng.integers(0, 255, (64, 64, 3), dtype=np.uint8)] for n in names}
+
+
+def _batch(config, plans, problem=None):
+    problem = problem or one_fridge_problem(0.0)
+    vocab = Vocabulary(config.words)
+    feats = featurize(problem, _random_crops(problem), vocab)
+    items = [Item(feats, plan_tokens(TaskPlan.parse(p), vocab, feats), 1.0) for p in plans]
+    return collate(items, config.max_len), feats
+
+
+def test_forward_shapes_and_no_nans():
+    torch.manual_seed(0)
+    config = PigiConfig(**SMALL)
+    model = PigiNet(config).eval()
+    model.text_table.normal_(generator=torch.Generator().manual_seed(0))
+    plans = [
+        "pick(tomato1) place(tomato1, fridge1::space1)",
+        "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)",
+    ]
+    batch, feats = _batch(config, plans)
+    assert feats.objects[-1] == "fridge1" or "fridge1" in feats.objects
+    assert feats.has_image.all()  # fridge1 borrows its space's crops
+    logits, loss = model(batch, batch["labels"], pos_weight=2.0)
+    assert logits.shape == (2,)
+    assert torch.isfinite(logits).all() and torch.isfinite(loss)
+    assert batch["kinds"].shape[1] <= config.max_len
+
+
+def test_causal_mask_among_plan_tokens():
+    torch.manual_seed(0)
+    config = PigiConfig(**{**SMALL, "n_layer": 1})
+    model = PigiNet(config).eval()
+    model.text_table.normal_(generator=torch.Generator().manual_seed(1))
+    a = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
+    b = "pull(fridge1::door1) pick(tomato1) place(tomato1, table1)"
+    batch, _ = _batch(config, [a, b])
+    _, _, hidden = model(batch, return_hidden=True)
+    # the first two plan tokens are the same and cannot see the differing third one
+    assert torch.allclose(hidden[0, :2], hidden[1, :2], atol=1e-5)
+    assert not torch.allclose(hidden[0, 2], hidden[1, 2], atol=1e-5)
+
+
+def test_init_literals_dropped_to_max_len():
+    config = PigiConfig(**{**SMALL, "max_len": 8})
+    batch, feats = _batch(config, ["pick(tomato1) place(tomato1, fridge1::space1)"])
+    assert len(feats.init) > 8
+    assert batch["ttype"].shape[1] == 8
+    assert (batch["ttype"][0] == 3).sum() == 8 - 2 - 1
+
+
+def test_ablations_build_and_run():
+    for flags in ({"use_images": False}, {"use_init": False}, {"use_values": False}):
+        config = PigiConfig(**SMALL, **flags)
+        batch, _ = _batch(config, ["pick(tomato1) place(tomato1, fridge1::space1)"])
+        if not config.use_init:
+            batch = collate([Item(*_items(config))], config.max_len, use_init=False)
+        logits, _ = PigiNet(config).eval()(batch)
+        assert torch.isfinite(logits).all()
+
+
+def _items(config):
+    problem = one_fridge_problem(0.0)
+    vocab = Vocabulary(config.words)
+    feats = featurize(problem, _random_crops(problem), vocab)
+    plan = TaskPlan.parse("pick(tomato1) place(tomato1, fridge1::space1)")
+    return feats, plan_tokens(plan, vocab, feats), 1.0

@@ -1,0 +1,61 @@
+"""Tiny-dataset training: loss falls, metrics are reported, checkpoints round-trip."""
+
+from __future__ import annotations
+
+import math
+
+from services.scorer.checkpoint import load_model, read_checkpoint
+from services.scorer.data import (
+    cached_crops,
+    examples_from_records,
+    read_records,
+    split_by_problem,
+)
+from services.scorer.inference import Scorer, load_scorer
+from services.scorer.metrics import auroc
+from shared.schemas import TaskPlan
+
+
+def test_split_is_by_problem(tiny_dataset):
+    examples = examples_from_records(read_records(tiny_dataset))
+    train, val = split_by_problem(examples, 0.1, seed=0)
+    assert len(val) == 1 and len(train) == 9
+    assert not {e.key for e in train} & {e.key for e in val}
+
+
+def test_crops_are_cached(tiny_dataset):
+    examples = examples_from_records(read_records(tiny_dataset))[:2]
+    cached_crops(tiny_dataset, examples)
+    assert (tiny_dataset / "cache" / "scorer-crops-64.npz").exists()
+
+
+def test_training_loss_falls(trained):
+    _, progress = trained
+    losses = [row["train_loss"] for row in progress["history"]]
+    assert losses[-1] < losses[0]
+    val = progress["history"][-1]["val"]
+    for name in ("accuracy", "precision", "recall", "f1", "auroc"):
+        assert name in val
+    assert progress["pos_weight"] > 1.0
+
+
+def test_checkpoint_round_trip_identical_scores(trained, tiny_dataset):
+    path, _ = trained
+    blob = read_checkpoint(path)
+    assert {"config", "model", "vocabulary", "normalisation", "progress"} <= set(blob)
+    record = read_records(tiny_dataset)[0]
+    plans = [TaskPlan.parse(p.plan) for p in record.plans]
+    model, _ = load_model(path)
+    first = Scorer(model=model, device="cpu").score(record.problem, plans)
+    second = load_scorer(str(path), device="cpu").score(record.problem, plans)
+    assert first == second
+    assert len(first) == len(plans) and all(0.0 <= s <= 1.0 for s in first)
+    # batched scores equal one-at-a-time scores
+    scorer = load_scorer(str(path), device="cpu")
+    alone = [scorer.score(record.problem, [p])[0] for p in plans[:3]]
+    assert all(math.isclose(a, b, abs_tol=1e-5) for a, b in zip(alone, first[:3], strict=True))
+
+
+def test_auroc():
+    assert auroc([0.1, 0.9], [0, 1]) == 1.0
+    assert auroc([0.9, 0.1], [0, 1]) == 0.0
