@@ -1,0 +1,159 @@
+"""The scorer as an HTTP service: `create_app(settings)` builds it, `serve` runs it.
+
+POST /v1/score takes a problem and task plan skeletons and returns one feasibility score
+per plan, the model id and timings; GET /v1/model describes the loaded checkpoint.
+Requests beyond the limits, plans that do not parse, name an unknown action or an object
+not in the problem are refused with a 422 that names the culprit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from pathlib import Path
+
+import uvicorn
+from fastapi import FastAPI, HTTPException, Response
+from prometheus_client import (
+    CONTENT_TYPE_LATEST,
+    CollectorRegistry,
+    Counter,
+    Histogram,
+    generate_latest,
+)
+
+from services.scorer.features import UnknownName
+from services.scorer.settings import Settings
+from shared.schemas import TaskPlan
+from shared.schemas.scoring import ModelInfo, ScoreRequest, ScoreResponse, ScoreTimings
+
+
+class Metrics:
+    def __init__(self) -> None:
+        self.registry = CollectorRegistry()
+        self.requests = Counter(
+            "pigi_scorer_requests", "Score requests", ["outcome"], registry=self.registry
+        )
+        self.plans = Counter("pigi_scorer_plans", "Plans scored", registry=self.registry)
+        self.seconds = Histogram(
+            "pigi_scorer_score_seconds", "Time to score a request", registry=self.registry
+        )
+
+
+def _model_id(path: Path) -> str:
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+    return f"{path.stem}@{digest}"
+
+
+def _objects(problem) -> set[str]:
+    scene = problem.scene
+    names = {b.name for b in scene.bodies} | {r.name for r in scene.regions}
+    return names | set(scene.door_names())
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """A scorer app with its own model (loaded from settings.model_path) and metrics."""
+    from services.scorer.checkpoint import load_model
+    from services.scorer.inference import HttpImages, Scorer
+    from services.scorer.train import pick_device
+
+    settings = settings or Settings()
+    metrics = Metrics()
+    app = FastAPI(title="pigi scorer", version="1", description=__doc__)
+    app.state.settings, app.state.metrics = settings, metrics
+    app.state.scorer = app.state.blob = app.state.model_id = None
+    if settings.model_path is not None:
+        device = pick_device(settings.device)
+        model, blob = load_model(settings.model_path, device)
+        images = None
+        if settings.renderer_url:
+            images = HttpImages(
+                settings.renderer_url, model.config.crop_size, settings.renderer_timeout
+            )
+        app.state.scorer = Scorer(model=model, images=images, device=device)
+        app.state.blob = blob
+        app.state.model_id = _model_id(Path(settings.model_path))
+
+    def scorer():
+        if app.state.scorer is None:
+            raise HTTPException(503, "no model loaded (set PIGI_SCORER_MODEL_PATH)")
+        return app.state.scorer
+
+    @app.get("/healthz")
+    def healthz() -> dict:
+        return {"status": "ok"}
+
+    @app.get("/readyz")
+    def readyz() -> dict:
+        scorer()
+        return {"status": "ready", "model_id": app.state.model_id}
+
+    @app.get("/metrics")
+    def metrics_endpoint() -> Response:
+        return Response(generate_latest(metrics.registry), media_type=CONTENT_TYPE_LATEST)
+
+    @app.get("/v1/model", response_model=ModelInfo)
+    def model_info() -> ModelInfo:
+        s = scorer()
+        progress = dict(app.state.blob.get("progress", {}))
+        progress.pop("history", None)
+        return ModelInfo(
+            model_id=app.state.model_id,
+            device=str(s.device),
+            config=app.state.blob["config"],
+            metrics=progress.get("metrics", {}),
+            progress=progress,
+        )
+
+    def refuse(message: str):
+        metrics.requests.labels("refused").inc()
+        raise HTTPException(422, message)
+
+    @app.post("/v1/score", response_model=ScoreResponse)
+    def score(request: ScoreRequest) -> ScoreResponse:
+        s = scorer()
+        if len(request.plans) > settings.max_plans:
+            refuse(f"number of plans {len(request.plans)} exceeds max_plans={settings.max_plans}")
+        known = _objects(request.problem)
+        if len(known) > settings.max_objects:
+            refuse(f"number of objects {len(known)} exceeds max_objects={settings.max_objects}")
+        plans = []
+        for i, text in enumerate(request.plans):
+            try:
+                plan = TaskPlan.parse(text)
+            except ValueError as err:
+                refuse(f"plans[{i}]: {err}")
+            if not plan.actions:
+                refuse(f"plans[{i}]: no actions in {text!r}")
+            for action in plan.actions:
+                for arg in action.args:
+                    if arg not in known:
+                        refuse(f"plans[{i}]: {action} names {arg!r}, not an object here")
+            plans.append(plan)
+        start = time.perf_counter()
+        try:
+            scores = s.score(request.problem, plans)
+        except UnknownName as err:
+            refuse(str(err))
+        except Exception as err:  # the renderer service failed or is unreachable
+            metrics.requests.labels("error").inc()
+            raise HTTPException(502, f"cannot obtain images: {err}") from None
+        metrics.seconds.observe(time.perf_counter() - start)
+        metrics.plans.inc(len(plans))
+        metrics.requests.labels("ok").inc()
+        t = s.last
+        return ScoreResponse(
+            scores=scores,
+            model_id=app.state.model_id,
+            device=str(s.device),
+            timings=ScoreTimings(
+                images_s=t.images_s, encode_s=t.encode_s, plans_s=t.plans_s, total_s=t.total_s
+            ),
+        )
+
+    return app
+
+
+def serve(settings: Settings | None = None, host: str = "127.0.0.1", port: int = 8004) -> None:
+    """Run the scorer service with uvicorn until interrupted."""
+    uvicorn.run(create_app(settings), host=host, port=port, log_level="warning")

@@ -1,0 +1,84 @@
+"""CLI hooks for `pigi`: the `train` subcommand and an in-process scorer loader."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from services.scorer.inference import Scorer
+from services.scorer.inference import load_scorer as _load
+
+
+def load_scorer(model_path: str, renderer_url: str | None = None) -> Scorer:
+    """The PIGINet scorer (name "pigi") from a checkpoint, for `pigi plan --model PATH`."""
+    return _load(model_path, renderer_url=renderer_url)
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _train(args: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from services.scorer.train import TrainConfig, train
+
+    for ds in args.dataset:
+        if not (Path(ds) / "problems.jsonl.gz").exists():
+            raise ValueError(f"--dataset {ds}: no problems.jsonl.gz there (run pigi generate)")
+    model = {"d_model": args.d_model}
+    if args.no_images:
+        model["use_images"] = False
+    if args.no_init:
+        model["use_init"] = False
+    if args.no_values:
+        model["use_values"] = False
+    if args.max_len:
+        model["max_len"] = args.max_len
+    cfg = TrainConfig(
+        datasets=list(args.dataset),
+        out=args.out,
+        epochs=args.epochs,
+        batch_problems=args.batch_problems,
+        lr=args.lr,
+        seed=args.seed,
+        device=args.device,
+        max_minutes=args.max_minutes,
+        progress=not args.quiet,
+        augment=not args.no_augment,
+        model=model,
+    )
+    progress = train(cfg)
+    best = progress.get("metrics", {})
+    print(
+        json.dumps(
+            {"out": args.out, "best_epoch": progress.get("best_epoch"), "val": best}, indent=1
+        )
+    )
+
+
+def add_train_parser(subparsers) -> argparse.ArgumentParser:
+    """Add `train` to `pigi`'s subparsers; sets `run=` to the handler."""
+    p = subparsers.add_parser("train", help="train the PIGINet feasibility scorer")
+    p.add_argument(
+        "--dataset", action="append", required=True, help="dataset dir (repeat for several)"
+    )
+    p.add_argument("--out", required=True, help="checkpoint to write, e.g. models/x.pt")
+    p.add_argument("--epochs", type=_positive, default=30)
+    p.add_argument("--batch-problems", type=_positive, default=8, help="problems per batch")
+    p.add_argument("--lr", type=float, default=5e-4)
+    p.add_argument("--d-model", type=_positive, default=128)
+    p.add_argument("--max-len", type=_positive, help="max sequence length (32 for Fridges)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda")
+    p.add_argument("--max-minutes", type=float, help="stop after the epoch that passes this")
+    p.add_argument("--no-images", action="store_true", help="ablation: no object images")
+    p.add_argument("--no-init", action="store_true", help="ablation: no init literals")
+    p.add_argument("--no-values", action="store_true", help="ablation: no continuous values")
+    p.add_argument("--no-augment", action="store_true", help="no image augmentation")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_train)
+    return p

@@ -1,0 +1,39 @@
+"""Wire schemas of the scorer service (`POST /v1/score`, `GET /v1/model`).
+
+Shared so the planner can call the service without importing scorer internals.
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from shared.schemas.problem import Problem
+
+
+class ScoreRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    problem: Problem
+    plans: list[str]  # task plan skeletons, e.g. "pull(fridge1::door1) pick(tomato1) ..."
+
+
+class ScoreTimings(BaseModel):
+    images_s: float  # obtaining crops (render in-process or fetch from the renderer)
+    encode_s: float  # encoding each object's images once
+    plans_s: float  # scoring every plan in one batch
+    total_s: float
+
+
+class ScoreResponse(BaseModel):
+    scores: list[float]  # one feasibility score in [0, 1] per plan, in request order
+    model_id: str
+    device: str
+    timings: ScoreTimings
+
+
+class ModelInfo(BaseModel):
+    model_id: str
+    device: str
+    config: dict
+    metrics: dict
+    progress: dict = Field(default_factory=dict)

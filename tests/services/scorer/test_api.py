@@ -1,0 +1,116 @@
+"""The scorer service: round trip, 422s, model info, and HttpScorer against the app."""
+
+from __future__ import annotations
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+
+from services.planner.remote_scorer import HttpScorer, ScorerRejected, ScorerUnavailable
+from services.scorer.api import create_app
+from services.scorer.settings import Settings
+from shared.schemas import TaskPlan
+from tests.builders import one_fridge_problem
+
+PLANS = [
+    "pick(tomato1) place(tomato1, fridge1::space1)",
+    "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)",
+]
+
+
+@pytest.fixture(scope="module")
+def app(trained):
+    path, _ = trained
+    return create_app(Settings(model_path=path, device="cpu", max_plans=4))
+
+
+@pytest.fixture(scope="module")
+def client(app):
+    return TestClient(app)
+
+
+def _body(plans=PLANS):
+    return {"problem": one_fridge_problem(0.0).model_dump(mode="json"), "plans": plans}
+
+
+def test_score_round_trip(client):
+    r = client.post("/v1/score", json=_body())
+    assert r.status_code == 200, r.text
+    data = r.json()
+    assert len(data["scores"]) == 2 and all(0 <= s <= 1 for s in data["scores"])
+    assert data["model_id"].startswith("tiny@")
+    assert set(data["timings"]) == {"images_s", "encode_s", "plans_s", "total_s"}
+
+
+def test_probes_model_and_metrics(client):
+    assert client.get("/healthz").json() == {"status": "ok"}
+    assert client.get("/readyz").status_code == 200
+    info = client.get("/v1/model").json()
+    assert info["config"]["d_model"] == 32 and "accuracy" in info["metrics"]
+    assert "pigi_scorer_requests" in client.get("/metrics").text
+    assert "/v1/score" in client.get("/openapi.json").json()["paths"]
+
+
+def test_not_ready_without_model():
+    c = TestClient(create_app(Settings(model_path=None)))
+    assert c.get("/healthz").status_code == 200
+    assert c.get("/readyz").status_code == 503
+
+
+@pytest.mark.parametrize(
+    ("plans", "needle"),
+    [
+        (["pick(banana9) place(banana9, table1)"], "banana9"),
+        (["jump(tomato1)"], "jump"),
+        (PLANS * 3, "max_plans"),
+    ],
+)
+def test_bad_input_is_422_naming_it(client, plans, needle):
+    r = client.post("/v1/score", json=_body(plans))
+    assert r.status_code == 422
+    assert needle in str(r.json()["detail"])
+
+
+def test_too_many_objects(trained):
+    path, _ = trained
+    c = TestClient(create_app(Settings(model_path=path, device="cpu", max_objects=2)))
+    r = c.post("/v1/score", json=_body())
+    assert r.status_code == 422 and "max_objects" in r.json()["detail"]
+
+
+def test_http_scorer_against_app(app, client):
+    scorer = HttpScorer("http://scorer", transport=httpx.WSGITransport(app=_wsgi(app)))
+    problem = one_fridge_problem(0.0)
+    plans = [TaskPlan.parse(p) for p in PLANS]
+    scores = scorer.score(problem, plans)
+    direct = client.post("/v1/score", json=_body()).json()["scores"]
+    assert scorer.name == "pigi" and scores == direct
+    with pytest.raises(ScorerRejected, match="banana9"):
+        scorer.score(problem, [TaskPlan.parse("pick(banana9) place(banana9, table1)")])
+
+
+def test_http_scorer_unavailable():
+    scorer = HttpScorer("http://127.0.0.1:9", timeout=0.5, retries=1, backoff=0.01)
+    with pytest.raises(ScorerUnavailable, match="unavailable"):
+        scorer.score(one_fridge_problem(0.0), [TaskPlan.parse(PLANS[0])])
+
+
+def _wsgi(app):
+    """A WSGI callable that forwards to the ASGI app through TestClient (sync transport)."""
+    client = TestClient(app)
+
+    def wsgi(environ, start_response):
+        length = int(environ.get("CONTENT_LENGTH") or 0)
+        body = environ["wsgi.input"].read(length) if length else b""
+        headers = {
+            k[5:].replace("_", "-").lower(): v for k, v in environ.items() if k.startswith("HTTP_")
+        }
+        if environ.get("CONTENT_TYPE"):
+            headers["content-type"] = environ["CONTENT_TYPE"]
+        r = client.request(
+            environ["REQUEST_METHOD"], environ["PATH_INFO"], content=body, headers=headers
+        )
+        start_response(f"{r.status_code} {r.reason_phrase}", list(r.headers.items()))
+        return [r.content]
+
+    return wsgi
