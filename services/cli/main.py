@@ -144,6 +144,51 @@ def _validate(args: argparse.Namespace) -> None:
     )
 
 
+def _generate(args: argparse.Namespace) -> None:
+    from services.planner.batch_sorted import PlannerConfig
+    from services.planner.dataset.generate import GenerateConfig, generate
+    from services.planner.dataset.seeds import SeedRangeError, parse_seeds
+    from services.planner.problems import PROBLEM_SETS
+    from services.planner.refinement.refiner import Budget
+
+    if args.problem_set not in PROBLEM_SETS:
+        raise CliError(
+            f"--problem-set: unknown problem set {args.problem_set!r}; "
+            f"choose one of {', '.join(PROBLEM_SETS)}"
+        )
+    try:
+        seeds = parse_seeds(args.seeds, args.n)
+    except SeedRangeError as err:
+        raise CliError(str(err)) from None
+    config = GenerateConfig(
+        problem_set=args.problem_set,
+        labels=args.labels,
+        planner=PlannerConfig(
+            k=args.k,
+            budget=Budget(seconds=args.plan_seconds, attempts=args.plan_attempts),
+            max_seconds=args.problem_seconds,
+        ),
+        refine_cap=args.refine_cap,
+        workers=args.workers,
+    )
+    summary = generate(config, seeds, args.out)
+    print(
+        json.dumps(
+            {
+                k: summary[k]
+                for k in (
+                    "problems",
+                    "status",
+                    "positives",
+                    "negatives",
+                    "unlabelled",
+                    "label_noise",
+                )
+            }
+        )
+    )
+
+
 SERVICES = ("renderer",)
 
 
@@ -167,6 +212,13 @@ def _positive_float(text: str) -> float:
     value = float(text)
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+def _non_negative(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
     return value
 
 
@@ -224,6 +276,30 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("validate", help="replay a solution and check it independently")
     check.add_argument("solution", help="solution JSON file")
     check.set_defaults(run=_validate)
+
+    gen_data = sub.add_parser("generate", help="label problems for training (resumable)")
+    gen_data.add_argument("--problem-set", required=True)
+    gen_data.add_argument("--n", type=_positive, required=True, help="number of problems")
+    gen_data.add_argument("--seeds", default="0:", help="'0:' (from 0), '10:40' or '3,5,8'")
+    gen_data.add_argument("--workers", type=_non_negative, default=2)
+    gen_data.add_argument("--out", required=True, help="dataset directory")
+    gen_data.add_argument("--labels", choices=["paper", "refined"], default="paper")
+    gen_data.add_argument("--k", type=_positive, default=100)
+    gen_data.add_argument("--plan-seconds", type=_positive_float, default=20.0)
+    gen_data.add_argument("--plan-attempts", type=_positive, default=60)
+    gen_data.add_argument(
+        "--problem-seconds",
+        type=_positive_float,
+        default=300.0,
+        help="time cap per problem; over it the problem is recorded as timeout",
+    )
+    gen_data.add_argument(
+        "--refine-cap",
+        type=_positive,
+        default=30,
+        help="--labels refined: plans refined on their own per problem",
+    )
+    gen_data.set_defaults(run=_generate)
 
     serve = sub.add_parser("serve", help="run a service over HTTP")
     serve.add_argument("service", choices=SERVICES)

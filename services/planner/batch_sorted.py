@@ -92,6 +92,7 @@ def plan(
             stats.task_planning_seconds += found.seconds
             fresh = [p for p in found.plans if p.skeleton not in seen]
             seen.update(p.skeleton for p in fresh)
+            stats.candidates += [p.skeleton for p in fresh]
             stats.plans_considered = len(seen)
             if fresh:
                 t = time.perf_counter()

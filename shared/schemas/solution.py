@@ -72,6 +72,7 @@ class Statistics(BaseModel):
     refinement_seconds: float = 0.0
     total_seconds: float = 0.0
     plans_considered: int = 0
+    candidates: list[str] = []  # every distinct task plan the task planner gave, in order
     attempts: list[PlanAttempt] = []
     infeasible_refined: int = 0  # plans refined and failed before the solution (false positives)
     success: bool = False

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -17,7 +18,8 @@ ou.RNG.setSeed(1)
 
 Conf = tuple[float, ...]
 PLANNER_STRIDE = 2.0  # OMPL's edge-check spacing, in output resolutions
-SIMPLIFY_SECONDS = 0.05  # shortcutting converges fast; more time buys little here
+SIMPLIFY_CHECKS = 400  # shortcutting converges fast; more checks buy little here
+WALL_SECONDS_PER_CHECK = 0.005  # the safety cap: about 20x a typical check
 
 
 def plan_arm_motion(
@@ -26,10 +28,12 @@ def plan_arm_motion(
     lower: np.ndarray,
     upper: np.ndarray,
     valid: Callable[[Conf], bool],
-    seconds: float,
+    checks: int,
     resolution: float = 0.05,
 ) -> list[Conf] | None:
-    """A collision-free joint path from start to goal, or None within `seconds`.
+    """A collision-free joint path from start to goal, or None within `checks` validity
+    checks. The budget counts work, not seconds, so the outcome does not depend on how
+    busy the machine is (a generous wall-clock cap guards against a stuck planner).
 
     OMPL checks its edges at twice `resolution` (in the L2 metric); the simplified path is
     then interpolated so consecutive waypoints differ by at most `resolution` rad per
@@ -49,15 +53,29 @@ def plan_arm_motion(
     extent = float(np.linalg.norm(upper - lower))
     space.setLongestValidSegmentFraction(PLANNER_STRIDE * resolution / extent)
     setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(lambda s: valid(tuple(s[i] for i in range(dim))))
+    used = 0
+
+    def counted(state) -> bool:
+        nonlocal used
+        used += 1
+        return valid(tuple(state[i] for i in range(dim)))
+
+    setup.setStateValidityChecker(counted)
+    deadline = time.perf_counter() + WALL_SECONDS_PER_CHECK * checks
+
+    def budget(limit: int):
+        return ob.PlannerTerminationCondition(
+            lambda: used >= limit or time.perf_counter() > deadline
+        )
+
     a, b = space.allocState(), space.allocState()
     for i in range(dim):
         a[i], b[i] = start[i], goal[i]
     setup.setStartAndGoalStates(a, b)
     setup.setPlanner(og.RRTConnect(setup.getSpaceInformation()))
-    if not setup.solve(seconds) or not setup.haveExactSolutionPath():
+    if not setup.solve(budget(checks)) or not setup.haveExactSolutionPath():
         return None
-    setup.simplifySolution(min(SIMPLIFY_SECONDS, seconds))
+    setup.simplifySolution(budget(used + SIMPLIFY_CHECKS))
     path = setup.getSolutionPath()
     states = [tuple(path.getState(k)[i] for i in range(dim)) for k in range(path.getStateCount())]
     waypoints = _interpolate(states, resolution)

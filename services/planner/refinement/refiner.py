@@ -43,12 +43,13 @@ TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
 
 @dataclass(frozen=True)
 class Budget:
-    """Per-plan refinement budget: default sized so an infeasible plan costs a few seconds."""
+    """Per-plan refinement budget, counted in work so outcomes do not depend on machine load:
+    sized so that a typical infeasible plan costs a few seconds. `seconds` is a safety cap."""
 
-    seconds: float = 8.0
+    seconds: float = 20.0
     attempts: int = 60  # candidate draws over the whole plan
     samples_per_action: int = 6  # candidate draws before an action gives up (backtracks)
-    motion_seconds: float = 0.5
+    motion_checks: int = 4000  # validity checks per OMPL query
 
 
 class OutOfBudget(Exception):
@@ -256,7 +257,7 @@ class Refiner:
             self.lower,
             self.upper,
             self._valid_fn(held),
-            self.budget.motion_seconds,
+            self.budget.motion_checks,
         )
         if motion is None:
             self._fail(index, "arm motion")
@@ -289,7 +290,7 @@ class Refiner:
             self.lower,
             self.upper,
             valid,
-            self.budget.motion_seconds,
+            self.budget.motion_checks,
         )
         if motion is None:
             self._fail(index, "arm motion")
@@ -544,7 +545,7 @@ class Refiner:
             self.lower,
             self.upper,
             self._valid_fn(None),
-            self.budget.motion_seconds,
+            self.budget.motion_checks,
         )
         if retreat is None:
             self._fail(index, "arm motion")

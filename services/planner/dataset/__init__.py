@@ -1,0 +1,1 @@
+"""Labelled plan-feasibility datasets."""

@@ -1,0 +1,121 @@
+"""Labelling one problem: the paper's procedure, and a cleaner one that refines each plan.
+
+paper: run the batch-sorted planner with the baseline scorer; the solution is positive,
+every attempted-and-failed plan negative, plans touching task-irrelevant objects negative,
+the rest unlabelled.
+refined: additionally refine every distinct candidate (up to a cap) on its own, with the
+same budget and a fresh seed, and label it by its own outcome. Where the paper's label
+says negative but a plan refines, the paper's label was noise.
+"""
+
+from __future__ import annotations
+
+import time
+
+from services.planner.batch_sorted import PlannerConfig, plan
+from services.planner.refinement.refiner import Refiner
+from services.planner.scoring import BaselineScorer
+from shared.domain.relations import locate
+from shared.schemas import Problem, TaskPlan
+from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, RecordStatus
+
+
+def relevant_objects(problem: Problem) -> set[str]:
+    """Objects a plan for this goal may need: the goal items and regions, where the items
+    start, those regions' fridges and doors, and items that sit in those regions."""
+    scene = problem.scene
+    regions: set[str] = set()
+    relevant: set[str] = set()
+    for literal in problem.goal:
+        item, target = literal.args
+        relevant.add(item)
+        regions.add(target)
+        start = locate(scene, item)
+        if start is not None:
+            regions.add(start.name)
+    for name in regions:
+        relevant.add(name)
+        body = scene.region(name).body
+        relevant.update(d for d in scene.door_names() if d.startswith(f"{body}::"))
+    for item in scene.movable_names():
+        where = locate(scene, item)
+        if where is not None and where.name in regions:
+            relevant.add(item)
+    return relevant
+
+
+def touches_irrelevant(task_plan: TaskPlan, relevant: set[str]) -> bool:
+    return any(arg not in relevant for action in task_plan.actions for arg in action.args[:1])
+
+
+def label_problem(
+    problem: Problem, labels: str, config: PlannerConfig, refine_cap: int = 30
+) -> ProblemRecord:
+    start = time.perf_counter()
+    solution = plan(problem, BaselineScorer(), config)
+    stats = solution.statistics
+    attempts = {a.plan: a for a in stats.attempts}
+    relevant = relevant_objects(problem)
+    candidates = _candidates(stats, solution)
+    out: list[LabelledPlan] = []
+    for skeleton in candidates:
+        attempt = attempts.get(skeleton)
+        if solution.plan is not None and skeleton == solution.plan.skeleton:
+            entry = LabelledPlan(plan=skeleton, label=1, source=LabelSource.SOLUTION)
+        elif attempt is not None:
+            entry = LabelledPlan(plan=skeleton, label=0, source=LabelSource.REFINEMENT_FAILED)
+        elif touches_irrelevant(TaskPlan.parse(skeleton), relevant):
+            entry = LabelledPlan(plan=skeleton, label=0, source=LabelSource.IRRELEVANT)
+        else:
+            entry = LabelledPlan(plan=skeleton, label=None, source=LabelSource.UNATTEMPTED)
+        if attempt is not None:
+            entry.refinement_seconds = attempt.seconds
+            entry.outcome = attempt.outcome
+            entry.reason = None if attempt.outcome == "success" else attempt.reason
+        entry.paper_label = entry.label
+        out.append(entry)
+    if labels == "refined":
+        _refine_each(problem, out, config, refine_cap)
+    status = RecordStatus.SOLVED if stats.success else RecordStatus.UNSOLVED
+    if not stats.success and config.max_seconds and stats.total_seconds >= config.max_seconds:
+        status = RecordStatus.TIMEOUT
+    return ProblemRecord(
+        problem_set=problem.problem_set,
+        seed=problem.seed,
+        labels=labels,
+        status=status,
+        reason=None if stats.success else f"no plan refined in {len(stats.attempts)} attempts",
+        problem=problem,
+        plans=out,
+        solution=solution.plan.skeleton if solution.plan else None,
+        seconds=time.perf_counter() - start,
+    )
+
+
+def _candidates(stats, solution) -> list[str]:
+    """Every distinct candidate the task planner gave, in its order (attempts first seen)."""
+    seen: dict[str, None] = {}
+    for attempt in stats.attempts:
+        seen.setdefault(attempt.plan, None)
+    for skeleton in stats.candidates:
+        seen.setdefault(skeleton, None)
+    if solution.plan is not None:
+        seen.setdefault(solution.plan.skeleton, None)
+    return list(seen)
+
+
+def _refine_each(problem: Problem, plans: list[LabelledPlan], config, cap: int) -> None:
+    with Refiner(problem, budget=config.budget, seed=config.seed + 1) as refiner:
+        for entry in plans[:cap]:
+            result = refiner.refine(TaskPlan.parse(entry.plan))
+            own = 1 if result.success else 0
+            # Refinement only ever proves feasibility: one success anywhere makes it positive.
+            entry.label = 1 if own == 1 or entry.paper_label == 1 else 0
+            entry.source = LabelSource.REFINED
+            entry.outcome = str(result.status) if entry.outcome is None else entry.outcome
+            entry.refinement_seconds = (entry.refinement_seconds or 0.0) + result.seconds
+            if own == 0 and entry.reason is None and entry.label == 0:
+                entry.reason = result.reason()
+        for entry in plans[cap:]:
+            if entry.source == LabelSource.UNATTEMPTED:
+                entry.label = None

@@ -1,0 +1,139 @@
+"""`pigi generate`: a tiny run, resuming, crash records, label agreement, the test range."""
+
+import gzip
+import json
+import subprocess
+import sys
+
+import pytest
+
+from services.planner.batch_sorted import PlannerConfig
+from services.planner.dataset import generate as generation
+from services.planner.dataset import store
+from services.planner.dataset.generate import GenerateConfig, generate
+from services.planner.dataset.labels import relevant_objects, touches_irrelevant
+from services.planner.dataset.seeds import TEST_SEED_START, SeedRangeError, parse_seeds
+from services.planner.problems import generate_problem
+from shared.schemas import TaskPlan
+from shared.schemas.dataset import RecordStatus
+
+QUICK = PlannerConfig(k=20, max_seconds=60.0)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data")
+    config = GenerateConfig(problem_set="table-to-fridge", planner=QUICK, workers=2)
+    summary = generate(config, [0, 1, 2], out, progress=False)
+    return out, config, summary
+
+
+def test_tiny_run_writes_valid_records_and_a_summary(tiny):
+    out, _, summary = tiny
+    records = list(store.read(out))
+    assert sorted(r.seed for r in records) == [0, 1, 2]
+    with gzip.open(out / "problems.jsonl.gz", "rt") as lines:
+        assert len([line for line in lines if line.strip()]) == 3
+    for record in records:
+        assert record.problem.seed == record.seed
+        if record.status == RecordStatus.SOLVED:
+            positives = [p for p in record.plans if p.label == 1]
+            assert [p.plan for p in positives] == [record.solution]
+        assert all(p.label in (0, 1, None) for p in record.plans)
+    written = json.loads((out / "summary.json").read_text())
+    assert written["problems"] == 3 == summary["problems"]
+    assert written["positives"] + written["negatives"] + written["unlabelled"] == written["plans"]
+    assert written["last_run"]["code_version"]
+
+
+def test_rerun_resumes_without_redoing_work(tiny):
+    out, config, _ = tiny
+    before = (out / "problems.jsonl.gz").read_bytes()
+    summary = generate(config, [0, 1, 2], out, progress=False)
+    assert (out / "problems.jsonl.gz").read_bytes() == before
+    assert summary["last_run"]["seeds_done_before"] == 3
+
+
+def test_labels_agree_with_a_fresh_refinement(tiny):
+    """Each problem labelled again in a fresh process gives the same labels."""
+    out, _, _ = tiny
+    record = next(r for r in store.read(out) if r.seed == 1)
+    code = (
+        "import sys, json\n"
+        "from services.planner.batch_sorted import PlannerConfig\n"
+        "from services.planner.dataset.labels import label_problem\n"
+        "from services.planner.problems import generate_problem\n"
+        "r = label_problem(generate_problem('table-to-fridge', 1), 'paper',"
+        " PlannerConfig(k=20, max_seconds=60.0))\n"
+        "print(json.dumps([[p.plan, p.label] for p in r.plans]))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.splitlines()[-1]) == [[p.plan, p.label] for p in record.plans]
+
+
+def test_a_crash_is_recorded_and_the_rest_goes_on(tmp_path, monkeypatch):
+    real = generation.label_problem
+
+    def flaky(problem, *args, **kwargs):
+        if problem.seed == 1:
+            raise RuntimeError("simulated sampler bug")
+        return real(problem, *args, **kwargs)
+
+    monkeypatch.setattr(generation, "label_problem", flaky)
+    config = GenerateConfig(problem_set="table-to-fridge", planner=QUICK, workers=0)
+    generate(config, [0, 1, 2], tmp_path, progress=False)
+    records = {r.seed: r for r in store.read(tmp_path)}
+    assert sorted(records) == [0, 1, 2]
+    assert records[1].status == RecordStatus.CRASHED
+    assert "simulated sampler bug" in records[1].reason
+    assert records[0].status != RecordStatus.CRASHED
+
+
+def test_a_cut_off_last_record_is_skipped(tiny, tmp_path):
+    out, _, _ = tiny
+    data = (out / "problems.jsonl.gz").read_bytes()
+    (tmp_path / "problems.jsonl.gz").write_bytes(data[:-40])
+    assert len(list(store.read(tmp_path))) == 2
+
+
+def test_generation_refuses_test_seeds():
+    with pytest.raises(SeedRangeError, match="reserved for evaluation"):
+        parse_seeds(f"{TEST_SEED_START - 1}:", 5)
+    assert parse_seeds("0:", 3) == [0, 1, 2]
+    assert parse_seeds("10:40", 5) == [10, 11, 12, 13, 14]
+    assert parse_seeds("3,5,8", 10) == [3, 5, 8]
+
+
+def test_cli_refuses_test_seeds(tmp_path):
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "services.cli.main",
+            "generate",
+            "--problem-set",
+            "table-to-fridge",
+            "--n",
+            "2",
+            "--seeds",
+            f"{TEST_SEED_START}:",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2
+    assert "reserved for evaluation" in done.stderr
+
+
+def test_irrelevant_objects_are_those_the_goal_cannot_need():
+    problem = generate_problem("fridge-to-fridge", 3)
+    relevant = relevant_objects(problem)
+    item, target = problem.goal[0].args
+    assert {item, target} <= relevant
+    for door in problem.scene.door_names():
+        assert door in relevant  # both fridges matter: the item starts in one
+    plan = TaskPlan.parse(f"pick({item}) place({item}, {target})")
+    assert not touches_irrelevant(plan, relevant)
