@@ -33,9 +33,7 @@ MAX_SECONDS = 120.0
 DEFAULT = PlannerConfig(max_seconds=MAX_SECONDS)
 CONFIGS = {
     "default-budget": DEFAULT,
-    "double-budget": replace(
-        DEFAULT, budget=Budget(seconds=40.0, attempts=120, motion_checks=8000)
-    ),
+    "half-budget": replace(DEFAULT, budget=Budget(attempts=30, motion_checks=2000)),
 }
 
 
