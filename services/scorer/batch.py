@@ -75,15 +75,17 @@ def collate(
     b = len(items)
     t = max(len(s) for s in sequences)
     m = max(len(els) for s in sequences for _, _, els in s)
-    kinds = torch.zeros(b, t, m, dtype=torch.long)
-    index = torch.zeros(b, t, m, dtype=torch.long)
-    ttype = torch.zeros(b, t, dtype=torch.long)
-    steps = torch.zeros(b, t, dtype=torch.long)
+    kinds = np.zeros((b, t, m), dtype=np.int64)
+    index = np.zeros((b, t, m), dtype=np.int64)
+    ttype = np.zeros((b, t), dtype=np.int64)
+    steps = np.zeros((b, t), dtype=np.int64)
     for i, seq in enumerate(sequences):
         for j, (tt, step, els) in enumerate(seq):
             ttype[i, j], steps[i, j] = tt, step
-            for k, (kind, idx) in enumerate(els):
-                kinds[i, j, k], index[i, j, k] = kind, idx
+            if els:
+                kinds[i, j, : len(els)], index[i, j, : len(els)] = zip(*els, strict=True)
+    kinds, index = torch.from_numpy(kinds), torch.from_numpy(index)
+    ttype, steps = torch.from_numpy(ttype), torch.from_numpy(steps)
     out = {"kinds": kinds, "index": index, "ttype": ttype, "steps": steps}
     out["slots"] = torch.from_numpy(
         np.concatenate([np.arange(len(f.objects)) for f in feats_list])

@@ -49,6 +49,7 @@ def _train(args: argparse.Namespace) -> None:
         max_minutes=args.max_minutes,
         progress=not args.quiet,
         augment=not args.no_augment,
+        threads=args.threads,
         model=model,
     )
     progress = train(cfg)
@@ -74,6 +75,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--max-len", type=_positive, help="max sequence length (32 for Fridges)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda")
+    p.add_argument("--threads", type=_positive, help="torch CPU threads (default: torch's)")
     p.add_argument("--max-minutes", type=float, help="stop after the epoch that passes this")
     p.add_argument("--no-images", action="store_true", help="ablation: no object images")
     p.add_argument("--no-init", action="store_true", help="ablation: no init literals")

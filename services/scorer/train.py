@@ -54,6 +54,7 @@ class TrainConfig:
     device: str = "auto"
     progress: bool = True
     max_minutes: float | None = None
+    threads: int | None = None  # torch CPU threads; None keeps torch's default
     model: dict = field(default_factory=dict)  # PigiConfig overrides (d_model, no_* ...)
 
 
@@ -98,6 +99,8 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     """Train and write the best checkpoint to cfg.out; returns the final progress record."""
     start = time.perf_counter()
     torch.manual_seed(cfg.seed)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
     device = pick_device(cfg.device)
     model_cfg = PigiConfig(**cfg.model)
     if examples is None:

@@ -1,0 +1,37 @@
+"""The `train` subcommand hook trains from a dataset dir and writes a checkpoint."""
+
+from __future__ import annotations
+
+import argparse
+
+from services.scorer.checkpoint import read_checkpoint
+from services.scorer.cli import add_train_parser, load_scorer
+
+
+def test_train_subcommand(tiny_dataset, tmp_path, capsys):
+    parser = argparse.ArgumentParser(prog="pigi")
+    add_train_parser(parser.add_subparsers(dest="command"))
+    out = tmp_path / "m.pt"
+    args = parser.parse_args(
+        [
+            "train",
+            "--dataset",
+            str(tiny_dataset),
+            "--out",
+            str(out),
+            "--epochs",
+            "1",
+            "--d-model",
+            "16",
+            "--no-images",
+            "--no-values",
+            "--quiet",
+            "--device",
+            "cpu",
+        ]
+    )
+    args.run(args)
+    blob = read_checkpoint(out)
+    assert blob["config"]["use_images"] is False and blob["config"]["use_values"] is False
+    assert '"best_epoch": 1' in capsys.readouterr().out
+    assert load_scorer(str(out)).name == "pigi"
