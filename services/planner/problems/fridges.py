@@ -28,8 +28,8 @@ MAX_DOORS = 5
 # table-to-fridge: how often a second table, and a second fridge on it, stand in the scene.
 # Their doors are what a length-ordered planner wastes time on (issue 3 asks that most
 # problems leave room for learning), so they are common.
-SECOND_TABLE = 0.75
-SECOND_FRIDGE = 0.75
+SECOND_TABLE = 0.9
+SECOND_FRIDGE = 0.9
 MAX_ATTEMPTS = 300
 REACH_BAND = 0.22  # how deep onto a table items are placed, from its front edge
 LIFT = 0.001  # objects are placed this far above their support, so resting is not contact
