@@ -1,4 +1,4 @@
-"""`pigi`: generate problems, list their task plans, plan and validate solutions."""
+"""`pigi`: problems, task plans, planning, validation, datasets, training, services."""
 
 from __future__ import annotations
 
@@ -76,6 +76,19 @@ def _scorer(args: argparse.Namespace):
 
     if args.planner == "baseline":
         return BaselineScorer()
+    if args.planner == "pigi":
+        if bool(args.scorer_url) == bool(args.model):
+            raise CliError("--planner pigi needs exactly one of --scorer-url URL or --model PATH")
+        if args.scorer_url:
+            from services.planner.remote_scorer import HttpScorer
+
+            return HttpScorer(args.scorer_url)
+        from services.scorer.cli import load_scorer
+
+        try:
+            return load_scorer(args.model)
+        except (OSError, ValueError, KeyError) as err:
+            raise CliError(f"--model {args.model}: cannot load: {err}") from None
     if args.planner == "oracle":
         if not args.labels:
             raise CliError("--planner oracle needs --labels FILE")
@@ -115,6 +128,8 @@ def _plan(args: argparse.Namespace) -> None:
     except KeyError as err:
         raise CliError(str(err).strip("'\"")) from None
     s = solution.statistics
+    if s.scorer_unavailable:
+        print("warning: the scorer could not be reached; plans were refined in baseline order")
     print(
         f"{'solved' if s.success else 'not solved'}: {len(s.attempts)} plans refined, "
         f"{s.infeasible_refined} infeasible before the solution; task planning "
@@ -189,16 +204,33 @@ def _generate(args: argparse.Namespace) -> None:
     )
 
 
-SERVICES = ("renderer",)
+SERVICES = ("renderer", "scorer")
+DEFAULT_PORTS = {"renderer": 8003, "scorer": 8004}
 
 
 def _serve(args: argparse.Namespace) -> None:
+    port = args.port or DEFAULT_PORTS[args.service]
+    if args.service == "scorer":
+        from pathlib import Path
+
+        from services.scorer.api import serve
+        from services.scorer.settings import Settings
+
+        overrides = {"model_path": Path(args.model)} if args.model else {}
+        if args.renderer_url:
+            overrides["renderer_url"] = args.renderer_url
+        settings = Settings(**overrides)
+        if settings.model_path is None or not Path(settings.model_path).exists():
+            raise CliError(f"--model: no checkpoint at {settings.model_path}")
+        print(f"scorer on http://{args.host}:{port} (OpenAPI at /docs)", flush=True)
+        serve(settings, host=args.host, port=port)
+        return
     if args.service == "renderer":
         from services.renderer.api import serve
         from services.renderer.settings import Settings
 
-        print(f"renderer on http://{args.host}:{args.port} (OpenAPI at /docs)", flush=True)
-        serve(Settings(), host=args.host, port=args.port)
+        print(f"renderer on http://{args.host}:{port} (OpenAPI at /docs)", flush=True)
+        serve(Settings(), host=args.host, port=port)
 
 
 def _positive(text: str) -> int:
@@ -256,8 +288,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("problem", nargs="?", help="problem JSON file (or use --problem-set/--seed)")
     run.add_argument("--problem-set")
     run.add_argument("--seed", type=_seed)
-    run.add_argument("--planner", default="baseline", choices=["baseline", "oracle"])
+    run.add_argument("--planner", default="baseline", choices=["baseline", "oracle", "pigi"])
     run.add_argument("--labels", help="oracle label file")
+    run.add_argument("--scorer-url", help="pigi: the scorer service, e.g. http://127.0.0.1:8004")
+    run.add_argument("--model", help="pigi: a checkpoint to score with in-process")
     run.add_argument("--k", type=_positive, default=100)
     run.add_argument(
         "--plan-seconds",
@@ -304,8 +338,14 @@ def build_parser() -> argparse.ArgumentParser:
     serve = sub.add_parser("serve", help="run a service over HTTP")
     serve.add_argument("service", choices=SERVICES)
     serve.add_argument("--host", default="127.0.0.1")
-    serve.add_argument("--port", type=_port, default=8003)
+    serve.add_argument("--port", type=_port, help="default: renderer 8003, scorer 8004")
+    serve.add_argument("--model", help="scorer: checkpoint to serve")
+    serve.add_argument("--renderer-url", help="scorer: fetch images from this renderer")
     serve.set_defaults(run=_serve)
+
+    from services.scorer.cli import add_train_parser
+
+    add_train_parser(sub)
     return parser
 
 
@@ -314,6 +354,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.run(args)
     except (CliError, SchemaError) as err:
+        print(f"pigi {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except ValueError as err:  # the scorer's trainer reports bad input this way
+        if args.command != "train":
+            raise
         print(f"pigi {args.command}: error: {err}", file=sys.stderr)
         return 2
     except SystemExit as done:

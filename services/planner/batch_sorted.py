@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from services.planner.refinement.refiner import Budget, Refiner
+from services.planner.remote_scorer import ScorerUnavailable
 from services.planner.scoring import Scorer
 from services.planner.task_planning import plan_topk
 from shared.schemas import Problem, TaskPlan
@@ -96,7 +97,12 @@ def plan(
             stats.plans_considered = len(seen)
             if fresh:
                 t = time.perf_counter()
-                scores = scorer.score(problem, fresh)
+                try:
+                    scores = scorer.score(problem, fresh)
+                except ScorerUnavailable:
+                    # Planning goes on without the model: baseline order, and say so.
+                    stats.scorer_unavailable = True
+                    scores = [1.0] * len(fresh)
                 stats.scoring_seconds += time.perf_counter() - t
                 for score, task_plan in _ordered(fresh, scores):
                     if score < config.threshold:

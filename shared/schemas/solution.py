@@ -76,6 +76,7 @@ class Statistics(BaseModel):
     attempts: list[PlanAttempt] = []
     infeasible_refined: int = 0  # plans refined and failed before the solution (false positives)
     success: bool = False
+    scorer_unavailable: bool = False  # the scorer could not be reached: baseline order used
 
 
 class Solution(BaseModel):

@@ -110,3 +110,29 @@ def test_validate_rejects_a_failed_solution(tmp_path):
     done = pigi("validate", str(path))
     assert done.returncode == 1
     assert "no plan" in done.stdout
+
+
+def test_plan_with_an_unreachable_scorer_falls_back_to_baseline(tmp_path):
+    problem = tmp_path / "p.json"
+    problem.write_text(one_fridge_problem(door_angle=2.0).model_dump_json())
+    out = tmp_path / "s.json"
+    done = pigi(
+        "plan",
+        str(problem),
+        "--planner",
+        "pigi",
+        "--scorer-url",
+        "http://127.0.0.1:9",
+        "--out",
+        str(out),
+    )
+    assert done.returncode == 0, done.stderr
+    assert "could not be reached" in done.stdout
+    stats = json.loads(out.read_text())["statistics"]
+    assert stats["scorer_unavailable"] is True and stats["success"] is True
+
+
+def test_plan_pigi_needs_a_scorer(tmp_path):
+    problem = tmp_path / "p.json"
+    problem.write_text(one_fridge_problem().model_dump_json())
+    assert "exactly one of" in _error_line(pigi("plan", str(problem), "--planner", "pigi"))
