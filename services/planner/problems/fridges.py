@@ -30,8 +30,10 @@ MAX_DOORS = 5
 # problems leave room for learning), so they are common.
 SECOND_TABLE = 0.9
 SECOND_FRIDGE = 0.9
-MAX_ATTEMPTS = 300
+MAX_ATTEMPTS = 300  # door, item and robot draws per layout
+LAYOUT_ATTEMPTS = 5  # layouts (tables, fridges, items) per seed
 REACH_BAND = 0.22  # how deep onto a table items are placed, from its front edge
+DOOR_SWING_MARGIN = 0.12  # clearance kept between items on tables and a door's arc
 LIFT = 0.001  # objects are placed this far above their support, so resting is not contact
 
 
@@ -58,6 +60,16 @@ class _Furniture:
 
 def generate(spec: FridgesSet, seed: int) -> Problem:
     rng = np.random.default_rng([seed, spec.stream])
+    failure: SamplingFailed | None = None
+    for _ in range(LAYOUT_ATTEMPTS):
+        try:
+            return _generate(spec, seed, rng)
+        except SamplingFailed as err:  # this layout leaves no room: draw another
+            failure = err
+    raise SamplingFailed(f"{LAYOUT_ATTEMPTS} layouts tried; the last: {failure}")
+
+
+def _generate(spec: FridgesSet, seed: int, rng: np.random.Generator) -> Problem:
     furniture = _furniture(spec, rng)
     n_food = 1 + int(rng.random() < 0.5)
     food_assets = [FOODS[k] for k in rng.choice(sorted(FOODS), size=n_food, replace=False)]
@@ -185,14 +197,33 @@ def _settle(
             world.set_pose(name, pose)
         world.robot.set_base(*base)
         collisions = world.collisions()
-        if not collisions:
+        swept = _in_door_swing(furniture, poses, start_kind)
+        if not collisions and swept is None:
             return _with_state(scene, angles, poses, base)
-        seen.update(collisions)
+        seen.update(collisions or [swept])
     worst = ", ".join(f"{a}-{b} ({n}x)" for (a, b), n in seen.most_common(3))
     raise SamplingFailed(
         f"no collision-free initial state in {MAX_ATTEMPTS} attempts (most frequent: {worst}); "
         "use larger tables or smaller items for this set, or raise MAX_ATTEMPTS"
     )
+
+
+def _in_door_swing(
+    furniture: _Furniture, poses: dict[str, Pose], start_kind: list[str]
+) -> tuple[str, str] | None:
+    """An item on a table within a door's swing: the door can only open further (there is
+    no close action), so it would wall the item in for good. Such states are resampled,
+    as the paper resamples doors, so that every problem stays solvable."""
+    on_tables = [name for name, kind in zip(poses, start_kind, strict=True) if kind == "table"]
+    for body, _, _ in furniture.fridges:
+        for door in body.doors:
+            hinge = body.pose.compose(door.joint.origin)
+            reach = door.shapes[0].half_extents[1] * 2 + DOOR_SWING_MARGIN
+            for item in on_tables:
+                pose = poses[item]
+                if math.hypot(pose.x - hinge.x, pose.y - hinge.y) < reach:
+                    return (f"{body.name}::{door.name}", item)
+    return None
 
 
 def _pose_on_table(table: tuple[Body, Region], food: Body, params: dict, rng) -> Pose | None:

@@ -36,7 +36,8 @@ APPROACH_STEPS = 8
 PULL_STEP = 0.06
 BASE_STEP = 0.05
 ROOM_X = -0.9  # open floor in front of the furniture, for base detours
-SIDE_GRASP_CLEARANCE = 0.05
+SIDE_GRASP_CLEARANCE = 0.03  # grip at least this high on an item
+SIDE_GRASP_TILT = (0.0, 0.9)  # rad below horizontal
 MAX_JOINT_JUMP = 0.6  # rad per pull step: more means IK jumped to another branch
 TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
 
@@ -298,12 +299,13 @@ class Refiner:
 
     # --- pick ---------------------------------------------------------------------------
     def _grasps(self, body: str) -> Iterator[tuple[str, np.ndarray, np.ndarray, float]]:
-        """Candidate grasps: (name, approach direction, finger opening axis, height)."""
+        """Candidate grasps: (name, approach direction, finger opening axis, height).
+
+        Top grasps come straight down; side grasps come from the robot's side, level or
+        tilted down (a level hand low over a table puts the wrist into it; a tilted one
+        still reaches in under a shelf)."""
         food = self.problem.scene.body(body)
-        params = food.asset.params
-        height = FOODS[food.asset.id].height(params)
-        # High enough that the hand clears the surface under the item.
-        side_height = min(height - 0.01, max(height / 2, SIDE_GRASP_CLEARANCE))
+        height = FOODS[food.asset.id].height(food.asset.params)
         for _ in range(4):
             if self.rng.random() < TOP_GRASP_PROBABILITY:
                 yaw = self.rng.uniform(-math.pi, math.pi)
@@ -315,8 +317,21 @@ class Refiner:
                 )
             else:
                 theta = self.rng.uniform(-0.6, 0.6)  # roughly along +x, from the robot's side
-                d = np.array([math.cos(theta), math.sin(theta), 0.0])
-                yield (f"side-{theta:.2f}", d, np.array([-d[1], d[0], 0.0]), side_height)
+                tilt = self.rng.uniform(*SIDE_GRASP_TILT)
+                d = np.array(
+                    [
+                        math.cos(theta) * math.cos(tilt),
+                        math.sin(theta) * math.cos(tilt),
+                        -math.sin(tilt),
+                    ]
+                )
+                grip = min(height - 0.01, max(0.6 * height, SIDE_GRASP_CLEARANCE))
+                yield (
+                    f"side-{theta:.2f}-tilt-{tilt:.2f}",
+                    d,
+                    np.array([-math.sin(theta), math.cos(theta), 0.0]),
+                    grip,
+                )
 
     def _pick(self, action: Action, index: int) -> _Step | None:
         (obj,) = action.args
