@@ -1,0 +1,171 @@
+"""The planner API app: routes over a `JobStore`, metrics in a registry of the app's own.
+
+POST /v1/jobs            enqueue a planning job (202, its id and where to poll)
+GET  /v1/jobs            recent jobs (running, waiting, latest finished and failed)
+GET  /v1/jobs/{id}       state, progress, error or result (with the Solution)
+GET  /v1/jobs/{id}/solution   the Solution alone (409 until the job has finished)
+DELETE /v1/jobs/{id}     cancel a queued job (409 once it has started)
+GET  /v1/queue           counts per state and the number of workers
+GET  /healthz /readyz /metrics
+"""
+
+from __future__ import annotations
+
+from fastapi import FastAPI, HTTPException, Response
+from prometheus_client import (
+    CONTENT_TYPE_LATEST,
+    CollectorRegistry,
+    Counter,
+    Gauge,
+    generate_latest,
+)
+from redis import Redis
+from redis.exceptions import RedisError
+
+from services.planner.api.settings import Settings
+from services.planner.api.store import JobConflict, JobNotFound, JobStore
+from shared.schemas.jobs import JobAccepted, JobList, JobRequest, JobState, JobStatus, QueueInfo
+from shared.schemas.solution import Solution
+
+
+class Metrics:
+    def __init__(self) -> None:
+        self.registry = CollectorRegistry()
+        self.submitted = Counter(
+            "pigi_planner_jobs_submitted", "Jobs accepted", ["planner"], registry=self.registry
+        )
+        self.refused = Counter(
+            "pigi_planner_jobs_refused", "Job requests refused", ["reason"], registry=self.registry
+        )
+        self.jobs = Gauge(
+            "pigi_planner_jobs", "Jobs on the queue by state", ["state"], registry=self.registry
+        )
+        self.workers = Gauge("pigi_planner_workers", "Live workers", registry=self.registry)
+
+
+def _check_limits(request: JobRequest, settings: Settings) -> None:
+    from services.planner.problems import PROBLEM_SETS
+
+    if request.problem_set is not None and request.problem_set not in PROBLEM_SETS:
+        raise HTTPException(
+            422,
+            f"problem_set: unknown problem set {request.problem_set!r}; "
+            f"choose one of {', '.join(PROBLEM_SETS)}",
+        )
+    o = request.options
+    if o.k > settings.max_k:
+        raise HTTPException(422, f"options.k {o.k} exceeds the limit max_k={settings.max_k}")
+    if o.max_seconds is not None and o.max_seconds > settings.max_seconds:
+        raise HTTPException(
+            422,
+            f"options.max_seconds {o.max_seconds} exceeds the limit "
+            f"max_seconds={settings.max_seconds}",
+        )
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """A planner API on the Redis at settings.redis_url (connected on first use)."""
+    settings = settings or Settings()
+    metrics = Metrics()
+    store = JobStore(Redis.from_url(settings.redis_url), settings)
+    app = FastAPI(title="pigi planner", version="1", description=__doc__)
+    app.state.settings, app.state.metrics, app.state.store = settings, metrics, store
+
+    def redis_down(err: RedisError) -> HTTPException:
+        return HTTPException(503, f"job queue unavailable (Redis at {settings.redis_url}): {err}")
+
+    @app.get("/healthz")
+    def healthz() -> dict:
+        return {"status": "ok"}
+
+    @app.get("/readyz")
+    def readyz() -> dict:
+        try:
+            store.connection.ping()
+            info = store.info()
+        except RedisError as err:
+            raise redis_down(err) from None
+        return {"status": "ready", "queue": info.queue, "workers": info.workers}
+
+    @app.get("/metrics")
+    def metrics_endpoint() -> Response:
+        try:
+            info = store.info()
+        except RedisError:
+            info = None
+        if info is not None:
+            for state in ("queued", "started", "finished", "failed"):
+                metrics.jobs.labels(state).set(getattr(info, state))
+            metrics.workers.set(info.workers)
+        return Response(generate_latest(metrics.registry), media_type=CONTENT_TYPE_LATEST)
+
+    @app.post("/v1/jobs", status_code=202, response_model=JobAccepted)
+    def submit(request: JobRequest) -> JobAccepted:
+        try:
+            _check_limits(request, settings)
+        except HTTPException:
+            metrics.refused.labels("limit").inc()
+            raise
+        try:
+            if store.queue.count >= settings.max_queued:
+                metrics.refused.labels("full").inc()
+                raise HTTPException(
+                    503, f"queue full: {settings.max_queued} jobs waiting (max_queued)"
+                )
+            job = store.enqueue(request)
+        except RedisError as err:
+            metrics.refused.labels("redis").inc()
+            raise redis_down(err) from None
+        metrics.submitted.labels(request.planner).inc()
+        return JobAccepted(id=job.id, state=JobState.QUEUED, url=f"/v1/jobs/{job.id}")
+
+    @app.get("/v1/jobs", response_model=JobList)
+    def list_jobs(limit: int | None = None) -> JobList:
+        try:
+            return JobList(
+                jobs=store.recent(min(limit or settings.list_limit, settings.list_limit))
+            )
+        except RedisError as err:
+            raise redis_down(err) from None
+
+    def read(job_id: str) -> JobStatus:
+        try:
+            return store.status(job_id)
+        except JobNotFound:
+            raise HTTPException(404, f"no job {job_id!r} (unknown, or expired)") from None
+        except RedisError as err:
+            raise redis_down(err) from None
+
+    @app.get("/v1/jobs/{job_id}", response_model=JobStatus)
+    def job_status(job_id: str) -> JobStatus:
+        return read(job_id)
+
+    @app.get("/v1/jobs/{job_id}/solution", response_model=Solution)
+    def job_solution(job_id: str) -> Solution:
+        status = read(job_id)
+        if status.result is None:
+            detail = f"job {job_id} is {status.state.value}"
+            if status.error:
+                detail += f": {status.error}"
+            raise HTTPException(409, detail)
+        return status.result.solution
+
+    @app.delete("/v1/jobs/{job_id}", response_model=JobStatus)
+    def cancel(job_id: str) -> JobStatus:
+        try:
+            return store.cancel(job_id)
+        except JobNotFound:
+            raise HTTPException(404, f"no job {job_id!r} (unknown, or expired)") from None
+        except JobConflict as err:
+            raise HTTPException(409, str(err)) from None
+        except RedisError as err:
+            raise redis_down(err) from None
+
+    @app.get("/v1/queue", response_model=QueueInfo)
+    def queue_info() -> QueueInfo:
+        try:
+            return store.info()
+        except RedisError as err:
+            raise redis_down(err) from None
+
+    return app

@@ -1,0 +1,163 @@
+"""Jobs on Redis, as the API sees them: enqueue, read back as `JobStatus`, cancel, count.
+
+rq owns the lifecycle; this module translates it to the wire schemas and runs the
+StartedJobRegistry cleanup before reading, so that a job whose worker died (no heartbeat
+within its TTL, see services.planner.worker) is reported `failed` with "worker died"
+rather than `started` forever.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+from redis import Redis
+from rq import Queue, Worker
+from rq.exceptions import InvalidJobOperation, NoSuchJobError
+from rq.job import Job
+from rq.registry import FailedJobRegistry, FinishedJobRegistry, StartedJobRegistry
+from rq.serializers import JSONSerializer
+
+from services.planner.api.settings import Settings
+from services.planner.jobs import JOB_FUNCTION
+from shared.schemas.jobs import JobProgress, JobRequest, JobResult, JobState, JobStatus, QueueInfo
+
+
+class JobNotFound(KeyError):
+    pass
+
+
+class JobConflict(RuntimeError):
+    """The operation does not fit the job's state (cancel a running job, solution too early)."""
+
+
+def _iso(when: datetime | None) -> str | None:
+    return when.isoformat() if when is not None else None
+
+
+def error_line(job: Job) -> str | None:
+    """One line saying why a failed job failed."""
+    text = job.exc_info or ""
+    if "AbandonedJobError" in text:
+        who = f"worker {job.worker_name}" if job.worker_name else "its worker"
+        return f"worker died: {who} stopped sending heartbeats while running the job"
+    lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
+    if not lines:
+        return "failed (no reason recorded)"
+    return lines[-1][:500]
+
+
+class JobStore:
+    def __init__(self, connection: Redis, settings: Settings) -> None:
+        self.connection = connection
+        self.settings = settings
+        self.queue = Queue(settings.queue, connection=connection, serializer=JSONSerializer)
+
+    def _started(self) -> StartedJobRegistry:
+        return StartedJobRegistry(
+            self.queue.name, connection=self.connection, serializer=JSONSerializer
+        )
+
+    def reap(self) -> None:
+        """Fail the jobs of dead workers (their heartbeat TTL ran out)."""
+        self._started().cleanup()
+
+    def enqueue(self, request: JobRequest) -> Job:
+        s = self.settings
+        payload = {
+            "request": request.model_dump(mode="json", exclude_none=True),
+            "scorer_url": s.scorer_url,
+            "scorer_timeout": s.scorer_timeout,
+            "scorer_retries": s.scorer_retries,
+        }
+        return self.queue.enqueue(
+            JOB_FUNCTION,
+            payload,
+            job_timeout=s.job_timeout,
+            result_ttl=s.result_ttl,
+            failure_ttl=s.failure_ttl,
+            meta={"progress": JobProgress().model_dump(mode="json")},
+        )
+
+    def fetch(self, job_id: str) -> Job:
+        try:
+            return Job.fetch(job_id, connection=self.connection, serializer=JSONSerializer)
+        except NoSuchJobError:
+            raise JobNotFound(job_id) from None
+
+    def status(self, job_id: str, reap: bool = True) -> JobStatus:
+        job = self.fetch(job_id)
+        if reap and job.get_status() == "started":
+            self.reap()
+        return self.describe(job)
+
+    def describe(self, job: Job) -> JobStatus:
+        job.refresh()
+        state = JobState(job.get_status(refresh=False))
+        request = None
+        if job.args and isinstance(job.args[0], dict) and "request" in job.args[0]:
+            request = JobRequest.model_validate(job.args[0]["request"])
+        progress = JobProgress.model_validate(job.meta.get("progress") or {})
+        if state == JobState.QUEUED:
+            progress.stage = "queued"
+        result = None
+        if state == JobState.FINISHED:
+            value = job.return_value()
+            if value is not None:
+                result = JobResult.model_validate(value)
+        queue_seconds = None
+        if job.enqueued_at and job.started_at:
+            queue_seconds = (job.started_at - job.enqueued_at).total_seconds()
+        return JobStatus(
+            id=job.id,
+            state=state,
+            request=request,
+            enqueued_at=_iso(job.enqueued_at),
+            started_at=_iso(job.started_at),
+            ended_at=_iso(job.ended_at),
+            queue_seconds=queue_seconds,
+            progress=progress,
+            error=error_line(job) if state == JobState.FAILED else None,
+            result=result,
+        )
+
+    def cancel(self, job_id: str) -> JobStatus:
+        job = self.fetch(job_id)
+        status = job.get_status()
+        if status != "queued":
+            raise JobConflict(f"job {job_id} is {status}; only queued jobs can be canceled")
+        try:
+            job.cancel()
+        except InvalidJobOperation as err:
+            raise JobConflict(str(err)) from None
+        return self.describe(job)
+
+    def recent(self, limit: int) -> list[JobStatus]:
+        """Running, then waiting, then the latest finished and failed jobs."""
+        self.reap()
+        ids: list[str] = []
+        ids += self._started().get_job_ids()
+        ids += self.queue.get_job_ids()
+        for registry in (FailedJobRegistry, FinishedJobRegistry):
+            reg = registry(self.queue.name, connection=self.connection, serializer=JSONSerializer)
+            ids += reg.get_job_ids(-limit, -1)[::-1]  # newest first
+        out = []
+        for job_id in dict.fromkeys(ids):
+            if len(out) >= limit:
+                break
+            try:
+                out.append(self.describe(self.fetch(job_id)))
+            except JobNotFound:  # expired between listing and reading
+                continue
+        return out
+
+    def info(self) -> QueueInfo:
+        self.reap()
+        name, conn = self.queue.name, self.connection
+        return QueueInfo(
+            queue=name,
+            queued=self.queue.count,
+            started=self._started().count,
+            finished=FinishedJobRegistry(name, connection=conn).count,
+            failed=FailedJobRegistry(name, connection=conn).count,
+            workers=len(Worker.all(queue=self.queue)),
+        )

@@ -1,0 +1,131 @@
+"""Wire schemas of the planner service's job API (`/v1/jobs`).
+
+Shared so clients (the CLI, the bench, other services) can submit planning jobs and read
+their status without importing planner internals. A job names a problem (inline, or a
+problem set and seed to generate), a planner and its options; its status carries the
+rq lifecycle state, live progress, and once finished the Solution.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from shared.schemas.problem import Problem
+from shared.schemas.solution import Solution
+
+
+class PlanOptions(BaseModel):
+    """The planner's knobs a request may set; defaults match `pigi plan`."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    k: int = Field(100, ge=1)
+    plan_seconds: float = Field(8.0, gt=0)  # refinement time cap per task plan
+    plan_attempts: int = Field(60, ge=1)  # refinement sample budget per task plan
+    max_seconds: float | None = Field(None, gt=0)  # overall cap for the job
+    threshold: float = Field(0.5, ge=0.0, le=1.0)
+    refine_seed: int = Field(0, ge=0)
+
+
+class JobRequest(BaseModel):
+    """Exactly one of `problem` and (`problem_set`, `seed`)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    problem: Problem | None = None
+    problem_set: str | None = None
+    seed: int | None = Field(None, ge=0)
+    planner: Literal["baseline", "pigi"] = "baseline"
+    options: PlanOptions = Field(default_factory=PlanOptions)
+
+    @model_validator(mode="after")
+    def _check(self) -> JobRequest:
+        named = self.problem_set is not None or self.seed is not None
+        if self.problem is not None and named:
+            raise ValueError("give either `problem` or `problem_set` and `seed`, not both")
+        if self.problem is None and (self.problem_set is None or self.seed is None):
+            raise ValueError("give `problem`, or both `problem_set` and `seed`")
+        return self
+
+    def describe(self) -> str:
+        if self.problem is not None:
+            return f"{self.problem.problem_set} seed {self.problem.seed} (inline)"
+        return f"{self.problem_set} seed {self.seed}"
+
+
+class JobState(StrEnum):
+    """rq's job states, as the API reports them."""
+
+    QUEUED = "queued"
+    STARTED = "started"
+    FINISHED = "finished"
+    FAILED = "failed"
+    CANCELED = "canceled"
+    STOPPED = "stopped"
+    DEFERRED = "deferred"
+    SCHEDULED = "scheduled"
+
+    @property
+    def done(self) -> bool:
+        return self in (JobState.FINISHED, JobState.FAILED, JobState.CANCELED, JobState.STOPPED)
+
+
+class JobProgress(BaseModel):
+    """What the worker reported so far (updated as each task plan starts and ends)."""
+
+    stage: str = "queued"  # queued, problem, planning, done
+    attempts_started: int = 0
+    attempts_done: int = 0
+    current_plan: str | None = None
+    current_score: float | None = None
+    last_outcome: str | None = None
+    worker: str | None = None
+
+
+class JobResult(BaseModel):
+    """A finished job: the Solution and the numbers a dashboard wants without parsing it."""
+
+    success: bool
+    scorer_unavailable: bool
+    planner: str
+    plan: str | None
+    attempts: int
+    total_seconds: float  # the planner's own total (task planning, scoring, refinement)
+    job_seconds: float  # wall time inside the worker, problem generation included
+    worker: str | None = None
+    solution: Solution
+
+
+class JobAccepted(BaseModel):
+    id: str
+    state: JobState
+    url: str  # where to poll: GET {url}
+
+
+class JobStatus(BaseModel):
+    id: str
+    state: JobState
+    request: JobRequest | None = None
+    enqueued_at: str | None = None  # ISO 8601, UTC
+    started_at: str | None = None
+    ended_at: str | None = None
+    queue_seconds: float | None = None  # enqueued -> started
+    progress: JobProgress = Field(default_factory=JobProgress)
+    error: str | None = None  # one line, for a failed job ("worker died ...", the exception)
+    result: JobResult | None = None
+
+
+class JobList(BaseModel):
+    jobs: list[JobStatus]
+
+
+class QueueInfo(BaseModel):
+    queue: str
+    queued: int
+    started: int
+    finished: int
+    failed: int
+    workers: int
