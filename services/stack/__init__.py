@@ -1,0 +1,1 @@
+"""The local stack of the planner service: processes, their commands, CLI hooks."""

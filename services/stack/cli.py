@@ -1,0 +1,223 @@
+"""Command-line hooks for the planner service and the local stack.
+
+`add_commands(subparsers)` registers `worker`, `up`, `down`, `stack-status` and
+`stack-demo` on an argparse subparsers object (the `pigi` CLI wires it in); each sets
+`run=handler(args)`. `add_service_commands(subparsers)` registers the foreground service
+entry points (`planner`, `renderer`, `scorer`) that `python -m services.stack` offers for
+the stack's processes and docker-compose.yml. Errors are raised as the CLI's `CliError`
+(one line, exit status 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def _error(message: str) -> Exception:
+    try:
+        from services.cli.main import CliError
+    except ImportError:  # pragma: no cover - the CLI is always there in this repository
+        from services.stack.stack import StackError as CliError
+    return CliError(message)
+
+
+def _port(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a port number (0-65535), got {value}")
+    return value
+
+
+def _count(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+# --- foreground services -------------------------------------------------------------
+
+
+def _run_planner(args: argparse.Namespace) -> None:
+    from services.planner.api import serve
+    from services.planner.api.settings import Settings
+
+    overrides = {"redis_url": args.redis_url} if args.redis_url else {}
+    if args.scorer_url:
+        overrides["scorer_url"] = args.scorer_url
+    settings = Settings(**overrides)
+    print(f"planner on http://{args.host}:{args.port} (OpenAPI at /docs)", flush=True)
+    serve(settings, host=args.host, port=args.port)
+
+
+def _run_renderer(args: argparse.Namespace) -> None:
+    from services.renderer.api import serve
+    from services.renderer.settings import Settings
+
+    print(f"renderer on http://{args.host}:{args.port}", flush=True)
+    serve(Settings(), host=args.host, port=args.port)
+
+
+def _run_scorer(args: argparse.Namespace) -> None:
+    from services.scorer.api import serve
+    from services.scorer.settings import Settings
+
+    overrides: dict = {"model_path": Path(args.model)} if args.model else {}
+    if args.renderer_url:
+        overrides["renderer_url"] = args.renderer_url
+    settings = Settings(**overrides)
+    if settings.model_path is None or not Path(settings.model_path).exists():
+        raise _error(f"--model: no checkpoint at {settings.model_path}")
+    print(f"scorer on http://{args.host}:{args.port}", flush=True)
+    serve(settings, host=args.host, port=args.port)
+
+
+def add_service_commands(sub) -> None:
+    from services.stack.commands import DEFAULT_PORTS
+
+    planner = sub.add_parser("planner", help="run the planner API (jobs on Redis)")
+    planner.add_argument("--host", default="127.0.0.1")
+    planner.add_argument("--port", type=_port, default=DEFAULT_PORTS["planner"])
+    planner.add_argument("--redis-url", help="default: $PIGI_REDIS_URL")
+    planner.add_argument("--scorer-url", help="default: $PIGI_PLANNER_SCORER_URL")
+    planner.set_defaults(run=_run_planner)
+
+    renderer = sub.add_parser("renderer", help="run the renderer service")
+    renderer.add_argument("--host", default="127.0.0.1")
+    renderer.add_argument("--port", type=_port, default=DEFAULT_PORTS["renderer"])
+    renderer.set_defaults(run=_run_renderer)
+
+    scorer = sub.add_parser("scorer", help="run the scorer service")
+    scorer.add_argument("--host", default="127.0.0.1")
+    scorer.add_argument("--port", type=_port, default=DEFAULT_PORTS["scorer"])
+    scorer.add_argument("--model", help="checkpoint (default: $PIGI_SCORER_MODEL_PATH)")
+    scorer.add_argument("--renderer-url")
+    scorer.set_defaults(run=_run_scorer)
+
+
+# --- worker and the local stack ------------------------------------------------------
+
+
+def _worker(args: argparse.Namespace) -> None:
+    from services.planner.api.settings import Settings
+    from services.planner.worker import run_worker
+
+    redis_url = args.redis_url or Settings().redis_url
+    queues = args.queue or [Settings().queue]
+    print(f"worker on {redis_url}, queues {', '.join(queues)}", flush=True)
+    run_worker(redis_url, queues, burst=args.burst)
+
+
+def _config(args: argparse.Namespace):
+    from services.stack.stack import StackConfig
+
+    config = StackConfig(workers=args.workers, renderer=not args.no_renderer)
+    if args.dir:
+        config.dir = Path(args.dir)
+    if args.model:
+        config.model = args.model
+    if args.port is not None:
+        config.ports["planner"] = args.port
+    return config
+
+
+def _describe(state) -> None:
+    print(f"planner   {state.planner_url}")
+    print(f"redis     {state.redis_url}")
+    print(f"renderer  {state.renderer_url or '-'}")
+    if state.scorer_url:
+        print(f"scorer    {state.scorer_url} (model {state.model})")
+    else:
+        print("scorer    - (no model file: pigi jobs fall back to baseline order, flagged)")
+    print(f"workers   {state.workers}; logs and pids under {state.dir}")
+
+
+def _up(args: argparse.Namespace) -> None:
+    from services.stack.stack import StackError, up
+
+    try:
+        state = up(_config(args))
+    except StackError as err:
+        raise _error(str(err)) from None
+    _describe(state)
+
+
+def _down(args: argparse.Namespace) -> None:
+    from services.stack.stack import down
+
+    state = down(Path(args.dir) if args.dir else None, grace=args.grace)
+    if state is None:
+        print("no stack recorded; nothing to stop")
+        return
+    print(f"stopped {len(state.processes)} processes ({state.dir})")
+
+
+def _status(args: argparse.Namespace) -> None:
+    from services.stack.stack import StackState, alive, state_file
+
+    path = state_file(Path(args.dir) if args.dir else None)
+    if not path.exists():
+        print("no stack recorded")
+        raise SystemExit(1)
+    state = StackState.read(path)
+    _describe(state)
+    for p in state.processes:
+        print(f"  {p.name:10s} pid {p.pid:7d}  {'up' if alive(p) else 'DOWN'}  {p.url or ''}")
+
+
+def _demo(args: argparse.Namespace) -> None:
+    from services.stack.demo import run_demo
+
+    try:
+        rows = run_demo(_config(args), seeds=args.seeds, problem_set=args.problem_set)
+    except Exception as err:
+        if type(err).__name__ in ("StackError", "ServiceError", "TimeoutError"):
+            raise _error(str(err)) from None
+        raise
+    if args.json:
+        print(json.dumps(rows, indent=1))
+
+
+def _stack_options(p: argparse.ArgumentParser, workers: int = 2) -> None:
+    p.add_argument("--workers", type=_count, default=workers)
+    p.add_argument(
+        "--model",
+        help="scorer checkpoint (default: $PIGI_SCORER_MODEL or models/table-to-fridge.pt); "
+        "missing: no scorer",
+    )
+    p.add_argument("--port", type=_port, help="planner API port (default 8002; 0: any free)")
+    p.add_argument("--dir", help="pids and logs (default: $PIGI_STACK_DIR or build/stack)")
+    p.add_argument("--no-renderer", action="store_true", help="the scorer renders in-process")
+
+
+def add_commands(sub) -> None:
+    """Register `worker`, `up`, `down`, `stack-status`, `stack-demo` on `sub`."""
+    worker = sub.add_parser("worker", help="run a planner worker (takes jobs from Redis)")
+    worker.add_argument("--redis-url", help="default: $PIGI_REDIS_URL")
+    worker.add_argument("--queue", action="append", help="queue name (repeatable)")
+    worker.add_argument("--burst", action="store_true", help="exit when the queues are empty")
+    worker.set_defaults(run=_worker)
+
+    start = sub.add_parser("up", help="start the local stack (Redis, services, workers)")
+    _stack_options(start)
+    start.set_defaults(run=_up)
+
+    stop = sub.add_parser("down", help="stop the local stack")
+    stop.add_argument("--dir", help="default: $PIGI_STACK_DIR or build/stack")
+    stop.add_argument("--grace", type=float, default=10.0, help="seconds before SIGKILL")
+    stop.set_defaults(run=_down)
+
+    status = sub.add_parser("stack-status", help="show the local stack's processes")
+    status.add_argument("--dir", help="default: $PIGI_STACK_DIR or build/stack")
+    status.set_defaults(run=_status)
+
+    demo = sub.add_parser(
+        "stack-demo", help="bring the stack up, plan a few problems (baseline, pigi), compare"
+    )
+    _stack_options(demo)
+    demo.add_argument("--problem-set", default="table-to-fridge")
+    demo.add_argument("--seeds", default="0,1,2", help="comma-separated seeds")
+    demo.add_argument("--json", action="store_true", help="also print the rows as JSON")
+    demo.set_defaults(run=_demo)
