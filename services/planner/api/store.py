@@ -36,7 +36,8 @@ def _iso(when: datetime | None) -> str | None:
 
 def error_line(job: Job) -> str | None:
     """One line saying why a failed job failed."""
-    text = job.exc_info or ""
+    latest = job.latest_result()
+    text = (latest.exc_string if latest is not None else None) or ""
     if "AbandonedJobError" in text:
         who = f"worker {job.worker_name}" if job.worker_name else "its worker"
         return f"worker died: {who} stopped sending heartbeats while running the job"

@@ -1,0 +1,116 @@
+"""The planner API over a real (embedded) Redis; jobs run by an in-process burst worker."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi.testclient import TestClient
+
+from services.planner.api import create_app
+from services.planner.api.settings import Settings
+from services.planner.worker import make_worker
+from services.stack.redis_server import start_redis
+from services.stack.stack import free_port
+
+SMALL = {"k": 10, "plan_seconds": 3.0, "plan_attempts": 20, "max_seconds": 60.0}
+
+
+@pytest.fixture(scope="module")
+def redis_url(tmp_path_factory):
+    port = free_port()
+    proc = start_redis(port, tmp_path_factory.mktemp("redis"))
+    yield f"redis://127.0.0.1:{port}/0"
+    proc.kill()
+    proc.wait()
+
+
+@pytest.fixture
+def settings(redis_url, request):
+    return Settings(redis_url=redis_url, queue=f"t-{request.node.name}", max_k=50)
+
+
+@pytest.fixture
+def client(settings):
+    return TestClient(create_app(settings))
+
+
+def work(settings: Settings) -> None:
+    make_worker(settings.redis_url, [settings.queue]).work(burst=True, with_scheduler=False)
+
+
+def test_settings_read_the_shared_redis_url(monkeypatch):
+    monkeypatch.setenv("PIGI_REDIS_URL", "redis://elsewhere:1/2")
+    monkeypatch.setenv("PIGI_PLANNER_SCORER_URL", "http://scorer:8004")
+    s = Settings()
+    assert s.redis_url == "redis://elsewhere:1/2" and s.scorer_url == "http://scorer:8004"
+
+
+def test_job_lifecycle(client, settings):
+    r = client.post(
+        "/v1/jobs", json={"problem_set": "table-to-fridge", "seed": 2, "options": SMALL}
+    )
+    assert r.status_code == 202, r.text
+    job = r.json()
+    assert job["state"] == "queued" and job["url"] == f"/v1/jobs/{job['id']}"
+    status = client.get(job["url"]).json()
+    assert status["state"] == "queued" and status["progress"]["stage"] == "queued"
+    assert status["request"]["seed"] == 2
+    r = client.get(f"{job['url']}/solution")
+    assert r.status_code == 409 and "queued" in r.json()["detail"]
+    assert client.get("/v1/queue").json()["queued"] == 1
+
+    work(settings)
+    status = client.get(job["url"]).json()
+    assert status["state"] == "finished", status
+    assert status["result"]["success"] and status["error"] is None
+    assert status["queue_seconds"] is not None and status["started_at"] and status["ended_at"]
+    assert status["progress"]["attempts_done"] == status["result"]["attempts"]
+    solution = client.get(f"{job['url']}/solution").json()
+    assert solution["planner"] == "baseline" and solution["statistics"]["success"]
+    listed = client.get("/v1/jobs").json()["jobs"]
+    assert [j["id"] for j in listed] == [job["id"]]
+    info = client.get("/v1/queue").json()
+    assert info["finished"] == 1 and info["queued"] == 0
+
+
+def test_cancel_a_queued_job(client, settings):
+    body = {"problem_set": "table-to-fridge", "seed": 1, "options": SMALL}
+    job = client.post("/v1/jobs", json=body).json()
+    r = client.delete(job["url"])
+    assert r.status_code == 200 and r.json()["state"] == "canceled"
+    assert client.delete(job["url"]).status_code == 409
+    assert client.delete("/v1/jobs/nope").status_code == 404
+
+
+def test_refusals_name_the_culprit(client):
+    r = client.post("/v1/jobs", json={"problem_set": "nowhere", "seed": 1})
+    assert r.status_code == 422 and "nowhere" in r.json()["detail"]
+    r = client.post(
+        "/v1/jobs", json={"problem_set": "table-to-fridge", "seed": 1, "options": {"k": 51}}
+    )
+    assert r.status_code == 422 and "max_k=50" in r.json()["detail"]
+    r = client.post("/v1/jobs", json={"problem_set": "table-to-fridge"})
+    assert r.status_code == 422
+    r = client.post("/v1/jobs", json={"problem_set": "table-to-fridge", "seed": 1, "x": 1})
+    assert r.status_code == 422
+    assert client.get("/v1/jobs/unknown-id").status_code == 404
+    assert 'pigi_planner_jobs_refused_total{reason="limit"} 2.0' in client.get("/metrics").text
+
+
+def test_pigi_job_without_scorer_is_flagged(client, settings):
+    job = client.post(
+        "/v1/jobs",
+        json={"problem_set": "table-to-fridge", "seed": 2, "planner": "pigi", "options": SMALL},
+    ).json()
+    work(settings)
+    result = client.get(job["url"]).json()["result"]
+    assert result["planner"] == "pigi" and result["scorer_unavailable"] and result["success"]
+
+
+def test_redis_down_is_503_not_500():
+    app = create_app(Settings(redis_url=f"redis://127.0.0.1:{free_port()}/0"))
+    client = TestClient(app)
+    assert client.get("/healthz").status_code == 200
+    assert client.get("/readyz").status_code == 503
+    r = client.post("/v1/jobs", json={"problem_set": "table-to-fridge", "seed": 1})
+    assert r.status_code == 503 and "Redis" in r.json()["detail"]
+    assert client.get("/v1/jobs/x").status_code == 503

@@ -1,0 +1,72 @@
+"""The planning job and the worker, against a real (embedded) Redis."""
+
+from __future__ import annotations
+
+import pytest
+from rq import Queue
+from rq.serializers import JSONSerializer
+
+from services.planner.jobs import JOB_FUNCTION, run_plan
+from services.planner.worker import connect, make_worker
+from services.stack.redis_server import start_redis
+from services.stack.stack import free_port
+from shared.schemas.jobs import JobRequest, JobResult
+
+SMALL = {"k": 10, "plan_seconds": 3.0, "plan_attempts": 20, "max_seconds": 60.0}
+
+
+@pytest.fixture(scope="module")
+def redis_url(tmp_path_factory):
+    port = free_port()
+    proc = start_redis(port, tmp_path_factory.mktemp("redis"))
+    yield f"redis://127.0.0.1:{port}/0"
+    proc.kill()
+    proc.wait()
+
+
+def payload(**request) -> dict:
+    return {"request": JobRequest(**request).model_dump(mode="json", exclude_none=True)}
+
+
+def test_request_needs_exactly_one_problem():
+    with pytest.raises(ValueError, match="problem_set"):
+        JobRequest(problem_set="table-to-fridge")
+    from services.planner.problems import generate_problem
+
+    problem = generate_problem("table-to-fridge", 2)
+    with pytest.raises(ValueError, match="not both"):
+        JobRequest(problem=problem, problem_set="table-to-fridge", seed=2)
+
+
+def test_run_plan_outside_a_worker_returns_a_json_result():
+    out = run_plan(payload(problem_set="table-to-fridge", seed=2, options=SMALL))
+    result = JobResult.model_validate(out)
+    assert result.success and result.planner == "baseline"
+    assert result.solution.statistics.success
+    assert not result.scorer_unavailable
+
+
+def test_pigi_without_a_scorer_falls_back_flagged():
+    out = run_plan(payload(problem_set="table-to-fridge", seed=2, planner="pigi", options=SMALL))
+    result = JobResult.model_validate(out)
+    assert result.planner == "pigi" and result.scorer_unavailable and result.success
+
+
+def test_worker_runs_jobs_as_json_and_reports_progress(redis_url):
+    conn = connect(redis_url)
+    queue = Queue("t-jobs", connection=conn, serializer=JSONSerializer)
+    ok = queue.enqueue(JOB_FUNCTION, payload(problem_set="table-to-fridge", seed=2, options=SMALL))
+    bad = queue.enqueue(JOB_FUNCTION, payload(problem_set="no-such-set", seed=1))
+    make_worker(redis_url, ["t-jobs"]).work(burst=True, with_scheduler=False)
+    ok.refresh()
+    assert ok.get_status() == "finished"
+    result = JobResult.model_validate(ok.return_value())
+    assert result.success and result.worker
+    progress = ok.meta["progress"]
+    assert progress["stage"] == "done" and progress["attempts_done"] == result.attempts
+    bad.refresh()
+    assert bad.get_status() == "failed"
+    assert "no-such-set" in bad.latest_result().exc_string
+    # the payload crossed as JSON, not pickle
+    raw = conn.hget(ok.key, "data")
+    assert b"table-to-fridge" in __import__("zlib").decompress(raw)
