@@ -1,0 +1,71 @@
+# The planner service stack in containers: the same processes `pigi up` runs locally
+# (services/stack/commands.py; tests/services/test_stack.py checks the commands match).
+#   docker compose up --build            # planner API on http://localhost:8002
+#   docker compose up --scale worker=4   # more workers on the same queue
+# The scorer needs a checkpoint at ./models/table-to-fridge.pt (mounted read-only).
+# Commands are written as JSON arrays, one line each, so the test can read them without YAML.
+
+x-pigi: &pigi
+  build: .
+  image: pigi:latest
+  restart: unless-stopped
+  environment: &env
+    PIGI_REDIS_URL: redis://redis:6379/0
+    PIGI_PLANNER_SCORER_URL: http://scorer:8004
+    OMP_NUM_THREADS: "1"
+
+services:
+  redis:
+    image: redis:7-alpine
+    command: ["redis-server", "--save", "", "--appendonly", "no"]
+    healthcheck:
+      test: ["CMD", "redis-cli", "ping"]
+      interval: 5s
+      retries: 10
+
+  renderer:
+    <<: *pigi
+    command: ["python", "-m", "services.stack", "renderer", "--host", "0.0.0.0", "--port", "8003"]
+    healthcheck:
+      test: ["CMD", "python", "-c", "import httpx; httpx.get('http://127.0.0.1:8003/healthz').raise_for_status()"]
+      interval: 5s
+      retries: 20
+
+  scorer:
+    <<: *pigi
+    command: ["python", "-m", "services.stack", "scorer", "--host", "0.0.0.0", "--port", "8004", "--model", "models/table-to-fridge.pt", "--renderer-url", "http://renderer:8003"]
+    volumes:
+      - ./models:/app/models:ro
+    depends_on:
+      renderer:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-c", "import httpx; httpx.get('http://127.0.0.1:8004/readyz').raise_for_status()"]
+      interval: 5s
+      retries: 30
+
+  planner:
+    <<: *pigi
+    command: ["python", "-m", "services.stack", "planner", "--host", "0.0.0.0", "--port", "8002"]
+    ports:
+      - "8002:8002"
+    depends_on:
+      redis:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-c", "import httpx; httpx.get('http://127.0.0.1:8002/readyz').raise_for_status()"]
+      interval: 5s
+      retries: 20
+
+  worker:
+    <<: *pigi
+    command: ["python", "-m", "services.stack", "worker", "--queue", "planner"]
+    # SIGTERM: rq's warm shutdown lets the current job finish; give it time.
+    stop_grace_period: 120s
+    deploy:
+      replicas: 2
+    depends_on:
+      redis:
+        condition: service_healthy
+      scorer:
+        condition: service_started
