@@ -61,6 +61,7 @@ def run(workers: int, seeds: list[int], problem_set: str, options: PlanOptions) 
         "solved": solved,
         "wall_seconds": round(end - start, 2),
         "solved_per_minute": round(solved / (end - start) * 60, 3),
+        "completed_per_minute": round(len(done) / (end - start) * 60, 3),
         "job_seconds_mean": round(
             statistics.mean(d.result.job_seconds for d in done if d.result), 2
         ),
@@ -78,7 +79,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--problem-set", default="table-to-fridge")
     parser.add_argument("--seeds", default="0:6", help="'a:b' range or 'a,b,c'")
-    parser.add_argument("--plan-seconds", type=float, default=3.0)
+    # a loose time cap: the attempt budget (work, not seconds) decides outcomes, so a loaded
+    # machine changes the time per problem, not which problems are solved
+    parser.add_argument("--plan-seconds", type=float, default=10.0)
     parser.add_argument("--plan-attempts", type=int, default=20)
     parser.add_argument("--k", type=int, default=20)
     parser.add_argument("--workers", default="1,2")
@@ -110,6 +113,10 @@ def main() -> None:
     }
     if 1 in by and 2 in by and by[1]["solved_per_minute"]:
         out["ratio_2_over_1"] = round(by[2]["solved_per_minute"] / by[1]["solved_per_minute"], 3)
+        out["note"] = (
+            f"{os.cpu_count()} CPUs, load {load[0]:.1f} at the start: the ratio is bounded by "
+            "free cores, not by the service"
+        )
     text = json.dumps(out, indent=1)
     print(text)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
