@@ -19,9 +19,13 @@ Why a worker of our own (`PlannerWorker`) rather than rq's default forking one:
 
 from __future__ import annotations
 
+import atexit
 import logging
 import os
+import shutil
 import socket
+import sys
+import tempfile
 import threading
 import uuid
 from collections.abc import Sequence
@@ -109,7 +113,15 @@ def run_worker(
     """Run one worker until stopped (or, with `burst`, until the queues are empty).
 
     Returns whether any job was run (rq's `work()` result).
+
+    The process moves into a private working directory first: the K* task planner
+    writes `found_plans/` into the current directory, and workers (or anything else
+    planning) sharing one directory would race on it.
     """
+    sys.path.insert(0, os.getcwd())  # still import the project from where we started
+    private = tempfile.mkdtemp(prefix="pigi-worker-")
+    atexit.register(shutil.rmtree, private, ignore_errors=True)
+    os.chdir(private)
     worker = make_worker(
         redis_url,
         queues,
