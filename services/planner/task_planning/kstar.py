@@ -8,12 +8,16 @@ plan against the Python grounding, and keep the first k.
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from kstar_planner import planners
+from kstar_planner.driver import returncodes
 
 from shared.domain.pddl import domain_path, problem_to_pddl
 from shared.domain.symbolic import ground
@@ -21,6 +25,13 @@ from shared.domain.symbols import from_pddl
 from shared.schemas import Action, ActionName, Problem, TaskPlan
 
 OVERSAMPLE = 3
+TIMEOUT_CODES = {
+    returncodes.SEARCH_PLAN_FOUND_AND_OUT_OF_TIME,
+    returncodes.SEARCH_PLAN_FOUND_AND_OUT_OF_MEMORY_AND_TIME,
+    returncodes.TRANSLATE_OUT_OF_TIME,
+    returncodes.SEARCH_OUT_OF_TIME,
+    returncodes.SEARCH_OUT_OF_MEMORY_AND_TIME,
+}
 MAX_ROUNDS = 4
 
 
@@ -57,10 +68,16 @@ def canonical(plan: TaskPlan) -> TaskPlan:
     return TaskPlan(actions=tuple(out))
 
 
-def _run_kstar(domain: Path, problem: Path, k: int, timeout: float | None) -> tuple[list, bool]:
+def _run_kstar(
+    domain: Path, problem: Path, k: int, timeout: float | None, workdir: Path
+) -> tuple[list, bool]:
+    """Run the K* driver in `workdir`: it writes scratch files (`found_plans/`) into its
+    working directory, so two planners sharing one would trip over each other."""
+    plans_file = workdir / "plans.json"
+    plans_file.unlink(missing_ok=True)
     search = (
         f"kstar(lmcut(), k={k}, find_unordered_plans=false, dump_plan_files=false, "
-        "json_file_to_dump=PLANS_JSON_NAME)"
+        f"json_file_to_dump={plans_file})"
     )
     args = [str(domain), str(problem)]
     if timeout:
@@ -68,12 +85,26 @@ def _run_kstar(domain: Path, problem: Path, k: int, timeout: float | None) -> tu
     # Pulls are never needed symbolically; keep the translator from pruning them away.
     args += ["--translate-options", "--keep-unimportant-variables", "--search-options"]
     args += ["--search", search]
-    result = planners.run_planner(args)
-    if not result.get("plans") and not result.get("timeout_triggered"):
-        error = result.get("planner_error", "").strip().splitlines()
-        if error:
-            raise TaskPlanningError(f"K* failed: {error[-1]}")
-    return result.get("plans", []), bool(result.get("timeout_triggered"))
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-B",
+            "-m",
+            "kstar_planner.driver.main",
+            *planners.default_build_args,
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        cwd=workdir,
+    )
+    timed_out = done.returncode in TIMEOUT_CODES or "search::time limit" in done.stdout
+    plans = []
+    if plans_file.is_file() and plans_file.stat().st_size > 0:
+        plans = json.loads(plans_file.read_text())["plans"]
+    if not plans and not timed_out and done.stderr.strip():
+        raise TaskPlanningError(f"K* failed: {done.stderr.strip().splitlines()[-1]}")
+    return plans, timed_out
 
 
 def plan_topk(problem: Problem, k: int = 100, timeout: float | None = 30.0) -> TaskPlans:
@@ -87,7 +118,7 @@ def plan_topk(problem: Problem, k: int = 100, timeout: float | None = 30.0) -> T
         problem_file.write_text(problem_to_pddl(problem))
         asked = OVERSAMPLE * k
         for _ in range(MAX_ROUNDS):
-            raw, timed_out = _run_kstar(domain_path(), problem_file, asked, timeout)
+            raw, timed_out = _run_kstar(domain_path(), problem_file, asked, timeout, Path(tmp))
             plans = _distinct(raw, task)
             exhausted = len(raw) < asked and not timed_out
             if len(plans) >= k or exhausted or timed_out:

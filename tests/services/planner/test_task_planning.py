@@ -40,3 +40,14 @@ def test_consecutive_pulls_are_one_skeleton():
 def test_k_must_be_positive():
     with pytest.raises(ValueError, match="k must be >= 1"):
         plan_topk(one_fridge_problem(), k=0)
+
+
+def test_planners_sharing_a_directory_do_not_collide(tmp_path, monkeypatch):
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.chdir(tmp_path)
+    problem = generate_problem("fridge-to-fridge", 2)
+    with ThreadPoolExecutor(3) as pool:
+        results = list(pool.map(lambda _: plan_topk(problem, k=30), range(3)))
+    assert len({tuple(p.skeleton for p in r.plans) for r in results}) == 1
+    assert list(tmp_path.iterdir()) == []  # K*'s scratch files stay in its own directory
