@@ -204,12 +204,19 @@ def _generate(args: argparse.Namespace) -> None:
     )
 
 
-SERVICES = ("renderer", "scorer")
-DEFAULT_PORTS = {"renderer": 8003, "scorer": 8004}
+SERVICES = ("renderer", "scorer", "planner")
+DEFAULT_PORTS = {"renderer": 8003, "scorer": 8004, "planner": 8002}
 
 
 def _serve(args: argparse.Namespace) -> None:
     port = args.port or DEFAULT_PORTS[args.service]
+    if args.service == "planner":
+        from services.planner.api import serve
+        from services.planner.api.settings import Settings
+
+        print(f"planner API on http://{args.host}:{port} (OpenAPI at /docs)", flush=True)
+        serve(Settings(), host=args.host, port=port)
+        return
     if args.service == "scorer":
         from pathlib import Path
 
@@ -338,14 +345,18 @@ def build_parser() -> argparse.ArgumentParser:
     serve = sub.add_parser("serve", help="run a service over HTTP")
     serve.add_argument("service", choices=SERVICES)
     serve.add_argument("--host", default="127.0.0.1")
-    serve.add_argument("--port", type=_port, help="default: renderer 8003, scorer 8004")
+    serve.add_argument(
+        "--port", type=_port, help="default: planner 8002, renderer 8003, scorer 8004"
+    )
     serve.add_argument("--model", help="scorer: checkpoint to serve")
     serve.add_argument("--renderer-url", help="scorer: fetch images from this renderer")
     serve.set_defaults(run=_serve)
 
     from services.scorer.cli import add_train_parser
+    from services.stack.cli import add_commands
 
     add_train_parser(sub)
+    add_commands(sub)
     return parser
 
 

@@ -32,11 +32,27 @@ class _NoScorer:
         raise ScorerUnavailable("no scorer service configured for this planner service")
 
 
+class _OracleFor:
+    """The oracle scorer over the labels a job carries for its own problem."""
+
+    name = "oracle"
+
+    def __init__(self, labels: dict[str, float]) -> None:
+        self.labels = labels
+
+    def score(self, problem: Problem, plans: list[TaskPlan]) -> list[float]:
+        from services.planner.scoring import OracleScorer, problem_key
+
+        return OracleScorer({problem_key(problem): self.labels}).score(problem, plans)
+
+
 def _scorer(request: JobRequest, payload: dict[str, Any]):
     from services.planner.scoring import BaselineScorer
 
     if request.planner == "baseline":
         return BaselineScorer()
+    if request.planner == "oracle":
+        return _OracleFor(request.labels or {})
     url = payload.get("scorer_url")
     if not url:
         return _NoScorer()

@@ -23,7 +23,7 @@ class PlanOptions(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     k: int = Field(100, ge=1)
-    plan_seconds: float = Field(8.0, gt=0)  # refinement time cap per task plan
+    plan_seconds: float = Field(20.0, gt=0)  # refinement time cap per task plan
     plan_attempts: int = Field(60, ge=1)  # refinement sample budget per task plan
     max_seconds: float | None = Field(None, gt=0)  # overall cap for the job
     threshold: float = Field(0.5, ge=0.0, le=1.0)
@@ -38,7 +38,9 @@ class JobRequest(BaseModel):
     problem: Problem | None = None
     problem_set: str | None = None
     seed: int | None = Field(None, ge=0)
-    planner: Literal["baseline", "pigi"] = "baseline"
+    planner: Literal["baseline", "pigi", "oracle"] = "baseline"
+    # oracle: the feasibility labels of this problem's plans, {skeleton: 1 or 0}
+    labels: dict[str, float] | None = None
     options: PlanOptions = Field(default_factory=PlanOptions)
 
     @model_validator(mode="after")
@@ -48,6 +50,8 @@ class JobRequest(BaseModel):
             raise ValueError("give either `problem` or `problem_set` and `seed`, not both")
         if self.problem is None and (self.problem_set is None or self.seed is None):
             raise ValueError("give `problem`, or both `problem_set` and `seed`")
+        if (self.planner == "oracle") != (self.labels is not None):
+            raise ValueError("`labels` are given with, and only with, the `oracle` planner")
         return self
 
     def describe(self) -> str:

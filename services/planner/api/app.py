@@ -120,11 +120,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JobAccepted(id=job.id, state=JobState.QUEUED, url=f"/v1/jobs/{job.id}")
 
     @app.get("/v1/jobs", response_model=JobList)
-    def list_jobs(limit: int | None = None) -> JobList:
+    def list_jobs(limit: int | None = None, status: JobState | None = None) -> JobList:
         try:
-            return JobList(
-                jobs=store.recent(min(limit or settings.list_limit, settings.list_limit))
-            )
+            jobs = store.recent(min(limit or settings.list_limit, settings.list_limit))
+            return JobList(jobs=[j for j in jobs if status is None or j.state == status])
         except RedisError as err:
             raise redis_down(err) from None
 

@@ -70,3 +70,22 @@ def test_worker_runs_jobs_as_json_and_reports_progress(redis_url):
     # the payload crossed as JSON, not pickle
     raw = conn.hget(ok.key, "data")
     assert b"table-to-fridge" in __import__("zlib").decompress(raw)
+
+
+def test_oracle_job_refines_only_the_labelled_plan():
+    feasible = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
+    from tests.builders import one_fridge_problem
+
+    out = run_plan(
+        payload(
+            problem=one_fridge_problem(), planner="oracle", labels={feasible: 1.0}, options=SMALL
+        )
+    )
+    result = JobResult.model_validate(out)
+    assert result.planner == "oracle"
+    assert result.solution.statistics.attempts[0].plan == feasible
+
+
+def test_oracle_needs_labels():
+    with pytest.raises(ValueError, match="labels"):
+        JobRequest(problem_set="table-to-fridge", seed=1, planner="oracle")
