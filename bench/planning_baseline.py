@@ -96,6 +96,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--out", type=Path, default=Path("bench/results/planning_baseline.json"))
+    parser.add_argument(
+        "--summarise-only", action="store_true", help="write the JSON from the rows so far"
+    )
     args = parser.parse_args()
     rows_path = args.out.with_suffix(".rows.jsonl")
     done: dict[tuple, dict] = {}
@@ -106,6 +109,8 @@ def main() -> None:
     jobs = [
         (ps, seed, name) for ps in PROBLEM_SETS for seed in range(args.seeds) for name in CONFIGS
     ]
+    if args.summarise_only:
+        jobs = []
     with rows_path.open("a") as sink:
         for ps, seed, name in tqdm([j for j in jobs if j not in done], desc="problems"):
             row = {
@@ -120,6 +125,7 @@ def main() -> None:
     results = {
         "machine": platform.platform(),
         "seeds": args.seeds,
+        "complete": all(j in done for j in jobs) and not args.summarise_only,
         "max_seconds_per_problem": MAX_SECONDS,
         "sets": {},
     }
