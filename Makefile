@@ -13,10 +13,10 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PIGI) generate-problem --problem-set table-to-fridge --seed 1 --out build/demo/problem.json
-	$(PIGI) task-plans build/demo/problem.json --k 10
-	$(PIGI) plan build/demo/problem.json --planner baseline --out build/demo/solution.json
+	$(PIGI) generate-problem --problem-set table-to-fridge --seed 100001 --out build/demo/problem.json
+	$(PIGI) plan build/demo/problem.json --planner pigi --model models/table-to-fridge.pt --out build/demo/solution.json
 	$(PIGI) validate build/demo/solution.json
+	$(PIGI) stack-demo --workers 2 --seeds 100001,100002
 
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
