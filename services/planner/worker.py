@@ -48,6 +48,17 @@ class PlannerWorker(SimpleWorker):
 
     heartbeat_grace = HEARTBEAT_GRACE
 
+    def unsubscribe(self) -> None:
+        """Leave the command channel without waiting forever on rq's pub/sub thread.
+
+        rq's own teardown stops that thread with an unbounded join, and with redis-py 8 the
+        thread can sit in a blocking read that never returns (rq issue 1613), so a burst
+        worker never finishes. The thread is a daemon: bound the wait and move on.
+        """
+        if self.pubsub_thread:
+            self.pubsub.unsubscribe()
+            self.pubsub_thread.stop(timeout=1)
+
     def get_heartbeat_ttl(self, job: Job, working_time: float = 0.0) -> int:
         return int(self.job_monitoring_interval + self.heartbeat_grace)
 
