@@ -39,7 +39,12 @@ def collate(
     use_values: bool = True,
     generator: torch.Generator | None = None,
     with_images: bool = True,
+    seed: int | None = None,
 ) -> dict[str, torch.Tensor]:
+    """Batch items into padded tensors. Init literals over the length are dropped with
+    `generator` (training: a fresh draw each batch), or, given `seed`, with a generator
+    seeded anew for each item, so a plan's tokens do not depend on the rest of the batch
+    (scoring: batched and one-at-a-time scores agree)."""
     problems: dict[int, int] = {}  # id(feats) -> problem number
     obj_offset, val_offset, feats_list = [], [], []
     n_obj = n_val = 0
@@ -57,7 +62,8 @@ def collate(
         f = item.feats
         init = f.init if use_init else []
         budget = max_len - len(item.plan) - len(f.goal)
-        init = [init[i] for i in _keep_init(len(init), budget, generator)]
+        draw = torch.Generator().manual_seed(seed) if seed is not None else generator
+        init = [init[i] for i in _keep_init(len(init), budget, draw)]
         seq = []
         for step, tok in enumerate(item.plan):
             seq.append((PLAN, step, tok))

@@ -100,9 +100,8 @@ class Scorer:
         if objects is None:
             objects = self.object_embeddings(feats)
         items = [Item(feats, plan_tokens(p, self.vocab, feats)) for p in plans]
-        # one fixed draw per problem, so a plan's score never depends on its batch-mates
-        g = torch.Generator().manual_seed(0)
-        batch = collate(items, c.max_len, c.use_init, c.use_values, g, with_images=False)
+        # the same draw for every plan, so a plan's score never depends on its batch-mates
+        batch = collate(items, c.max_len, c.use_init, c.use_values, with_images=False, seed=0)
         batch = {k: v.to(self.device) for k, v in batch.items()}
         logits, _ = self.model(batch, objects=objects)
         return torch.sigmoid(logits).cpu().tolist()

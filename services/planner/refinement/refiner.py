@@ -109,11 +109,10 @@ class Refiner:
                 bindings=[s.binding for s in steps],
                 segments=[seg for s in steps for seg in s.segments],
             )
-        (_failed_action, sampler), _ = (self.failures.most_common(1) or [((0, "none"), 0)])[0]
+        # Report the deepest action that failed, and the sampler that failed most there.
         deepest = max((a for a, _ in self.failures), default=0)
-        sampler = max(
-            ((n, s) for (a, s), n in self.failures.items() if a == deepest), default=(0, sampler)
-        )[1]
+        at_deepest = [(n, s) for (a, s), n in self.failures.items() if a == deepest]
+        sampler = max(at_deepest)[1] if at_deepest else "none"
         colliding = [name for name, _ in Counter(self.checker.seen).most_common(3)]
         return Refinement(
             plan=plan,
