@@ -45,3 +45,48 @@ def one_fridge_problem(door_angle: float = 0.0, seed: int = 0) -> Problem:
         scene=scene,
         goal=[Literal(predicate="In", args=("tomato1", "fridge1::space1"))],
     )
+
+
+def stand_in_label(problem, plan) -> int:
+    """Tests only: feasible iff every door of a goal fridge that is nearly closed is pulled."""
+    pulled = {a.args[0] for a in plan.actions if a.name == "pull"}
+    goal_bodies = {lit.args[1].split("::")[0] for lit in problem.goal}
+    for body in problem.scene.bodies:
+        if body.name not in goal_bodies:
+            continue
+        for door in body.doors:
+            name = f"{body.name}::{door.name}"
+            if door.joint.position < 0.5 * door.joint.upper and name not in pulled:
+                return 0
+    return int(len(plan.actions) <= 3 + len(pulled))
+
+
+def tiny_dataset(directory, n_problems: int, k: int):
+    """A labelled table-to-fridge dataset of `n_problems` with stand-in labels (tests only:
+    fast to make, and enough for the trainer and the scorer to run on)."""
+    from services.planner.problems import generate_problem
+    from services.planner.task_planning import plan_topk
+    from services.scorer.data import dump_records
+    from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, RecordStatus
+
+    records = []
+    for seed in range(n_problems):
+        problem = generate_problem("table-to-fridge", seed)
+        labelled = [
+            LabelledPlan(
+                plan=p.skeleton, label=stand_in_label(problem, p), source=LabelSource.REFINED
+            )
+            for p in plan_topk(problem, k=k).plans
+        ]
+        records.append(
+            ProblemRecord(
+                problem_set="table-to-fridge",
+                seed=seed,
+                labels="refined",
+                status=RecordStatus.SOLVED,
+                problem=problem,
+                plans=labelled,
+            )
+        )
+    dump_records(directory, records)
+    return directory

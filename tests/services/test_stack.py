@@ -28,36 +28,11 @@ SMALL = PlanOptions(k=10, plan_seconds=3.0, plan_attempts=20, max_seconds=60.0)
 def tiny_model(tmp_path_factory):
     """A checkpoint trained for one epoch on four problems (stand-in labels): it loads and
     scores, which is all the stack needs; its quality is the scorer tests' business."""
-    from services.planner.problems import generate_problem
-    from services.planner.task_planning import plan_topk
-    from services.scorer.data import dump_records
     from services.scorer.train import TrainConfig, train
-    from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, RecordStatus
-    from tests.services.scorer.conftest import stand_in_label
+    from tests.builders import tiny_dataset
 
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
-    records = []
-    for seed in range(4):
-        problem = generate_problem("table-to-fridge", seed)
-        plans = plan_topk(problem, k=8).plans
-        labelled = [
-            LabelledPlan(
-                plan=p.skeleton, label=stand_in_label(problem, p), source=LabelSource.REFINED
-            )
-            for p in plans
-        ]
-        records.append(
-            ProblemRecord(
-                problem_set="table-to-fridge",
-                seed=seed,
-                labels="refined",
-                status=RecordStatus.SOLVED,
-                problem=problem,
-                plans=labelled,
-            )
-        )
-    data = tmp_path_factory.mktemp("data") / "table-to-fridge"
-    dump_records(data, records)
+    data = tiny_dataset(tmp_path_factory.mktemp("data") / "table-to-fridge", n_problems=4, k=8)
     out = tmp_path_factory.mktemp("models") / "tiny.pt"
     train(
         TrainConfig(

@@ -8,19 +8,9 @@ from fastapi.testclient import TestClient
 from services.planner.api import create_app
 from services.planner.api.settings import Settings
 from services.planner.worker import make_worker
-from services.stack.redis_server import start_redis
 from services.stack.stack import free_port
 
 SMALL = {"k": 10, "plan_seconds": 3.0, "plan_attempts": 20, "max_seconds": 60.0}
-
-
-@pytest.fixture(scope="module")
-def redis_url(tmp_path_factory):
-    port = free_port()
-    proc = start_redis(port, tmp_path_factory.mktemp("redis"))
-    yield f"redis://127.0.0.1:{port}/0"
-    proc.kill()
-    proc.wait()
 
 
 @pytest.fixture

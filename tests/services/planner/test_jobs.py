@@ -8,20 +8,9 @@ from rq.serializers import JSONSerializer
 
 from services.planner.jobs import JOB_FUNCTION, run_plan
 from services.planner.worker import connect, make_worker
-from services.stack.redis_server import start_redis
-from services.stack.stack import free_port
 from shared.schemas.jobs import JobRequest, JobResult
 
 SMALL = {"k": 10, "plan_seconds": 3.0, "plan_attempts": 20, "max_seconds": 60.0}
-
-
-@pytest.fixture(scope="module")
-def redis_url(tmp_path_factory):
-    port = free_port()
-    proc = start_redis(port, tmp_path_factory.mktemp("redis"))
-    yield f"redis://127.0.0.1:{port}/0"
-    proc.kill()
-    proc.wait()
 
 
 def payload(**request) -> dict:
