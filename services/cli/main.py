@@ -7,12 +7,9 @@ import json
 import os
 import sys
 
+from services.cli.arguments import CliError, non_negative, port, positive, positive_float
 from shared.schemas import Problem
 from shared.schemas.io import SchemaError, dump, load
-
-
-class CliError(Exception):
-    """A user error: printed as one line, exit status 2."""
 
 
 def _generate_problem(args: argparse.Namespace) -> None:
@@ -240,77 +237,42 @@ def _serve(args: argparse.Namespace) -> None:
         serve(Settings(), host=args.host, port=port)
 
 
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
-    return value
-
-
-def _non_negative(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
-
-
-def _port(text: str) -> int:
-    value = int(text)
-    if not 1 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"must be a port number (1-65535), got {value}")
-    return value
-
-
-def _seed(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pigi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
     gen = sub.add_parser("generate-problem", help="generate a problem of a problem set")
     gen.add_argument("--problem-set", required=True)
-    gen.add_argument("--seed", type=_seed, required=True)
+    gen.add_argument("--seed", type=non_negative, required=True)
     gen.add_argument("--out", required=True, help="where to write the problem JSON")
     gen.set_defaults(run=_generate_problem)
 
     plans = sub.add_parser("task-plans", help="list the top-k task plans of a problem (K*)")
     plans.add_argument("problem", help="problem JSON file")
-    plans.add_argument("--k", type=_positive, default=100)
+    plans.add_argument("--k", type=positive, default=100)
     plans.add_argument("--json", action="store_true", help="print JSON instead of a table")
     plans.set_defaults(run=_task_plans)
 
     run = sub.add_parser("plan", help="solve a problem with the batch-sorted TAMP planner")
     run.add_argument("problem", nargs="?", help="problem JSON file (or use --problem-set/--seed)")
     run.add_argument("--problem-set")
-    run.add_argument("--seed", type=_seed)
+    run.add_argument("--seed", type=non_negative)
     run.add_argument("--planner", default="baseline", choices=["baseline", "oracle", "pigi"])
     run.add_argument("--labels", help="oracle label file")
     run.add_argument("--scorer-url", help="pigi: the scorer service, e.g. http://127.0.0.1:8004")
     run.add_argument("--model", help="pigi: a checkpoint to score with in-process")
-    run.add_argument("--k", type=_positive, default=100)
+    run.add_argument("--k", type=positive, default=100)
     run.add_argument(
         "--plan-seconds",
-        type=_positive_float,
+        type=positive_float,
         default=8.0,
         help="refinement time budget per task plan",
     )
     run.add_argument(
-        "--plan-attempts", type=_positive, default=60, help="refinement sample budget per task plan"
+        "--plan-attempts", type=positive, default=60, help="refinement sample budget per task plan"
     )
-    run.add_argument("--max-seconds", type=_positive_float, help="overall time cap")
-    run.add_argument("--refine-seed", type=_seed, default=0)
+    run.add_argument("--max-seconds", type=positive_float, help="overall time cap")
+    run.add_argument("--refine-seed", type=non_negative, default=0)
     run.add_argument("--out", help="where to write the solution JSON")
     run.set_defaults(run=_plan)
 
@@ -320,23 +282,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     gen_data = sub.add_parser("generate", help="label problems for training (resumable)")
     gen_data.add_argument("--problem-set", required=True)
-    gen_data.add_argument("--n", type=_positive, required=True, help="number of problems")
+    gen_data.add_argument("--n", type=positive, required=True, help="number of problems")
     gen_data.add_argument("--seeds", default="0:", help="'0:' (from 0), '10:40' or '3,5,8'")
-    gen_data.add_argument("--workers", type=_non_negative, default=2)
+    gen_data.add_argument("--workers", type=non_negative, default=2)
     gen_data.add_argument("--out", required=True, help="dataset directory")
     gen_data.add_argument("--labels", choices=["paper", "refined"], default="paper")
-    gen_data.add_argument("--k", type=_positive, default=100)
-    gen_data.add_argument("--plan-seconds", type=_positive_float, default=20.0)
-    gen_data.add_argument("--plan-attempts", type=_positive, default=60)
+    gen_data.add_argument("--k", type=positive, default=100)
+    gen_data.add_argument("--plan-seconds", type=positive_float, default=20.0)
+    gen_data.add_argument("--plan-attempts", type=positive, default=60)
     gen_data.add_argument(
         "--problem-seconds",
-        type=_positive_float,
+        type=positive_float,
         default=300.0,
         help="time cap per problem; over it the problem is recorded as timeout",
     )
     gen_data.add_argument(
         "--refine-cap",
-        type=_positive,
+        type=positive,
         default=30,
         help="--labels refined: plans refined on their own per problem",
     )
@@ -346,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("service", choices=SERVICES)
     serve.add_argument("--host", default="127.0.0.1")
     serve.add_argument(
-        "--port", type=_port, help="default: planner 8002, renderer 8003, scorer 8004"
+        "--port", type=port, help="default: planner 8002, renderer 8003, scorer 8004"
     )
     serve.add_argument("--model", help="scorer: checkpoint to serve")
     serve.add_argument("--renderer-url", help="scorer: fetch images from this renderer")

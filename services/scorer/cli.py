@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from services.cli.arguments import positive
 from services.scorer.inference import Scorer
 from services.scorer.inference import load_scorer as _load
 
@@ -12,13 +13,6 @@ from services.scorer.inference import load_scorer as _load
 def load_scorer(model_path: str, renderer_url: str | None = None) -> Scorer:
     """The PIGINet scorer (name "pigi") from a checkpoint, for `pigi plan --model PATH`."""
     return _load(model_path, renderer_url=renderer_url)
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def _train(args: argparse.Namespace) -> None:
@@ -68,14 +62,14 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         "--dataset", action="append", required=True, help="dataset dir (repeat for several)"
     )
     p.add_argument("--out", required=True, help="checkpoint to write, e.g. models/x.pt")
-    p.add_argument("--epochs", type=_positive, default=30)
-    p.add_argument("--batch-problems", type=_positive, default=8, help="problems per batch")
+    p.add_argument("--epochs", type=positive, default=30)
+    p.add_argument("--batch-problems", type=positive, default=8, help="problems per batch")
     p.add_argument("--lr", type=float, default=5e-4)
-    p.add_argument("--d-model", type=_positive, default=128)
-    p.add_argument("--max-len", type=_positive, help="max sequence length (32 for Fridges)")
+    p.add_argument("--d-model", type=positive, default=128)
+    p.add_argument("--max-len", type=positive, help="max sequence length (32 for Fridges)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda")
-    p.add_argument("--threads", type=_positive, help="torch CPU threads (default: torch's)")
+    p.add_argument("--threads", type=positive, help="torch CPU threads (default: torch's)")
     p.add_argument("--max-minutes", type=float, help="stop after the epoch that passes this")
     p.add_argument("--no-images", action="store_true", help="ablation: no object images")
     p.add_argument("--no-init", action="store_true", help="ablation: no init literals")

@@ -8,7 +8,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from services.cli.arguments import CliError
 from services.stack.cli import add_commands, add_service_commands
+from services.stack.stack import StackError
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,9 +21,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         args.run(args)
-    except Exception as err:
-        if type(err).__name__ not in ("CliError", "StackError"):
-            raise
+    except (CliError, StackError) as err:
         print(f"{parser.prog} {args.command}: error: {err}", file=sys.stderr)
         return 2
     except SystemExit as done:

@@ -14,28 +14,7 @@ import argparse
 import json
 from pathlib import Path
 
-
-def _error(message: str) -> Exception:
-    try:
-        from services.cli.main import CliError
-    except ImportError:  # pragma: no cover - the CLI is always there in this repository
-        from services.stack.stack import StackError as CliError
-    return CliError(message)
-
-
-def _port(text: str) -> int:
-    value = int(text)
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"must be a port number (0-65535), got {value}")
-    return value
-
-
-def _count(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
-
+from services.cli.arguments import CliError, non_negative, port_or_any
 
 # --- foreground services -------------------------------------------------------------
 
@@ -69,7 +48,7 @@ def _run_scorer(args: argparse.Namespace) -> None:
         overrides["renderer_url"] = args.renderer_url
     settings = Settings(**overrides)
     if settings.model_path is None or not Path(settings.model_path).exists():
-        raise _error(f"--model: no checkpoint at {settings.model_path}")
+        raise CliError(f"--model: no checkpoint at {settings.model_path}")
     print(f"scorer on http://{args.host}:{args.port}", flush=True)
     serve(settings, host=args.host, port=args.port)
 
@@ -79,19 +58,19 @@ def add_service_commands(sub) -> None:
 
     planner = sub.add_parser("planner", help="run the planner API (jobs on Redis)")
     planner.add_argument("--host", default="127.0.0.1")
-    planner.add_argument("--port", type=_port, default=DEFAULT_PORTS["planner"])
+    planner.add_argument("--port", type=port_or_any, default=DEFAULT_PORTS["planner"])
     planner.add_argument("--redis-url", help="default: $PIGI_REDIS_URL")
     planner.add_argument("--scorer-url", help="default: $PIGI_PLANNER_SCORER_URL")
     planner.set_defaults(run=_run_planner)
 
     renderer = sub.add_parser("renderer", help="run the renderer service")
     renderer.add_argument("--host", default="127.0.0.1")
-    renderer.add_argument("--port", type=_port, default=DEFAULT_PORTS["renderer"])
+    renderer.add_argument("--port", type=port_or_any, default=DEFAULT_PORTS["renderer"])
     renderer.set_defaults(run=_run_renderer)
 
     scorer = sub.add_parser("scorer", help="run the scorer service")
     scorer.add_argument("--host", default="127.0.0.1")
-    scorer.add_argument("--port", type=_port, default=DEFAULT_PORTS["scorer"])
+    scorer.add_argument("--port", type=port_or_any, default=DEFAULT_PORTS["scorer"])
     scorer.add_argument("--model", help="checkpoint (default: $PIGI_SCORER_MODEL_PATH)")
     scorer.add_argument("--renderer-url")
     scorer.set_defaults(run=_run_scorer)
@@ -140,7 +119,7 @@ def _up(args: argparse.Namespace) -> None:
     try:
         state = up(_config(args))
     except StackError as err:
-        raise _error(str(err)) from None
+        raise CliError(str(err)) from None
     _describe(state)
 
 
@@ -174,20 +153,20 @@ def _demo(args: argparse.Namespace) -> None:
         rows = run_demo(_config(args), seeds=args.seeds, problem_set=args.problem_set)
     except Exception as err:
         if type(err).__name__ in ("StackError", "ServiceError", "TimeoutError"):
-            raise _error(str(err)) from None
+            raise CliError(str(err)) from None
         raise
     if args.json:
         print(json.dumps(rows, indent=1))
 
 
 def _stack_options(p: argparse.ArgumentParser, workers: int = 2) -> None:
-    p.add_argument("--workers", type=_count, default=workers)
+    p.add_argument("--workers", type=non_negative, default=workers)
     p.add_argument(
         "--model",
         help="scorer checkpoint (default: $PIGI_SCORER_MODEL or models/table-to-fridge.pt); "
         "missing: no scorer",
     )
-    p.add_argument("--port", type=_port, help="planner API port (default 8002; 0: any free)")
+    p.add_argument("--port", type=port_or_any, help="planner API port (default 8002; 0: any free)")
     p.add_argument("--dir", help="pids and logs (default: $PIGI_STACK_DIR or build/stack)")
     p.add_argument("--no-renderer", action="store_true", help="the scorer renders in-process")
 

@@ -1,0 +1,36 @@
+"""What every `pigi` subcommand shares: the one-line user error and argument checks."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def bounded_int(low: int, high: int | None = None, what: str = "") -> Callable[[str], int]:
+    """An argparse type: an integer in [low, high]."""
+
+    def check(text: str) -> int:
+        value = int(text)
+        if value < low or (high is not None and value > high):
+            span = f">= {low}" if high is None else f"{what} ({low}-{high})".strip()
+            raise argparse.ArgumentTypeError(f"must be {span}, got {value}")
+        return value
+
+    return check
+
+
+def positive_float(text: str) -> float:
+    value = float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+positive = bounded_int(1)
+non_negative = bounded_int(0)
+port = bounded_int(1, 65535, "a port number")
+port_or_any = bounded_int(0, 65535, "a port number")  # 0: let the system pick a free one
