@@ -1,7 +1,7 @@
 # The planner service stack in containers: the same processes `pigi up` runs locally
 # (services/stack/commands.py; tests/services/test_stack.py checks the commands match).
-#   docker compose up --build            # planner API on http://localhost:8002
-#   docker compose up --scale worker=4   # more workers on the same queue
+#   docker compose up --build                      # planner API on http://localhost:8002
+#   docker compose up --scale planner-worker=8     # more workers on the same queue
 # The scorer needs a checkpoint at ./models/table-to-fridge.pt (mounted read-only).
 # Commands are written as JSON arrays, one line each, so the test can read them without YAML.
 
@@ -17,7 +17,10 @@ x-pigi: &pigi
 services:
   redis:
     image: redis:7-alpine
-    command: ["redis-server", "--save", "", "--appendonly", "no"]
+    # Persistence on: queued jobs, results and failures survive a Redis restart.
+    command: ["redis-server", "--appendonly", "yes", "--appendfsync", "everysec", "--save", "60", "1"]
+    volumes:
+      - redis-data:/data
     healthcheck:
       test: ["CMD", "redis-cli", "ping"]
       interval: 5s
@@ -44,7 +47,7 @@ services:
       interval: 5s
       retries: 30
 
-  planner:
+  planner-api:
     <<: *pigi
     command: ["python", "-m", "services.stack", "planner", "--host", "0.0.0.0", "--port", "8002"]
     ports:
@@ -57,7 +60,7 @@ services:
       interval: 5s
       retries: 20
 
-  worker:
+  planner-worker:
     <<: *pigi
     command: ["python", "-m", "services.stack", "worker", "--queue", "planner"]
     # SIGTERM: rq's warm shutdown lets the current job finish; give it time.
@@ -69,3 +72,6 @@ services:
         condition: service_healthy
       scorer:
         condition: service_started
+
+volumes:
+  redis-data:

@@ -4,7 +4,10 @@ Two configurations in one run, interleaved per problem so machine noise hits bot
 the default per-plan refinement budget and half of it. Results per problem are
 appended to a JSON-lines file as they finish, so a rerun resumes where it stopped.
 
-    python bench/planning_baseline.py --seeds 20 --out bench/results/planning_baseline.json
+    python bench/planning_baseline.py --seeds 20 --workers 2 --out bench/results/planning_baseline.json
+
+With `--workers 2` on a 2-core machine each problem has a core to itself; budgets count
+work (samples, validity checks), so outcomes do not depend on load, only the seconds do.
 """
 
 from __future__ import annotations
@@ -16,7 +19,9 @@ import re
 import statistics
 import sys
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
+from multiprocessing import get_context
 from pathlib import Path
 
 from tqdm import tqdm
@@ -96,6 +101,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--out", type=Path, default=Path("bench/results/planning_baseline.json"))
+    parser.add_argument("--sets", default=",".join(PROBLEM_SETS), help="comma-separated")
+    parser.add_argument(
+        "--workers", type=int, default=1, help="problems run at once, each in its own process"
+    )
     parser.add_argument(
         "--summarise-only", action="store_true", help="write the JSON from the rows so far"
     )
@@ -106,26 +115,38 @@ def main() -> None:
         for line in rows_path.read_text().splitlines():
             row = json.loads(line)
             done[(row["problem_set"], row["seed"], row["config"])] = row
-    jobs = [
-        (ps, seed, name) for ps in PROBLEM_SETS for seed in range(args.seeds) for name in CONFIGS
-    ]
-    if args.summarise_only:
-        jobs = []
-    with rows_path.open("a") as sink:
-        for ps, seed, name in tqdm([j for j in jobs if j not in done], desc="problems"):
-            row = {
-                "problem_set": ps,
-                "seed": seed,
-                "config": name,
-                **run_one(ps, seed, CONFIGS[name]),
-            }
+    sets = [s for s in args.sets.split(",") if s]
+    unknown = [s for s in sets if s not in PROBLEM_SETS]
+    if unknown:
+        parser.error(
+            f"--sets: unknown problem set {unknown[0]!r}; known: {', '.join(PROBLEM_SETS)}"
+        )
+    jobs = [(ps, seed, name) for ps in sets for seed in range(args.seeds) for name in CONFIGS]
+    todo = [] if args.summarise_only else [j for j in jobs if j not in done]
+    with (
+        rows_path.open("a") as sink,
+        ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as pool,
+    ):
+        futures = {
+            pool.submit(run_one, ps, seed, CONFIGS[name]): (ps, seed, name)
+            for ps, seed, name in todo
+        }
+        for future in tqdm(as_completed(futures), total=len(futures), desc="problems"):
+            ps, seed, name = futures[future]
+            row = {"problem_set": ps, "seed": seed, "config": name, **future.result()}
             sink.write(json.dumps(row) + "\n")
             sink.flush()
             done[(ps, seed, name)] = row
     results = {
         "machine": platform.platform(),
         "seeds": args.seeds,
-        "complete": all(j in done for j in jobs) and not args.summarise_only,
+        "complete": all(
+            (ps, seed, name) in done
+            for ps in PROBLEM_SETS
+            for seed in range(args.seeds)
+            for name in CONFIGS
+        ),
+        "workers": args.workers,
         "max_seconds_per_problem": MAX_SECONDS,
         "sets": {},
     }

@@ -314,10 +314,12 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--renderer-url", help="scorer: fetch images from this renderer")
     serve.set_defaults(run=_serve)
 
+    from services.evaluation.cli import add_evaluate_parser
     from services.scorer.cli import add_train_parser
     from services.stack.cli import add_commands
 
     add_train_parser(sub)
+    add_evaluate_parser(sub)
     add_commands(sub)
     return parser
 

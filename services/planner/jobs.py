@@ -1,9 +1,11 @@
 """The planning job the workers run: `run_plan(payload) -> dict`.
 
 Jobs cross the queue as JSON (rq's JSONSerializer), so the payload is a plain dict:
-`{"request": JobRequest as JSON, "scorer_url": str | None, "scorer_timeout": float,
-"scorer_retries": int}` and the return value is a `JobResult` as JSON. The API fills in
-the scorer URL from its settings so a job is self-contained: any worker can run it.
+`{"request": JobRequest as JSON, "max_seconds": float (the cap when the request sets
+none), "scorer_url": str | None, "scorer_timeout": float, "scorer_retries": int}` and the
+return value is a `JobResult` as JSON. The API fills in the cap and the scorer URL from
+its settings so a job is self-contained: any worker can run it. Before each task plan the
+job checks whether it was asked to stop (services.planner.cancel).
 
 Progress goes to the rq job's `meta["progress"]` (a `JobProgress`), saved as each task
 plan starts and ends, so `GET /v1/jobs/{id}` shows what the worker is doing.
@@ -85,10 +87,18 @@ class _Reporter:
         self.job.save_meta()
 
     def started(self, i: int, score: float, task_plan: TaskPlan) -> None:
+        self.check_cancel()
         p = self.progress
         p.stage, p.attempts_started = "planning", i
         p.current_plan, p.current_score = task_plan.skeleton, score
         self.save()
+
+    def check_cancel(self) -> None:
+        from services.planner.cancel import JobCanceled, cancel_is_requested
+
+        if self.job is not None and cancel_is_requested(self.job.connection, self.job.id):
+            done = self.progress.attempts_done
+            raise JobCanceled(f"canceled on request while running, after {done} task plans")
 
     def finished(self, record) -> None:
         p = self.progress
@@ -119,7 +129,7 @@ def run_plan(payload: dict[str, Any]) -> dict[str, Any]:
         k=o.k,
         budget=Budget(seconds=o.plan_seconds, attempts=o.plan_attempts),
         threshold=o.threshold,
-        max_seconds=o.max_seconds,
+        max_seconds=o.max_seconds or payload.get("max_seconds"),
         seed=o.refine_seed,
     )
     scorer = _scorer(request, payload)

@@ -15,12 +15,12 @@ from shared.domain.relations import holds
 from shared.schemas import Pose
 from shared.schemas.solution import Segment, Solution
 from shared.world import World
+from shared.world.robot import FINGER_JOINTS as FINGERS
+from shared.world.robot import GRASP_LINK, MOUNT_LINKS
+from shared.world.robot import HAND_LINKS as HAND
 
 PENETRATION = 1e-3
 JOIN_TOLERANCE = 1e-3
-HAND = frozenset({8, 9, 10, 11})  # panda hand, fingers, grasp target
-GRASP_LINK = 11
-FINGERS = (9, 10)
 GRASP_REACH = 0.06  # the grasp frame must be this close to what it picks up
 HANDLE_REACH = 0.03
 
@@ -84,15 +84,15 @@ class _Replay:
                     if self._allowed(p, held, handle):
                         continue
                     bad.append(f"{self._name(a, p[3])} with {self._name(b, p[4])}")
-        for la in range(11):
-            for lb in range(la + 3, 12):
+        for la in range(1, GRASP_LINK):  # panda_link1 on; link0 rides the torso
+            for lb in range(la + 3, GRASP_LINK + 1):
                 if {la, lb} <= HAND:
                     continue
                 points = self.c.getClosestPoints(self.arm, self.arm, 0.0, la, lb)
                 if any(p[8] < -PENETRATION for p in points):
                     bad.append(f"robot self-collision (links {la}, {lb})")
         for p in self.c.getClosestPoints(self.arm, self.base, distance=0.0):
-            if p[8] < -PENETRATION and p[3] > 0:
+            if p[8] < -PENETRATION and p[3] not in MOUNT_LINKS:
                 bad.append("robot arm with its base")
         return bad
 

@@ -44,6 +44,7 @@ def _train(args: argparse.Namespace) -> None:
         progress=not args.quiet,
         augment=not args.no_augment,
         threads=args.threads,
+        select=args.select,
         model=model,
     )
     progress = train(cfg)
@@ -57,6 +58,8 @@ def _train(args: argparse.Namespace) -> None:
 
 def add_train_parser(subparsers) -> argparse.ArgumentParser:
     """Add `train` to `pigi`'s subparsers; sets `run=` to the handler."""
+    from services.scorer.metrics import SELECTABLE
+
     p = subparsers.add_parser("train", help="train the PIGINet feasibility scorer")
     p.add_argument(
         "--dataset", action="append", required=True, help="dataset dir (repeat for several)"
@@ -66,7 +69,15 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--batch-problems", type=positive, default=8, help="problems per batch")
     p.add_argument("--lr", type=float, default=5e-4)
     p.add_argument("--d-model", type=positive, default=128)
-    p.add_argument("--max-len", type=positive, help="max sequence length (32 for Fridges)")
+    p.add_argument(
+        "--max-len", type=positive, help="max sequence length (the paper's 32 for Fridges)"
+    )
+    p.add_argument(
+        "--select",
+        choices=SELECTABLE,
+        default="balanced_accuracy",
+        help="validation metric that picks the kept checkpoint",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda")
     p.add_argument("--threads", type=positive, help="torch CPU threads (default: torch's)")

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+# Validation metrics that can pick the kept checkpoint (pigi train --select).
+SELECTABLE = ("balanced_accuracy", "auroc", "top1", "accuracy", "f1")
+
 
 def auroc(scores: np.ndarray, labels: np.ndarray) -> float:
     scores, labels = np.asarray(scores, float), np.asarray(labels, int)
@@ -35,13 +38,26 @@ def classification(scores, labels, threshold: float = 0.5) -> dict[str, float]:
     precision = tp / (tp + fp) if tp + fp else 0.0
     recall = tp / (tp + fn) if tp + fn else 0.0
     f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
+    tnr = tn / (tn + fp) if tn + fp else 0.0
     return {
         "accuracy": (tp + tn) / max(len(labels), 1),
+        "balanced_accuracy": (recall + tnr) / 2,
         "precision": precision,
         "recall": recall,
         "f1": f1,
         "auroc": auroc(scores, labels),
         "tpr": recall,
-        "tnr": tn / (tn + fp) if tn + fp else 0.0,
+        "tnr": tnr,
         "n": len(labels),
     }
+
+
+def top1(groups: list[tuple[list[float], list[int]]]) -> float:
+    """Of the problems with a feasible plan among their labelled ones, the fraction where a
+    feasible plan scores highest: how often the planner's first refinement would succeed."""
+    hits = [
+        float(labels[int(np.argmax(scores))] == 1)
+        for scores, labels in groups
+        if any(labels) and scores
+    ]
+    return float(np.mean(hits)) if hits else float("nan")

@@ -28,7 +28,7 @@ from services.scorer.data import (
     summary,
 )
 from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
-from services.scorer.metrics import classification
+from services.scorer.metrics import SELECTABLE, classification, top1
 from services.scorer.model import PigiConfig, PigiNet
 from services.scorer.vocab import sentence_embeddings
 
@@ -55,6 +55,10 @@ class TrainConfig:
     progress: bool = True
     max_minutes: float | None = None
     threads: int | None = None  # torch CPU threads; None keeps torch's default
+    # The validation metric that picks the kept checkpoint (ties: AUROC, then loss). Not
+    # plain accuracy: under paper labels validation is ~98% negative, and "all infeasible"
+    # scores high on accuracy while it is useless for ordering plans.
+    select: str = "balanced_accuracy"
     model: dict = field(default_factory=dict)  # PigiConfig overrides (d_model, no_* ...)
 
 
@@ -82,21 +86,35 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
     c = model.config
     g = torch.Generator().manual_seed(0)
     scores, labels, losses = [], [], []
+    per_problem = []
     for i in range(0, len(groups), batch_problems):
-        items = [it for grp in groups[i : i + batch_problems] for it in grp]
+        chunk = groups[i : i + batch_problems]
+        items = [it for grp in chunk for it in grp]
         batch = collate(items, c.max_len, c.use_init, c.use_values, generator=g)
         batch = {k: v.to(device) for k, v in batch.items()}
         logits, loss = model(batch, batch["labels"])
-        scores += torch.sigmoid(logits).cpu().tolist()
-        labels += batch["labels"].cpu().tolist()
+        chunk_scores = torch.sigmoid(logits).cpu().tolist()
+        chunk_labels = [int(v) for v in batch["labels"].cpu().tolist()]
+        start = 0
+        for grp in chunk:
+            end = start + len(grp)
+            per_problem.append((chunk_scores[start:end], chunk_labels[start:end]))
+            start = end
+        scores += chunk_scores
+        labels += chunk_labels
         losses.append(float(loss) * len(items))
     out = classification(scores, labels) if labels else {}
+    out["top1"] = top1(per_problem)
     out["loss"] = sum(losses) / max(len(labels), 1)
     return out
 
 
 def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -> dict:
     """Train and write the best checkpoint to cfg.out; returns the final progress record."""
+    if cfg.select not in SELECTABLE:
+        raise ValueError(
+            f"select: unknown metric {cfg.select!r}; choose one of {', '.join(SELECTABLE)}"
+        )
     start = time.perf_counter()
     torch.manual_seed(cfg.seed)
     if cfg.threads:
@@ -169,7 +187,8 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else 0.0}
         if val_groups:
             row["val"] = evaluate(model, val_groups, device)
-            key = (row["val"]["accuracy"], np.nan_to_num(row["val"]["auroc"]), -row["val"]["loss"])
+            val = row["val"]
+            key = (np.nan_to_num(val[cfg.select]), np.nan_to_num(val["auroc"]), -val["loss"])
         else:
             key = (-row["train_loss"],)
         row["seconds"] = time.perf_counter() - start

@@ -119,6 +119,7 @@ class JobStatus(BaseModel):
     queue_seconds: float | None = None  # enqueued -> started
     progress: JobProgress = Field(default_factory=JobProgress)
     error: str | None = None  # one line, for a failed job ("worker died ...", the exception)
+    cancel_requested: bool = False  # DELETE asked a running job to stop; it has not yet
     result: JobResult | None = None
 
 

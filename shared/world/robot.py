@@ -1,26 +1,68 @@
-"""The robot model: a Franka Panda arm on a holonomic mobile base (x, y, yaw).
+"""The robot model: a Franka Panda arm on a torso lift, on a holonomic mobile base (x, y, yaw).
 
-pybullet_data ships no PR2; the Panda is the best-modelled arm it has. The base is a box
-platform that carries the arm at `MOUNT_HEIGHT`; base poses are set directly (the base is
-holonomic), arm motions are planned by the refinement layer.
+pybullet_data ships no PR2; the Panda is the best-modelled arm it has. A fixed mount puts
+the Panda's dead zone (its hand cannot point level and forward near shoulder height)
+right at fridge-shelf height, so, like the PR2, the arm rides a prismatic torso: the
+torso lift is the first joint of the arm configuration, planned and solved by IK with
+the seven arm joints. The base is a low box platform; base poses are set directly (the
+base is holonomic).
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import math
+import re
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import pybullet_data
 
 from shared.schemas.geometry import Box, Pose
 from shared.world import bullet
 
-MOUNT_HEIGHT = 0.62
-BASE_HALF_EXTENTS = (0.25, 0.22, MOUNT_HEIGHT / 2)
-ARM_JOINTS = tuple(range(7))
-FINGER_JOINTS = (9, 10)
-TUCKED_ARM = (0.0, -1.2, 0.0, -2.6, 0.0, 1.5, 0.785)
+PLATFORM_HEIGHT = 0.35
+BASE_HALF_EXTENTS = (0.25, 0.22, PLATFORM_HEIGHT / 2)
+TORSO_TRAVEL = (0.0, 0.7)  # lift of the arm's mount above the platform, metres
+# Joint indices in the composed model: 0 the torso lift, 1-7 the Panda's arm joints, 8-9
+# fixed (flange, hand), 10-11 the fingers, 12 the grasp target between the fingertips.
+# A link's index is its parent joint's: 0 is panda_link0 (riding the torso), -1 the root.
+ARM_JOINTS = tuple(range(8))
+FINGER_JOINTS = (10, 11)
+HAND_LINKS = frozenset({9, 10, 11, 12})  # hand, fingers, grasp target
+GRASP_LINK = 12
+MOUNT_LINKS = frozenset({-1, 0, 1})  # links that rest on (and may touch) the platform
+TUCKED_ARM = (0.27, 0.0, -1.2, 0.0, -2.6, 0.0, 1.5, 0.785)  # mount 0.62 m up, arm folded
 FINGER_OPEN = 0.04
+HAND_HALF_WIDTH = 0.11  # the Panda hand's half span across its fingers, with clearance
+
+
+@functools.cache
+def model_path() -> Path:
+    """The composed URDF (a prismatic torso below pybullet_data's Panda), written once per
+    machine into the temp directory, named by a hash of its text."""
+    panda_dir = Path(pybullet_data.getDataPath()) / "franka_panda"
+    panda = (panda_dir / "panda.urdf").read_text()
+    panda = panda.replace('filename="package://', f'filename="{panda_dir}/')
+    torso = (
+        '<link name="torso_root"><inertial><mass value="0"/>'
+        '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>\n'
+        '  <joint name="torso_lift" type="prismatic">\n'
+        '    <parent link="torso_root"/>\n    <child link="panda_link0"/>\n'
+        f'    <origin xyz="0 0 {PLATFORM_HEIGHT}" rpy="0 0 0"/>\n    <axis xyz="0 0 1"/>\n'
+        f'    <limit lower="{TORSO_TRAVEL[0]}" upper="{TORSO_TRAVEL[1]}" effort="500" velocity="0.3"/>\n'
+        "  </joint>\n  "
+    )
+    text = re.sub(r'(<robot name=")panda("[^>]*>\s*)', rf"\1mobile_panda\2{torso}", panda, count=1)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f"pigi-mobile-panda-{digest}.urdf"
+    if not path.exists():
+        partial = path.with_suffix(f".{digest}.tmp")
+        partial.write_text(text)
+        partial.replace(path)  # atomic: concurrent workers never read half a file
+    return path
 
 
 @dataclass
@@ -33,7 +75,7 @@ class Robot:
 
     @classmethod
     def load(cls, client) -> Robot:
-        shapes = [Box(half_extents=BASE_HALF_EXTENTS, pose=Pose(z=MOUNT_HEIGHT / 2))]
+        shapes = [Box(half_extents=BASE_HALF_EXTENTS, pose=Pose(z=PLATFORM_HEIGHT / 2))]
         base_id = client.createMultiBody(
             baseMass=0.0,
             baseCollisionShapeIndex=bullet.collision_shape(client, shapes),
@@ -41,7 +83,7 @@ class Robot:
         )
         client.changeVisualShape(base_id, -1, rgbaColor=(0.25, 0.25, 0.3, 1.0))
         arm_id = client.loadURDF(
-            f"{pybullet_data.getDataPath()}/franka_panda/panda.urdf",
+            str(model_path()),
             useFixedBase=True,
             flags=client.URDF_USE_SELF_COLLISION | client.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT,
         )
@@ -56,16 +98,18 @@ class Robot:
 
     def set_base(self, x: float, y: float, yaw: float) -> None:
         bullet.place(self.client, self.base_id, Pose(x=x, y=y, yaw=yaw))
-        # The arm sits at the platform's front-centre, facing forward.
-        bullet.place(self.client, self.arm_id, Pose(x=x, y=y, z=MOUNT_HEIGHT, yaw=yaw))
+        # The torso stands at the platform's centre; the arm faces forward.
+        bullet.place(self.client, self.arm_id, Pose(x=x, y=y, yaw=yaw))
 
     def base(self) -> tuple[float, float, float]:
         pos, quat = self.client.getBasePositionAndOrientation(self.base_id)
         return (pos[0], pos[1], bullet.yaw_of(quat))
 
     def set_arm(self, q: tuple[float, ...] | list[float]) -> None:
-        for joint, value in zip(ARM_JOINTS, q, strict=True):
-            self.client.resetJointState(self.arm_id, joint, value)
+        if len(q) != len(ARM_JOINTS):
+            raise ValueError(f"arm configuration has {len(q)} values, expected {len(ARM_JOINTS)}")
+        # One call for all joints: this is the motion planner's innermost step.
+        self.client.resetJointStatesMultiDof(self.arm_id, ARM_JOINTS, [[v] for v in q])
 
     def arm(self) -> tuple[float, ...]:
         return tuple(self.client.getJointState(self.arm_id, j)[0] for j in ARM_JOINTS)

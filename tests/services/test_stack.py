@@ -6,6 +6,7 @@ One stack for the module (bringing it up costs seconds; the model a little more)
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -76,37 +77,60 @@ def test_up_writes_the_pid_file_and_every_process_runs(stack):
         assert c.queue().workers == 2
 
 
-def test_baseline_and_pigi_jobs_through_the_stack(stack):
+def test_ten_jobs_over_http_all_finish_and_validate(stack):
+    """Five problems, each planned with baseline and pigi, on two workers."""
+    from services.planner.validator import validate
+
     with PlannerClient(stack.planner_url) as c:
         ids = {
-            planner: c.submit(
-                JobRequest(problem_set="table-to-fridge", seed=2, planner=planner, options=SMALL)
+            (seed, planner): c.submit(
+                JobRequest(problem_set="table-to-fridge", seed=seed, planner=planner, options=SMALL)
             ).id
+            for seed in range(2, 7)
             for planner in ("baseline", "pigi")
         }
-        done = {planner: c.wait(job_id, timeout=120) for planner, job_id in ids.items()}
-        for planner, status in done.items():
-            assert status.state == "finished", (planner, status.error)
-            assert status.result.planner == planner and status.result.success
+        assert len(set(ids.values())) == 10
+        done = {key: c.wait(job_id, timeout=300) for key, job_id in ids.items()}
+        for (seed, planner), status in done.items():
+            assert status.state == "finished", (seed, planner, status.error)
+            assert status.result.planner == planner
             assert not status.result.scorer_unavailable  # pigi reached the scorer
-        workers = {s.result.worker for s in done.values()}
-        assert all(workers)
-        solution = c.solution(ids["pigi"])
-        from services.planner.validator import validate
+            if status.result.success:
+                validate(c.solution(status.id))
+        assert sum(s.result.success for s in done.values()) >= 8
+        assert all(s.result.worker for s in done.values())
+        listed = {j.id for j in c.jobs(limit=100).jobs if j.state == "finished"}
+        assert set(ids.values()) <= listed
 
-        validate(solution)
+
+def test_a_running_job_is_canceled_with_its_reason(stack):
+    slow = PlanOptions(k=50, plan_seconds=5.0, plan_attempts=200, max_seconds=120.0)
+    with PlannerClient(stack.planner_url) as c:
+        job = c.submit(JobRequest(problem_set="fridge-to-fridge", seed=1, options=slow))
+        _wait_for_planning(c, job.id)
+        asked = c.cancel(job.id)
+        assert asked.state == "started" and asked.cancel_requested
+        status = c.wait(job.id, timeout=60, poll=0.25)
+        assert status.state == "canceled", status
+        assert "canceled on request while running" in status.error
+        assert job.id in {j.id for j in c.jobs().jobs if j.state == "canceled"}
+
+
+def _wait_for_planning(c: PlannerClient, job_id: str):
+    deadline = time.monotonic() + 60
+    status = c.status(job_id)
+    while status.progress.stage != "planning" and time.monotonic() < deadline:
+        time.sleep(0.1)
+        status = c.status(job_id)
+    assert status.state == "started", status
+    return status
 
 
 def test_a_killed_worker_fails_its_job_with_a_reason(stack):
     slow = PlanOptions(k=50, plan_seconds=20.0, plan_attempts=200, max_seconds=120.0)
     with PlannerClient(stack.planner_url) as c:
         job = c.submit(JobRequest(problem_set="table-to-fridge", seed=0, options=slow))
-        deadline = time.monotonic() + 60
-        status = c.status(job.id)
-        while status.progress.stage != "planning" and time.monotonic() < deadline:
-            time.sleep(0.1)
-            status = c.status(job.id)
-        assert status.state == "started", status
+        status = _wait_for_planning(c, job.id)
         pid = int(re.search(r"-(\d+)-[0-9a-f]{4}$", status.progress.worker).group(1))
         victim = next(p for p in stack.processes if p.pid == pid)
         os.kill(victim.pid, signal.SIGKILL)
@@ -116,6 +140,25 @@ def test_a_killed_worker_fails_its_job_with_a_reason(stack):
         # the surviving worker still takes jobs
         job = c.submit(JobRequest(problem_set="table-to-fridge", seed=2, options=SMALL))
         assert c.wait(job.id, timeout=120).result.success
+
+
+def test_a_pigi_job_falls_back_when_the_scorer_stops(stack):
+    """Last of the module's stack tests: it takes the scorer down for good."""
+    scorer = next(p for p in stack.processes if p.name == "scorer")
+    os.kill(scorer.pid, signal.SIGTERM)
+    deadline = time.monotonic() + 20
+    while alive(scorer) and time.monotonic() < deadline:
+        with contextlib.suppress(ChildProcessError):  # our child: collect it, no zombie
+            os.waitpid(scorer.pid, os.WNOHANG)
+        time.sleep(0.1)
+    assert not alive(scorer)
+    with PlannerClient(stack.planner_url) as c:
+        job = c.submit(
+            JobRequest(problem_set="table-to-fridge", seed=2, planner="pigi", options=SMALL)
+        )
+        status = c.wait(job.id, timeout=180)
+        assert status.state == "finished", status.error
+        assert status.result.scorer_unavailable and status.result.success
 
 
 def test_down_stops_everything(tiny_model, tmp_path):
@@ -154,16 +197,19 @@ def compose_commands() -> dict[str, list[str]]:
     return out
 
 
+COMPOSE_NAMES = {"planner-api": "planner", "planner-worker": "worker"}
+
+
 def test_compose_runs_the_same_commands_as_the_local_stack():
     compose = compose_commands()
-    assert set(compose) == set(commands.SERVICES)
+    assert {COMPOSE_NAMES.get(name, name) for name in compose} == set(commands.SERVICES)
     local = {
         "renderer": commands.renderer_command("0.0.0.0", 8003),
         "scorer": commands.scorer_command(
             "0.0.0.0", 8004, "models/table-to-fridge.pt", "http://renderer:8003"
         ),
-        "planner": commands.planner_command("0.0.0.0", 8002),
-        "worker": commands.worker_command(),
+        "planner-api": commands.planner_command("0.0.0.0", 8002),
+        "planner-worker": commands.worker_command(),
     }
     for name, cmd in local.items():
         assert compose[name] == ["python", *cmd[1:]], name
@@ -173,3 +219,41 @@ def test_compose_runs_the_same_commands_as_the_local_stack():
     assert "PIGI_PLANNER_SCORER_URL: http://scorer:8004" in text
     dockerfile = (ROOT / "Dockerfile").read_text()
     assert '"services.stack"' in dockerfile
+
+
+def _compose_client() -> list[str] | None:
+    """`docker compose` (the v2 plugin) or `docker-compose` (v1), whichever works here."""
+    import shutil
+    import subprocess
+
+    for cmd in (["docker", "compose"], ["docker-compose"]):
+        if shutil.which(cmd[0]) is None:
+            continue
+        probe = subprocess.run([*cmd, "version"], capture_output=True, text=True)
+        if probe.returncode == 0:
+            return cmd
+    return None
+
+
+def test_compose_file_is_valid_and_scales_workers():
+    """What `docker compose config` says of the file, where a compose client exists (there
+    is no Docker engine here, but the client validates without one)."""
+    import subprocess
+
+    client = _compose_client()
+    if client is None:
+        pytest.skip("no docker compose client on this machine")
+    run = subprocess.run(
+        [*client, "-f", str(ROOT / "docker-compose.yml"), "config"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert run.returncode == 0, run.stderr
+    config = run.stdout
+    for name in ("redis:", "renderer:", "scorer:", "planner-api:", "planner-worker:"):
+        assert f"  {name}" in config, name
+    assert "service_healthy" in config and "appendonly" in config
+    # Scaling needs a worker without a fixed container name or host port.
+    worker = re.split(r"\n  (?=[a-z])", config.split("\n  planner-worker:")[1])[0]
+    assert "container_name" not in worker and "ports" not in worker

@@ -4,7 +4,7 @@ POST /v1/jobs            enqueue a planning job (202, its id and where to poll)
 GET  /v1/jobs            recent jobs (running, waiting, latest finished and failed)
 GET  /v1/jobs/{id}       state, progress, error or result (with the Solution)
 GET  /v1/jobs/{id}/solution   the Solution alone (409 until the job has finished)
-DELETE /v1/jobs/{id}     cancel a queued job (409 once it has started)
+DELETE /v1/jobs/{id}     cancel: a queued job at once, a running one before its next plan
 GET  /v1/queue           counts per state and the number of workers
 GET  /healthz /readyz /metrics
 """

@@ -20,10 +20,14 @@ class Settings(BaseSettings):
     scorer_url: str | None = None
     scorer_timeout: float = Field(30.0, gt=0)
     scorer_retries: int = Field(2, ge=0)
-    job_timeout: int = Field(900, ge=1)  # seconds a job may run before rq stops it
-    result_ttl: int = Field(86400, ge=1)  # how long finished jobs (and solutions) are kept
-    failure_ttl: int = Field(86400, ge=1)
+    # A job may run for its planning cap (options.max_seconds, else max_seconds below) plus
+    # one task plan's refinement (the cap is checked between plans) plus this margin for
+    # problem generation and start-up; then rq stops it and records it failed.
+    job_timeout_margin: float = Field(60.0, ge=0)
+    result_ttl: int = Field(7 * 86400, ge=1)  # how long finished jobs (and solutions) are kept
+    failure_ttl: int = Field(7 * 86400, ge=1)  # ... and failed ones, with their reason
     max_queued: int = Field(1000, ge=1)  # more waiting jobs than this: 503, come back later
     max_k: int = Field(1000, ge=1)
-    max_seconds: float = Field(600.0, gt=0)  # the most `options.max_seconds` may ask for
+    # The most `options.max_seconds` may ask for, and the cap of a job that sets none.
+    max_seconds: float = Field(600.0, gt=0)
     list_limit: int = Field(100, ge=1)

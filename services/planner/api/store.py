@@ -8,6 +8,7 @@ rather than `started` forever.
 
 from __future__ import annotations
 
+import math
 from datetime import datetime
 
 from redis import Redis
@@ -18,6 +19,7 @@ from rq.registry import FailedJobRegistry, FinishedJobRegistry, StartedJobRegist
 from rq.serializers import JSONSerializer
 
 from services.planner.api.settings import Settings
+from services.planner.cancel import CANCELED_MARK, cancel_is_requested, request_cancel
 from services.planner.jobs import JOB_FUNCTION
 from shared.schemas.jobs import JobProgress, JobRequest, JobResult, JobState, JobStatus, QueueInfo
 
@@ -27,7 +29,7 @@ class JobNotFound(KeyError):
 
 
 class JobConflict(RuntimeError):
-    """The operation does not fit the job's state (cancel a running job, solution too early)."""
+    """The operation does not fit the job's state (cancel a finished job, solution too early)."""
 
 
 def _iso(when: datetime | None) -> str | None:
@@ -62,10 +64,18 @@ class JobStore:
         """Fail the jobs of dead workers (their heartbeat TTL ran out)."""
         self._started().cleanup()
 
+    def job_timeout(self, request: JobRequest) -> int:
+        """Seconds rq lets the job run: its planning cap, one plan's refinement past it
+        (the cap is checked between plans), and the margin."""
+        o = request.options
+        cap = o.max_seconds or self.settings.max_seconds
+        return math.ceil(cap + o.plan_seconds + self.settings.job_timeout_margin)
+
     def enqueue(self, request: JobRequest) -> Job:
         s = self.settings
         payload = {
             "request": request.model_dump(mode="json", exclude_none=True),
+            "max_seconds": request.options.max_seconds or s.max_seconds,
             "scorer_url": s.scorer_url,
             "scorer_timeout": s.scorer_timeout,
             "scorer_retries": s.scorer_retries,
@@ -73,7 +83,7 @@ class JobStore:
         return self.queue.enqueue(
             JOB_FUNCTION,
             payload,
-            job_timeout=s.job_timeout,
+            job_timeout=self.job_timeout(request),
             result_ttl=s.result_ttl,
             failure_ttl=s.failure_ttl,
             meta={"progress": JobProgress().model_dump(mode="json")},
@@ -94,6 +104,10 @@ class JobStore:
     def describe(self, job: Job) -> JobStatus:
         job.refresh()
         state = JobState(job.get_status(refresh=False))
+        error = error_line(job) if state == JobState.FAILED else None
+        cancel_requested = cancel_is_requested(self.connection, job.id)
+        if state == JobState.FAILED and cancel_requested and CANCELED_MARK in (error or ""):
+            state = JobState.CANCELED  # stopped by its worker on request, while running
         request = None
         if job.args and isinstance(job.args[0], dict) and "request" in job.args[0]:
             request = JobRequest.model_validate(job.args[0]["request"])
@@ -117,15 +131,23 @@ class JobStore:
             ended_at=_iso(job.ended_at),
             queue_seconds=queue_seconds,
             progress=progress,
-            error=error_line(job) if state == JobState.FAILED else None,
+            error=error,
+            cancel_requested=cancel_requested and not state.done,
             result=result,
         )
 
     def cancel(self, job_id: str) -> JobStatus:
+        """A queued job leaves the queue at once; a running one is asked to stop, and its
+        worker stops it before its next task plan (see services.planner.cancel)."""
         job = self.fetch(job_id)
         status = job.get_status()
+        if status == "started":
+            request_cancel(self.connection, job_id, self.settings.failure_ttl)
+            return self.describe(job)
         if status != "queued":
-            raise JobConflict(f"job {job_id} is {status}; only queued jobs can be canceled")
+            raise JobConflict(
+                f"job {job_id} is {status}; only queued or running jobs can be canceled"
+            )
         try:
             job.cancel()
         except InvalidJobOperation as err:

@@ -21,7 +21,7 @@ from shared.assets.fridge import WALL, FridgeAsset
 from shared.assets.sampling import uniform
 from shared.schemas import AABB, Body, Literal, Pose, Problem, Region, RobotConfig, Scene
 from shared.world import World
-from shared.world.robot import TUCKED_ARM
+from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM
 
 WORLD_BOUNDS = AABB(lower=(-2.0, -2.5, 0.0), upper=(2.0, 2.5, 2.0))
 MAX_DOORS = 5
@@ -33,6 +33,7 @@ SECOND_FRIDGE = 0.9
 MAX_ATTEMPTS = 300  # door, item and robot draws per layout
 LAYOUT_ATTEMPTS = 5  # layouts (tables, fridges, items) per seed
 REACH_BAND = 0.22  # how deep onto a table items are placed, from its front edge
+FRIDGE_REACH_BAND = 0.25  # how deep into a fridge items are placed, from its opening
 DOOR_SWING_MARGIN = 0.12  # clearance kept between items on tables and a door's arc
 LIFT = 0.001  # objects are placed this far above their support, so resting is not contact
 
@@ -252,8 +253,11 @@ def _pose_in_fridge(
     if not levels:
         return None
     radius = food_asset.footprint_radius(params) + 0.01
+    # The open front is the body frame's +x end: items stand within reach of it.
     x_lo, x_hi = -p["depth"] / 2 + WALL + radius, p["depth"] / 2 - radius - 0.01
-    hy = p["width"] / 2 - WALL - radius
+    x_lo = max(x_lo, p["depth"] / 2 - FRIDGE_REACH_BAND)
+    # A side grasp needs room for the hand between the item and the side walls.
+    hy = p["width"] / 2 - WALL - max(radius, HAND_HALF_WIDTH)
     if x_lo >= x_hi or hy <= 0:
         return None
     local = Pose(

@@ -10,30 +10,22 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from shared.world import World
+from shared.world.robot import HAND_LINKS, MOUNT_LINKS
 from shared.world.world import COLLISION_TOLERANCE
 
-HAND_LINKS = frozenset({8, 9, 10, 11})  # hand and fingers: may touch what they grasp
-# Arm link pairs that can meet within the joint limits (link indices: 0-6 the arm links,
-# 8 the hand, 9-10 the fingers). Found as MoveIt's setup assistant does: of all pairs that
-# are not neighbours, these are the ones seen in collision over 30,000 random
-# configurations; the others never were (tests re-check a sample).
-SELF_PAIRS = (
-    (0, 4),
-    (0, 5),
-    (0, 6),
-    (0, 8),
-    (0, 9),
-    (0, 10),
-    (1, 4),
-    (1, 5),
-    (1, 6),
-    (1, 8),
-    (1, 9),
-    (1, 10),
-    (4, 8),
-    (4, 9),
-    (4, 10),
-)
+# Arm link pairs that can meet within the joint limits (link indices, from shared.world.robot:
+# 1-7 panda_link1-7, 9 the hand, 10-11 the fingers). Found as
+# MoveIt's setup assistant does: of all pairs that are not neighbours, these are the ones
+# seen in collision over 30,000 random configurations; the others never were (tests
+# re-check a sample).
+SELF_PAIRS = tuple(
+    (a + 1, b + 1)
+    for a, b in (
+        (0, 4), (0, 5), (0, 6), (0, 8), (0, 9), (0, 10),
+        (1, 4), (1, 5), (1, 6), (1, 8), (1, 9), (1, 10),
+        (4, 8), (4, 9), (4, 10),
+    )
+)  # fmt: skip
 
 
 @dataclass
@@ -69,15 +61,22 @@ class CollisionChecker:
         return hits
 
     def free(
-        self, attachment: Attachment | None = None, allowed: frozenset[str] = frozenset()
+        self,
+        attachment: Attachment | None = None,
+        allowed: frozenset[str] = frozenset(),
+        base_moved: bool = True,
     ) -> bool:
-        """Whether the step is valid; stops at the first collision (the motion planner's hot path)."""
-        hit = next(self._hits(attachment, allowed), None)
+        """Whether the step is valid; stops at the first collision (the motion planner's hot
+        path). An arm motion passes `base_moved=False`: the platform stands where it was
+        checked already, and its checks against the world are the costliest."""
+        hit = next(self._hits(attachment, allowed, base_moved), None)
         if hit is not None:
             self.seen[hit] = self.seen.get(hit, 0) + 1
         return hit is None
 
-    def _hits(self, attachment: Attachment | None, allowed: frozenset[str]) -> Iterator[str]:
+    def _hits(
+        self, attachment: Attachment | None, allowed: frozenset[str], base_moved: bool = True
+    ) -> Iterator[str]:
         """Colliding parts, lazily: the world first, then the held item, then the robot itself.
 
         Distance queries, not contact points: PyBullet computes no contacts between two
@@ -87,8 +86,9 @@ class CollisionChecker:
         self.place_attached(attachment)
         arm, base = world.robot.arm_id, world.robot.base_id
         held = world.body_ids[attachment.body] if attachment else None
+        parts = (arm, base) if base_moved else (arm,)
         for body_id in world.body_ids.values():
-            for robot_part in (arm, base):
+            for robot_part in parts:
                 for point in c.getClosestPoints(robot_part, body_id, distance=0.0):
                     if point[8] >= -COLLISION_TOLERANCE:
                         continue
@@ -105,7 +105,7 @@ class CollisionChecker:
                 if point[8] < -COLLISION_TOLERANCE:
                     yield "robot-base"
         for point in c.getClosestPoints(arm, base, distance=0.0):
-            if point[8] < -COLLISION_TOLERANCE and point[3] > 0:
+            if point[8] < -COLLISION_TOLERANCE and point[3] not in MOUNT_LINKS:
                 yield "robot-base"
         for a, b in SELF_PAIRS:
             if any(p[8] < -COLLISION_TOLERANCE for p in c.getClosestPoints(arm, arm, 0.0, a, b)):

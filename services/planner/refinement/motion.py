@@ -1,4 +1,4 @@
-"""Arm motion planning with OMPL's RRTConnect in the 7-D joint space of the Panda."""
+"""Arm motion planning with OMPL's RRTConnect in the joint space of the torso and the Panda arm."""
 
 from __future__ import annotations
 

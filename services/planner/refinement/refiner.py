@@ -25,11 +25,11 @@ from services.planner.refinement.motion import plan_arm_motion
 from services.planner.refinement.outcome import Refinement, Status
 from shared.assets import FOODS, FRIDGES
 from shared.assets.fridge import WALL
-from shared.domain.relations import region_frame
+from shared.domain.relations import locate, region_frame
 from shared.schemas import Action, ActionName, Pose, Problem, RegionKind, TaskPlan
 from shared.schemas.solution import Binding, Segment
 from shared.world import World
-from shared.world.robot import TUCKED_ARM
+from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM
 
 APPROACH = 0.08
 APPROACH_STEPS = 8
@@ -38,8 +38,14 @@ BASE_STEP = 0.05
 ROOM_X = -0.9  # open floor in front of the furniture, for base detours
 SIDE_GRASP_CLEARANCE = 0.03  # grip at least this high on an item
 SIDE_GRASP_TILT = (0.0, 0.9)  # rad below horizontal
+IK_BRANCHES = 8  # arm postures tried at one grasp before the grasp is given up
 MAX_JOINT_JUMP = 0.6  # rad per pull step: more means IK jumped to another branch
 TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
+SPACE_GRASP_SPREAD = 0.25  # rad around a storage space's inward axis, for items inside
+SPACE_GRASP_TILT = (0.0, 0.35)  # rad below horizontal, under shelves and ceilings
+SPACE_REACH_DEPTH = 0.25  # placements inside a space stay this close to its open front
+BASE_REACH = (0.35, 0.9)  # base centre to target, horizontally, for inverse reachability
+BASE_SIDE = 0.35  # lateral spread of sampled base poses
 
 
 @dataclass(frozen=True)
@@ -184,8 +190,8 @@ class Refiner:
             d = np.array([1.0, 0.0])
         d /= np.linalg.norm(d)
         for _ in range(8):
-            r = self.rng.uniform(0.3, 0.7)
-            side = self.rng.uniform(-0.35, 0.35)
+            r = self.rng.uniform(*BASE_REACH)
+            side = self.rng.uniform(-BASE_SIDE, BASE_SIDE)
             xy = np.array(target[:2]) - r * d + side * np.array([-d[1], d[0]])
             yaw = math.atan2(d[1], d[0]) + self.rng.uniform(-0.35, 0.35)
             base = (float(xy[0]), float(xy[1]), float(yaw))
@@ -224,9 +230,11 @@ class Refiner:
         return path
 
     def _valid_fn(self, held, allowed=frozenset()):
+        """Validity of arm configurations at the current base pose (checked already)."""
+
         def valid(q) -> bool:
             self.world.robot.set_arm(q)
-            return self.checker.free(held, allowed)
+            return self.checker.free(held, allowed, base_moved=False)
 
         return valid
 
@@ -234,23 +242,11 @@ class Refiner:
         """IK at the grasp and pre-grasp, a collision-free straight approach, and an OMPL
         motion from the tucked arm to the pre-grasp. Returns (motion, approach) paths."""
         self.world.robot.set_base(*base)
-        q_grasp = self.ik.solve(grasp_pos, quat)
-        if q_grasp is None:
-            self._fail(index, "inverse kinematics")
-            return None
-        pre = offset(grasp_pos, approach, -APPROACH)
-        q_pre = self.ik.solve(pre, quat, seed=q_grasp)
-        if q_pre is None:
-            self._fail(index, "inverse kinematics")
-            return None
-        line = self._cartesian_line(grasp_pos, quat, approach, q_pre)
-        if line is None:
-            self._fail(index, "approach")
-            return None
         valid_near = self._valid_fn(held, allowed)
-        if not all(valid_near(q) for q in line):
-            self._fail(index, "approach")
+        found = self._approach_line(grasp_pos, quat, approach, valid_near, index)
+        if found is None:
             return None
+        q_pre, line = found
         motion = plan_arm_motion(
             TUCKED_ARM,
             q_pre,
@@ -263,6 +259,26 @@ class Refiner:
             self._fail(index, "arm motion")
             return None
         return motion, line
+
+    def _approach_line(self, grasp_pos, quat, approach, valid_near, index):
+        """The pre-grasp and a collision-free straight line from it to the grasp, trying up
+        to IK_BRANCHES arm postures at the grasp; None (and the failing step counted) if
+        none works."""
+        reason = "inverse kinematics"
+        for q_grasp in itertools.islice(self.ik.solutions(grasp_pos, quat), IK_BRANCHES):
+            if not valid_near(q_grasp):
+                reason = "approach"
+                continue
+            pre = offset(grasp_pos, approach, -APPROACH)
+            q_pre = self.ik.solve(pre, quat, seed=q_grasp, restart=False)  # same branch
+            if q_pre is None:
+                continue
+            line = self._cartesian_line(grasp_pos, quat, approach, q_pre)
+            reason = "approach"
+            if line is not None and all(valid_near(q) for q in line):
+                return q_pre, line
+        self._fail(index, reason)
+        return None
 
     def _cartesian_line(self, grasp_pos, quat, approach, q_pre) -> list | None:
         """Joint waypoints moving the hand in a straight line from the pre-grasp to the grasp,
@@ -302,11 +318,16 @@ class Refiner:
 
         Top grasps come straight down; side grasps come from the robot's side, level or
         tilted down (a level hand low over a table puts the wrist into it; a tilted one
-        still reaches in under a shelf)."""
+        still reaches in under a shelf). Inside a storage space the hand can only come in
+        through the open front, nearly level: side grasps only, close to the inward axis."""
         food = self.problem.scene.body(body)
         height = FOODS[food.asset.id].height(food.asset.params)
+        region = locate(self.problem.scene, body, self.world.pose(body))
+        inside = region is not None and region.kind == RegionKind.SPACE
+        heading = self._inward_heading(region.name) if inside else 0.0
+        spread, tilts = (SPACE_GRASP_SPREAD, SPACE_GRASP_TILT) if inside else (0.6, SIDE_GRASP_TILT)
         for _ in range(4):
-            if self.rng.random() < TOP_GRASP_PROBABILITY:
+            if not inside and self.rng.random() < TOP_GRASP_PROBABILITY:
                 yaw = self.rng.uniform(-math.pi, math.pi)
                 yield (
                     f"top-{yaw:.2f}",
@@ -315,8 +336,8 @@ class Refiner:
                     max(height - 0.025, height / 2),
                 )
             else:
-                theta = self.rng.uniform(-0.6, 0.6)  # roughly along +x, from the robot's side
-                tilt = self.rng.uniform(*SIDE_GRASP_TILT)
+                theta = heading + self.rng.uniform(-spread, spread)
+                tilt = self.rng.uniform(*tilts)
                 d = np.array(
                     [
                         math.cos(theta) * math.cos(tilt),
@@ -324,7 +345,7 @@ class Refiner:
                         -math.sin(tilt),
                     ]
                 )
-                grip = min(height - 0.01, max(0.6 * height, SIDE_GRASP_CLEARANCE))
+                grip = max(self.rng.uniform(0.5, 1.0) * height - 0.01, SIDE_GRASP_CLEARANCE)
                 yield (
                     f"side-{theta:.2f}-tilt-{tilt:.2f}",
                     d,
@@ -393,11 +414,19 @@ class Refiner:
                 if free > height + 0.02
             ]
             hx -= WALL / 2
-        if not levels or hx <= radius or hy <= radius:
+        # Inside a space, keep room for the hand between the item and the side walls.
+        side = max(radius, HAND_HALF_WIDTH) if region.kind == RegionKind.SPACE else radius
+        if not levels or hx <= radius or hy <= side:
             return None
+        # ... and within reach of its open front (the frame's +x end).
+        back = (
+            max(-hx + radius, hx - SPACE_REACH_DEPTH)
+            if region.kind == RegionKind.SPACE
+            else -hx + radius
+        )
         local = Pose(
-            x=float(self.rng.uniform(-hx + radius, hx - radius)),
-            y=float(self.rng.uniform(-hy + radius, hy - radius)),
+            x=float(self.rng.uniform(back, hx - radius)),
+            y=float(self.rng.uniform(-hy + side, hy - side)),
             z=float(levels[int(self.rng.integers(len(levels)))]) + 0.002,
         )
         world = frame.compose(local)

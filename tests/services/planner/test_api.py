@@ -71,6 +71,25 @@ def test_cancel_a_queued_job(client, settings):
     assert client.delete("/v1/jobs/nope").status_code == 404
 
 
+def test_job_timeout_follows_the_budget_and_results_keep_a_week(client, settings):
+    from rq.job import Job
+    from rq.serializers import JSONSerializer
+
+    from services.planner.worker import connect
+
+    def enqueued(options: dict) -> Job:
+        body = {"problem_set": "table-to-fridge", "seed": 1, "options": options}
+        job_id = client.post("/v1/jobs", json=body).json()["id"]
+        return Job.fetch(job_id, connection=connect(settings.redis_url), serializer=JSONSerializer)
+
+    short = enqueued(SMALL)  # cap 60 s, plans 3 s, margin 60 s
+    assert short.timeout == 60 + 3 + 60
+    assert short.result_ttl == 7 * 86400 and short.failure_ttl == 7 * 86400
+    uncapped = enqueued({"k": 10, "plan_seconds": 20.0})  # the service's cap applies
+    assert uncapped.timeout == settings.max_seconds + 20 + 60
+    assert uncapped.args[0]["max_seconds"] == settings.max_seconds
+
+
 def test_refusals_name_the_culprit(client):
     r = client.post("/v1/jobs", json={"problem_set": "nowhere", "seed": 1})
     assert r.status_code == 422 and "nowhere" in r.json()["detail"]

@@ -100,15 +100,16 @@ def test_self_collision_pairs_left_out_never_meet():
     """The arm link pairs the checker skips stay apart over random configurations."""
     import numpy as np
 
-    from services.planner.refinement.collision import HAND_LINKS, SELF_PAIRS
+    from services.planner.refinement.collision import SELF_PAIRS
     from services.planner.refinement.kinematics import joint_limits
     from shared.world import World
+    from shared.world.robot import HAND_LINKS
 
     skipped = [
         (a, b)
-        for a in range(11)
-        for b in range(a + 3, 11)
-        if (a, b) not in SELF_PAIRS and not {a, b} <= HAND_LINKS and 7 not in (a, b)
+        for a in range(1, 12)
+        for b in range(a + 3, 12)
+        if (a, b) not in SELF_PAIRS and not {a, b} <= HAND_LINKS and 8 not in (a, b)
     ]
     rng = np.random.default_rng(7)
     with World(one_fridge_problem().scene) as world:

@@ -1,0 +1,1 @@
+"""Evaluation: Baseline, PIGI and Oracle on held-out problems (`pigi evaluate`)."""

@@ -1,0 +1,85 @@
+"""`pigi evaluate`: the planners on held-out problems, with results, summary and figures."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+from pathlib import Path
+
+from services.cli.arguments import CliError, positive, positive_float
+
+
+def _evaluate(args: argparse.Namespace) -> None:
+    from dataclasses import replace
+
+    from services.evaluation.report import write
+    from services.evaluation.run import PLANNERS, EvaluateConfig, evaluate
+    from services.planner.problems import PROBLEM_SETS
+
+    if args.problem_set not in PROBLEM_SETS:
+        raise CliError(
+            f"--problem-set: unknown problem set {args.problem_set!r}; "
+            f"choose one of {', '.join(PROBLEM_SETS)}"
+        )
+    planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
+    unknown = [p for p in planners if p not in PLANNERS]
+    if unknown or not planners:
+        raise CliError(f"--planners: unknown planner {unknown[0] if unknown else '(none)'!r}; "
+                       f"choose from {', '.join(PLANNERS)}")  # fmt: skip
+    if args.via == "http" and not args.planner_url:
+        raise CliError("--via http needs --planner-url URL (the planner API)")
+    if args.via == "process" and "pigi" in planners:
+        if not args.model:
+            raise CliError("--planners pigi in-process needs --model PATH")
+        if not Path(args.model).exists():
+            raise CliError(f"--model: no checkpoint at {args.model}")
+    config = EvaluateConfig(
+        problem_set=args.problem_set,
+        n=args.n,
+        out=Path(args.out),
+        planners=planners,
+        model=args.model,
+        via=args.via,
+        planner_url=args.planner_url,
+        workers=args.workers,
+    )
+    if args.max_seconds:
+        config = replace(config, planner=replace(config.planner, max_seconds=args.max_seconds))
+    rows = evaluate(config, progress=not args.quiet)
+    summary = write(args.problem_set, rows, list(planners), config.out, _command(args))
+    print((config.out / "summary.md").read_text())
+    if summary["problems"] == 0:
+        raise CliError("no problem has a row for every planner")
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The command that reproduces this evaluation, for summary.md."""
+    words = ["pigi", "evaluate", "--problem-set", args.problem_set, "--n", str(args.n)]
+    words += ["--planners", args.planners, "--out", args.out]
+    if args.model:
+        words += ["--model", args.model]
+    if args.via == "http":
+        words += ["--via", "http", "--planner-url", args.planner_url]
+    if args.workers != 1:
+        words += ["--workers", str(args.workers)]
+    if args.max_seconds:
+        words += ["--max-seconds", str(args.max_seconds)]
+    return shlex.join(words)
+
+
+def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "evaluate", help="Baseline vs PIGI vs Oracle on held-out problems (resumable)"
+    )
+    p.add_argument("--problem-set", required=True)
+    p.add_argument("--n", type=positive, default=50, help="problems, from the test seed range")
+    p.add_argument("--planners", default="baseline,pigi,oracle")
+    p.add_argument("--out", required=True, help="results directory, e.g. docs/results/<set>/")
+    p.add_argument("--model", help="pigi in-process: the checkpoint")
+    p.add_argument("--via", choices=["process", "http"], default="process")
+    p.add_argument("--planner-url", help="--via http: the planner API, e.g. http://127.0.0.1:8002")
+    p.add_argument("--workers", type=positive, default=1, help="problems evaluated at once")
+    p.add_argument("--max-seconds", type=positive_float, help="cap per problem and planner")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_evaluate)
+    return p

@@ -1,0 +1,221 @@
+"""Running the planners on held-out problems: one row per (problem, planner), resumable.
+
+Problems come only from the reserved test seed range. For each problem the planners run
+back to back (interleaved per problem, so machine noise hits all alike), with the same
+k and budgets. The Oracle refines only what a labelling run found feasible for that very
+problem: the Baseline's run is that labelling run (it refines plans in length order
+until one succeeds), and its labels are recorded in `oracle_labels.json`, so the Oracle
+can be rerun on its own (`pigi plan --planner oracle --labels ...`).
+
+Rows are appended to `results.jsonl` as each problem finishes; a rerun skips finished
+(problem, planner) pairs.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+from services.planner.batch_sorted import PlannerConfig
+from services.planner.dataset.seeds import TEST_SEED_START
+from shared.schemas import Problem
+from shared.schemas.solution import Solution
+
+PLANNERS = ("baseline", "pigi", "oracle")
+MAX_SECONDS = 120.0  # per problem and planner, as the planning bench
+
+
+@dataclass(frozen=True)
+class EvaluateConfig:
+    problem_set: str
+    n: int
+    out: Path
+    planners: tuple[str, ...] = PLANNERS
+    model: str | None = None  # pigi in-process: a checkpoint
+    via: str = "process"  # or "http": through the planner API at planner_url
+    planner_url: str | None = None
+    workers: int = 1
+    planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(max_seconds=MAX_SECONDS))
+
+    def seeds(self) -> list[int]:
+        return [TEST_SEED_START + i for i in range(self.n)]
+
+    def order(self) -> list[str]:
+        """Baseline first when the Oracle runs: its run labels the problem for the Oracle."""
+        chosen = list(self.planners)
+        if "oracle" in chosen:
+            chosen = ["baseline", *[p for p in chosen if p != "baseline"]]
+        return chosen
+
+
+def oracle_labels(solution: Solution) -> dict[str, float]:
+    """What a Baseline run learnt of its problem: its solution feasible, the plans it refined
+    and failed infeasible (within the budget)."""
+    labels = {a.plan: 0.0 for a in solution.statistics.attempts if a.outcome != "success"}
+    if solution.plan is not None:
+        labels[solution.plan.skeleton] = 1.0
+    return labels
+
+
+def row_of(problem: Problem, planner: str, solution: Solution, via: str) -> dict:
+    from services.planner.validator import Violation, validate
+
+    s = solution.statistics
+    valid: bool | str | None = None
+    if s.success:
+        try:
+            validate(solution)
+            valid = True
+        except Violation as err:
+            valid = str(err)
+    return {
+        "problem_set": problem.problem_set,
+        "seed": problem.seed,
+        "planner": planner,
+        "via": via,
+        "success": s.success,
+        "valid": valid,
+        "total_seconds": s.total_seconds,
+        "task_planning_seconds": s.task_planning_seconds,
+        "scoring_seconds": s.scoring_seconds,
+        "refinement_seconds": s.refinement_seconds,
+        "plans_refined": len(s.attempts),
+        "infeasible_refined": s.infeasible_refined if s.success else None,
+        "scorer_unavailable": s.scorer_unavailable,
+        "plan": solution.plan.skeleton if solution.plan is not None else None,
+        # the scorer's belief in the plan that refined (below the threshold: it was deferred)
+        "solution_score": next((a.score for a in s.attempts if a.outcome == "success"), None),
+    }
+
+
+_SCORERS: dict[str, object] = {}  # per worker process: the pigi model loads once
+
+
+def _in_process(config: EvaluateConfig) -> Callable:
+    from services.planner.batch_sorted import plan
+    from services.planner.scoring import BaselineScorer, OracleScorer, problem_key
+
+    def run(problem: Problem, planner: str, labels: dict[str, float] | None) -> Solution:
+        if planner == "baseline":
+            scorer = BaselineScorer()
+        elif planner == "oracle":
+            scorer = OracleScorer({problem_key(problem): labels or {}})
+        else:
+            if "pigi" not in _SCORERS:
+                from services.scorer.cli import load_scorer
+
+                _SCORERS["pigi"] = load_scorer(config.model)
+            scorer = _SCORERS["pigi"]
+        return plan(problem, scorer, config.planner)
+
+    return run
+
+
+def _over_http(config: EvaluateConfig) -> Callable:
+    from services.client import PlannerClient
+    from shared.schemas.jobs import JobRequest, PlanOptions
+
+    p = config.planner
+    options = PlanOptions(
+        k=p.k,
+        plan_seconds=p.budget.seconds,
+        plan_attempts=p.budget.attempts,
+        max_seconds=p.max_seconds,
+        threshold=p.threshold,
+        refine_seed=p.seed,
+    )
+
+    def run(problem: Problem, planner: str, labels: dict[str, float] | None) -> Solution:
+        request = JobRequest(
+            problem=problem,
+            planner=planner,
+            labels=labels if planner == "oracle" else None,
+            options=options,
+        )
+        with PlannerClient(config.planner_url, timeout=60.0) as client:
+            job = client.submit(request)
+            status = client.wait(job.id, timeout=(p.max_seconds or 600) * 3 + 120)
+        if status.result is None:
+            raise RuntimeError(f"job {job.id} ended {status.state}: {status.error}")
+        return status.result.solution
+
+    return run
+
+
+def evaluate_problem(
+    config: EvaluateConfig, seed: int, done: set[str], labels: dict[str, float] | None
+) -> tuple[list[dict], dict[str, float] | None]:
+    """Rows for the planners not yet done on this problem, and its oracle labels (from this
+    run's Baseline, else the recorded ones)."""
+    from services.planner.problems import generate_problem
+
+    problem = generate_problem(config.problem_set, seed)
+    run = _over_http(config) if config.via == "http" else _in_process(config)
+    rows = []
+    for planner in config.order():
+        if planner in done:
+            continue
+        if planner == "oracle" and labels is None:
+            raise RuntimeError(f"seed {seed}: no oracle labels recorded and no baseline run")
+        solution = run(problem, planner, labels)
+        if planner == "baseline":
+            labels = oracle_labels(solution)
+        rows.append(row_of(problem, planner, solution, config.via))
+    return rows, labels
+
+
+def _key(config: EvaluateConfig, seed: int) -> str:
+    return f"{config.problem_set}:{seed}"  # services.planner.scoring.problem_key
+
+
+def read_rows(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def evaluate(config: EvaluateConfig, progress: bool = True) -> list[dict]:
+    """Run what is missing, appending to results.jsonl; returns all rows of this set."""
+    from tqdm import tqdm
+
+    config.out.mkdir(parents=True, exist_ok=True)
+    rows_path = config.out / "results.jsonl"
+    labels_path = config.out / "oracle_labels.json"
+    rows = [r for r in read_rows(rows_path) if r["problem_set"] == config.problem_set]
+    done: dict[int, set[str]] = {}
+    for r in rows:
+        done.setdefault(r["seed"], set()).add(r["planner"])
+    labels = json.loads(labels_path.read_text())["labels"] if labels_path.exists() else {}
+    todo = [s for s in config.seeds() if not set(config.order()) <= done.get(s, set())]
+    bar = tqdm(total=len(todo), desc=f"evaluate {config.problem_set}", disable=not progress)
+    context = get_context("spawn")
+    with (
+        rows_path.open("a") as sink,
+        ProcessPoolExecutor(max_workers=config.workers, mp_context=context) as pool,
+    ):
+        futures = {
+            pool.submit(
+                evaluate_problem,
+                config,
+                seed,
+                done.get(seed, set()),
+                labels.get(_key(config, seed)),
+            ): seed
+            for seed in todo
+        }
+        for future in as_completed(futures):
+            new_rows, labelled = future.result()
+            if labelled is not None:  # labels first: a row never lacks its oracle's labels
+                labels[_key(config, futures[future])] = labelled
+                labels_path.write_text(json.dumps({"labels": labels}, indent=1) + "\n")
+            for row in new_rows:
+                sink.write(json.dumps(row) + "\n")
+            sink.flush()
+            rows += new_rows
+            bar.update()
+    bar.close()
+    return rows

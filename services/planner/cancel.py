@@ -1,0 +1,30 @@
+"""Cancelling a running planning job: a flag in Redis that the job checks between plans.
+
+The API sets `pigi:cancel:{job_id}`; the worker, before each task plan it refines, sees
+it and raises `JobCanceled`, so the job stops within one plan's refinement budget (a
+worker never kills itself mid-step, and a cancel cannot be lost to a race with the
+job's own writes, which go to its rq meta). rq records the exception as a failure; the
+API reports such a job `canceled`, with the reason.
+"""
+
+from __future__ import annotations
+
+from redis import Redis
+
+CANCELED_MARK = "JobCanceled"
+
+
+class JobCanceled(Exception):
+    """Raised inside a running job whose cancellation was requested."""
+
+
+def _key(job_id: str) -> str:
+    return f"pigi:cancel:{job_id}"
+
+
+def request_cancel(connection: Redis, job_id: str, ttl: int) -> None:
+    connection.set(_key(job_id), 1, ex=ttl)
+
+
+def cancel_is_requested(connection: Redis, job_id: str) -> bool:
+    return bool(connection.exists(_key(job_id)))
