@@ -31,13 +31,17 @@ from shared.schemas.solution import Binding, Segment
 from shared.world import World
 from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM
 
-APPROACH = 0.08
-APPROACH_STEPS = 8
+APPROACH = 0.08  # straight-line approach and retreat, metres
+# Into or out of a storage space the straight line is longer: it starts outside the front,
+# so the OMPL motion runs in open space rather than threading the fridge's opening.
+SPACE_APPROACH = 0.24
+APPROACH_STEP = 0.01  # metres between the line's IK waypoints
 PULL_STEP = 0.06
 BASE_STEP = 0.05
 ROOM_X = -0.9  # open floor in front of the furniture, for base detours
 SIDE_GRASP_CLEARANCE = 0.03  # grip at least this high on an item
 SIDE_GRASP_TILT = (0.0, 0.9)  # rad below horizontal
+SIDE_GRASP_SPREAD = 0.6  # rad around +x (from the room side) for items on tables
 IK_BRANCHES = 8  # arm postures tried at one grasp before the grasp is given up
 MAX_JOINT_JUMP = 0.6  # rad per pull step: more means IK jumped to another branch
 TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
@@ -94,6 +98,7 @@ class Refiner:
         self.checker = CollisionChecker(self.world)
         self.lower, self.upper = joint_limits(self.world)
         self.failures: Counter[tuple[int, str]] = Counter()
+        self.actions = plan.actions
         self.deadline = time.perf_counter() + self.budget.seconds
         self.attempts = 0
         start = time.perf_counter()
@@ -238,12 +243,13 @@ class Refiner:
 
         return valid
 
-    def _reach(self, base, grasp_pos, quat, approach, index, held, allowed):
-        """IK at the grasp and pre-grasp, a collision-free straight approach, and an OMPL
-        motion from the tucked arm to the pre-grasp. Returns (motion, approach) paths."""
+    def _reach(self, base, grasp_pos, quat, approach, index, held, allowed, distance=APPROACH):
+        """IK at the grasp and pre-grasp (`distance` back along the approach), a
+        collision-free straight approach, and an OMPL motion from the tucked arm to the
+        pre-grasp. Returns (motion, approach) paths."""
         self.world.robot.set_base(*base)
         valid_near = self._valid_fn(held, allowed)
-        found = self._approach_line(grasp_pos, quat, approach, valid_near, index)
+        found = self._approach_line(grasp_pos, quat, approach, valid_near, index, distance)
         if found is None:
             return None
         q_pre, line = found
@@ -260,7 +266,7 @@ class Refiner:
             return None
         return motion, line
 
-    def _approach_line(self, grasp_pos, quat, approach, valid_near, index):
+    def _approach_line(self, grasp_pos, quat, approach, valid_near, index, distance):
         """The pre-grasp and a collision-free straight line from it to the grasp, trying up
         to IK_BRANCHES arm postures at the grasp; None (and the failing step counted) if
         none works."""
@@ -269,23 +275,24 @@ class Refiner:
             if not valid_near(q_grasp):
                 reason = "approach"
                 continue
-            pre = offset(grasp_pos, approach, -APPROACH)
+            pre = offset(grasp_pos, approach, -distance)
             q_pre = self.ik.solve(pre, quat, seed=q_grasp, restart=False)  # same branch
             if q_pre is None:
                 continue
-            line = self._cartesian_line(grasp_pos, quat, approach, q_pre)
+            line = self._cartesian_line(grasp_pos, quat, approach, q_pre, distance)
             reason = "approach"
             if line is not None and all(valid_near(q) for q in line):
                 return q_pre, line
         self._fail(index, reason)
         return None
 
-    def _cartesian_line(self, grasp_pos, quat, approach, q_pre) -> list | None:
+    def _cartesian_line(self, grasp_pos, quat, approach, q_pre, distance) -> list | None:
         """Joint waypoints moving the hand in a straight line from the pre-grasp to the grasp,
         each solved by IK from the one before (so the path stays on one IK branch)."""
         line = [q_pre]
-        for t in range(1, APPROACH_STEPS + 1):
-            target = offset(grasp_pos, approach, -APPROACH * (1 - t / APPROACH_STEPS))
+        steps = max(1, round(distance / APPROACH_STEP))
+        for t in range(1, steps + 1):
+            target = offset(grasp_pos, approach, -distance * (1 - t / steps))
             q = self.ik.solve(target, quat, seed=line[-1], restart=False)
             if q is None or max(abs(np.asarray(q) - line[-1])) > MAX_JOINT_JUMP:
                 return None
@@ -313,21 +320,27 @@ class Refiner:
         return motion
 
     # --- pick ---------------------------------------------------------------------------
-    def _grasps(self, body: str) -> Iterator[tuple[str, np.ndarray, np.ndarray, float]]:
+    def _grasps(
+        self, body: str, into_space: bool = False
+    ) -> Iterator[tuple[str, np.ndarray, np.ndarray, float]]:
         """Candidate grasps: (name, approach direction, finger opening axis, height).
 
         Top grasps come straight down; side grasps come from the robot's side, level or
         tilted down (a level hand low over a table puts the wrist into it; a tilted one
         still reaches in under a shelf). Inside a storage space the hand can only come in
-        through the open front, nearly level: side grasps only, close to the inward axis."""
+        through the open front, nearly level: side grasps only, close to the inward axis.
+        An item that the plan places into a space next is held the same way (the grasp is
+        kept through the place), so its grasps are nearly level side grasps too."""
         food = self.problem.scene.body(body)
         height = FOODS[food.asset.id].height(food.asset.params)
         region = locate(self.problem.scene, body, self.world.pose(body))
         inside = region is not None and region.kind == RegionKind.SPACE
         heading = self._inward_heading(region.name) if inside else 0.0
-        spread, tilts = (SPACE_GRASP_SPREAD, SPACE_GRASP_TILT) if inside else (0.6, SIDE_GRASP_TILT)
+        spread = SPACE_GRASP_SPREAD if inside else SIDE_GRASP_SPREAD
+        tilts = SPACE_GRASP_TILT if inside or into_space else SIDE_GRASP_TILT
+        top = 0.0 if inside or into_space else TOP_GRASP_PROBABILITY
         for _ in range(4):
-            if not inside and self.rng.random() < TOP_GRASP_PROBABILITY:
+            if self.rng.random() < top:
                 yaw = self.rng.uniform(-math.pi, math.pi)
                 yield (
                     f"top-{yaw:.2f}",
@@ -353,18 +366,29 @@ class Refiner:
                     grip,
                 )
 
+    def _placed_into_space(self, obj: str, index: int) -> bool:
+        """Whether the plan's next place of `obj` after action `index` is into a space."""
+        for later in self.actions[index + 1 :]:
+            if later.name == ActionName.PLACE and later.args[0] == obj:
+                return self.problem.scene.region(later.args[1]).kind == RegionKind.SPACE
+        return False
+
     def _pick(self, action: Action, index: int) -> _Step | None:
         (obj,) = action.args
         pose = self.world.pose(obj)
         start_base = self.world.robot.base()
-        for name, approach, opening, h in self._grasps(obj):
+        region = locate(self.problem.scene, obj, pose)
+        distance = SPACE_APPROACH if region and region.kind == RegionKind.SPACE else APPROACH
+        for name, approach, opening, h in self._grasps(obj, self._placed_into_space(obj, index)):
             self.world.set_pose(obj, pose)  # a failed candidate may have carried it off
             grasp_pos = (pose.x, pose.y, pose.z + h)
             quat = gripper_orientation(approach, opening)
             base = self._base_for(grasp_pos, approach, index, None)
             if base is None:
                 continue
-            reached = self._reach(base, grasp_pos, quat, approach, index, None, frozenset({obj}))
+            reached = self._reach(
+                base, grasp_pos, quat, approach, index, None, frozenset({obj}), distance
+            )
             if reached is None:
                 continue
             motion, line = reached
@@ -448,6 +472,8 @@ class Refiner:
             return None
         c = self.world.client
         start_base = self.world.robot.base()
+        into = self.problem.scene.region(region).kind == RegionKind.SPACE
+        distance = SPACE_APPROACH if into else APPROACH
         for _ in range(4):
             spot = self._placement(obj, region)
             if spot is None:
@@ -462,7 +488,8 @@ class Refiner:
             if abs(approach0[2]) > 0.7:
                 yaw = float(self.rng.uniform(-math.pi, math.pi))
             else:
-                heading = self._inward_heading(region) + float(self.rng.uniform(-0.5, 0.5))
+                spread = SPACE_GRASP_SPREAD if into else 0.5
+                heading = self._inward_heading(region) + float(self.rng.uniform(-spread, spread))
                 yaw = heading - math.atan2(approach0[1], approach0[0])
             body_quat = c.getQuaternionFromEuler((0, 0, yaw))
             hand_pos, hand_quat = c.multiplyTransforms((x, y, z), body_quat, *inv)
@@ -482,7 +509,9 @@ class Refiner:
             base = self._base_for(hand_pos, approach, index, held)
             if base is None:
                 continue
-            reached = self._reach(base, hand_pos, hand_quat, approach, index, held, frozenset())
+            reached = self._reach(
+                base, hand_pos, hand_quat, approach, index, held, frozenset(), distance
+            )
             if reached is None:
                 continue
             motion, line = reached
