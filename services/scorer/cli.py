@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from services.cli.arguments import positive
+from services.cli.arguments import non_negative, positive
 from services.scorer.inference import Scorer
 from services.scorer.inference import load_scorer as _load
 
@@ -45,6 +45,7 @@ def _train(args: argparse.Namespace) -> None:
         augment=not args.no_augment,
         threads=args.threads,
         select=args.select,
+        irrelevant_per_problem=args.irrelevant_per_problem,
         model=model,
     )
     progress = train(cfg)
@@ -77,6 +78,11 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         choices=SELECTABLE,
         default="balanced_accuracy",
         help="validation metric that picks the kept checkpoint",
+    )
+    p.add_argument(
+        "--irrelevant-per-problem",
+        type=non_negative,
+        help="keep at most N 'irrelevant object' negatives per training problem (default all)",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda")

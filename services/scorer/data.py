@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import gzip
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from shared.schemas import Problem, TaskPlan
-from shared.schemas.dataset import ProblemRecord
+from shared.schemas.dataset import LabelSource, ProblemRecord
 
 
 @dataclass
@@ -25,6 +25,23 @@ class Example:
     key: str  # "<dataset dir>:<problem set>:<seed>", unique across datasets
     plans: list[TaskPlan]
     labels: list[int]
+    sources: list[str] = field(default_factory=list)  # LabelSource per plan, when known
+
+    def thinned(self, irrelevant: int, rng: np.random.Generator) -> Example:
+        """At most `irrelevant` of the plans labelled negative only for touching an object
+        the goal does not need (the paper's cheapest, least informative negatives); every
+        other plan is kept."""
+        cheap = [i for i, s in enumerate(self.sources) if s == LabelSource.IRRELEVANT]
+        if len(cheap) <= irrelevant:
+            return self
+        dropped = set(rng.choice(cheap, size=len(cheap) - irrelevant, replace=False).tolist())
+        keep = [i for i in range(len(self.plans)) if i not in dropped]
+        return replace(
+            self,
+            plans=[self.plans[i] for i in keep],
+            labels=[self.labels[i] for i in keep],
+            sources=[self.sources[i] for i in keep],
+        )
 
 
 def read_records(path: str | Path) -> list[ProblemRecord]:
@@ -41,15 +58,16 @@ def examples_from_records(records: list[ProblemRecord], tag: str = "") -> list[E
     for rec in records:
         if rec.problem is None:
             continue
-        labelled = [(p.plan, p.label) for p in rec.plans if p.label is not None]
+        labelled = [(p.plan, p.label, p.source) for p in rec.plans if p.label is not None]
         if not labelled:
             continue
         out.append(
             Example(
                 problem=rec.problem,
                 key=f"{tag}:{rec.problem.problem_set}:{rec.problem.seed}",
-                plans=[TaskPlan.parse(text) for text, _ in labelled],
-                labels=[int(label) for _, label in labelled],
+                plans=[TaskPlan.parse(text) for text, _, _ in labelled],
+                labels=[int(label) for _, label, _ in labelled],
+                sources=[str(source) for _, _, source in labelled],
             )
         )
     return out

@@ -59,6 +59,9 @@ class TrainConfig:
     # plain accuracy: under paper labels validation is ~98% negative, and "all infeasible"
     # scores high on accuracy while it is useless for ordering plans.
     select: str = "balanced_accuracy"
+    # Keep at most this many "irrelevant object" negatives per training problem (None: all,
+    # as the paper). Validation always keeps every label.
+    irrelevant_per_problem: int | None = None
     model: dict = field(default_factory=dict)  # PigiConfig overrides (d_model, no_* ...)
 
 
@@ -131,6 +134,9 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     vocab = Vocabulary(model_cfg.words)
     feats = {e.key: featurize(e.problem, crops[e.key], vocab, e.key) for e in examples}
     train_ex, val_ex = split_by_problem(examples, cfg.val_fraction, cfg.seed)
+    if cfg.irrelevant_per_problem is not None:
+        thin = np.random.default_rng([cfg.seed, 7])
+        train_ex = [e.thinned(cfg.irrelevant_per_problem, thin) for e in train_ex]
     train_groups = [_items(e, feats[e.key], vocab) for e in train_ex]
     val_groups = [_items(e, feats[e.key], vocab) for e in val_ex]
     n_pos = sum(sum(e.labels) for e in train_ex)

@@ -59,3 +59,20 @@ def test_checkpoint_round_trip_identical_scores(trained, tiny_dataset):
 def test_auroc():
     assert auroc([0.1, 0.9], [0, 1]) == 1.0
     assert auroc([0.9, 0.1], [0, 1]) == 0.0
+
+
+def test_thinning_drops_only_irrelevant_negatives():
+    import numpy as np
+
+    from services.scorer.data import Example
+    from shared.schemas import TaskPlan
+    from shared.schemas.dataset import LabelSource
+    from tests.builders import one_fridge_problem
+
+    plans = [TaskPlan.parse(f"pick(tomato{i})") for i in range(7)]
+    sources = [LabelSource.SOLUTION, LabelSource.REFINEMENT_FAILED] + [LabelSource.IRRELEVANT] * 5
+    ex = Example(one_fridge_problem(), "k", plans, [1, 0, 0, 0, 0, 0, 0], [str(s) for s in sources])
+    thin = ex.thinned(2, np.random.default_rng(0))
+    assert len(thin.plans) == 4 and thin.labels[:2] == [1, 0]
+    assert thin.sources.count(LabelSource.IRRELEVANT) == 2
+    assert ex.thinned(9, np.random.default_rng(0)) is ex
