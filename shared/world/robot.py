@@ -26,6 +26,8 @@ from shared.world import bullet
 PLATFORM_HEIGHT = 0.35
 BASE_HALF_EXTENTS = (0.25, 0.22, PLATFORM_HEIGHT / 2)
 TORSO_TRAVEL = (0.0, 0.7)  # lift of the arm's mount above the platform, metres
+MAST_LENGTH = TORSO_TRAVEL[1] + 0.05
+MAST_WIDTH = 0.12
 # Joint indices in the composed model: 0 the torso lift, 1-7 the Panda's arm joints, 8-9
 # fixed (flange, hand), 10-11 the fingers, 12 the grasp target between the fingertips.
 # A link's index is its parent joint's: 0 is panda_link0 (riding the torso), -1 the root.
@@ -56,6 +58,13 @@ def model_path() -> Path:
         "  </joint>\n  "
     )
     text = re.sub(r'(<robot name=")panda("[^>]*>\s*)', rf"\1mobile_panda\2{torso}", panda, count=1)
+    # The mast: a column below the arm's mount, down into the platform at any lift, so the
+    # base cannot drive the arm's support under a table top.
+    mast = (
+        f'<collision><origin xyz="0 0 {-MAST_LENGTH / 2}" rpy="0 0 0"/><geometry>'
+        f'<box size="{MAST_WIDTH} {MAST_WIDTH} {MAST_LENGTH}"/></geometry></collision>\n    '
+    )
+    text = text.replace('<link name="panda_link0">', f'<link name="panda_link0">\n    {mast}', 1)
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
     path = Path(tempfile.gettempdir()) / f"pigi-mobile-panda-{digest}.urdf"
     if not path.exists():

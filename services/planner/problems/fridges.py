@@ -2,7 +2,7 @@
 
 The paper's randomisation: tables of random assets and heights with small fridges on
 them, food on tables or inside fridges, every door closed with probability 0.5 or else
-open at a uniform fraction of its range, a random robot base pose. Doors, food and the
+open at a uniform fraction of (here: the first 60% of) its range, a random robot base pose. Doors, food and the
 robot are resampled until the initial state is collision-free, with a bounded number of
 attempts.
 """
@@ -36,6 +36,10 @@ REACH_BAND = 0.22  # how deep onto a table items are placed, from its front edge
 FRIDGE_REACH_BAND = 0.25  # how deep into a fridge items are placed, from its opening
 DOOR_SWING_MARGIN = 0.12  # clearance kept between items on tables and a door's arc
 LIFT = 0.001  # objects are placed this far above their support, so resting is not contact
+# An open door stands at a uniform fraction of its range up to this one: mostly partly open,
+# in the way of an arm reaching in (the paper's "partially open doors that block"), so that a
+# length-ordered planner still has doors to learn about once the robot reaches well.
+OPEN_FRACTION = 0.6
 
 
 @dataclass(frozen=True)
@@ -176,7 +180,8 @@ def _settle(
     ]
     for _ in range(MAX_ATTEMPTS):
         angles = {
-            name: 0.0 if rng.random() < 0.5 else uniform(rng, (0.0, upper)) for name, upper in doors
+            name: 0.0 if rng.random() < 0.5 else uniform(rng, (0.0, OPEN_FRACTION * upper))
+            for name, upper in doors
         }
         poses = {}
         for i, (food, params, kind) in enumerate(zip(foods, food_params, start_kind, strict=True)):

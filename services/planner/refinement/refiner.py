@@ -208,11 +208,18 @@ class Refiner:
         return None
 
     def _base_path(self, start, goal, held, index: int) -> list | None:
-        """A collision-free base path with the arm tucked: straight if that is free, else
-        back out into the room (-x), across, and in again."""
+        """A collision-free base path with the arm tucked: straight if that is free; else
+        turn on the spot at one end; else back out into the room (-x), across, and in
+        again (turning out in the open)."""
         safe_x = min(start[0], goal[0], ROOM_X)
-        detour = [start, (safe_x, start[1], start[2]), (safe_x, goal[1], goal[2]), goal]
-        for corners in ([start, goal], detour):
+        routes = (
+            [start, goal],
+            [start, (start[0], start[1], goal[2]), goal],  # turn first, then drive
+            [start, (goal[0], goal[1], start[2]), goal],  # drive, then turn
+            [start, (safe_x, start[1], start[2]), (safe_x, goal[1], goal[2]), goal],
+            [start, (safe_x, start[1], 0.0), (safe_x, goal[1], 0.0), goal],
+        )
+        for corners in routes:
             path = self._base_polyline(corners, held)
             if path is not None:
                 return path
