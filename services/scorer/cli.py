@@ -52,7 +52,13 @@ def _train(args: argparse.Namespace) -> None:
     best = progress.get("metrics", {})
     print(
         json.dumps(
-            {"out": args.out, "best_epoch": progress.get("best_epoch"), "val": best}, indent=1
+            {
+                "out": args.out,
+                "best_epoch": progress.get("best_epoch"),
+                "val": best,
+                "val_by_dataset": progress.get("metrics_by_dataset"),
+            },
+            indent=1,
         )
     )
 

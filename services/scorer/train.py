@@ -83,6 +83,17 @@ def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]
     ]
 
 
+def _by_dataset(examples: list[Example], groups: list, datasets: list[str]) -> dict[str, list]:
+    """Validation groups per dataset (an example's key starts with its dataset's path)."""
+    out: dict[str, list] = {ds: [] for ds in datasets}
+    for ex, grp in zip(examples, groups, strict=True):
+        for ds in datasets:
+            if ex.key.startswith(f"{Path(ds)}:"):
+                out[ds].append(grp)
+                break
+    return out
+
+
 @torch.no_grad()
 def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: int = 32) -> dict:
     model.eval()
@@ -203,6 +214,11 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             best = key
             progress.update(best_epoch=epoch + 1, metrics=row.get("val", {}), history=history)
             progress["seconds"] = row["seconds"]
+            if len(cfg.datasets) > 1 and val_groups:
+                progress["metrics_by_dataset"] = {
+                    ds: evaluate(model, groups, device) if groups else {}
+                    for ds, groups in _by_dataset(val_ex, val_groups, cfg.datasets).items()
+                }
             save_checkpoint(cfg.out, model, progress)
         if bar is not None:
             val = row.get("val", {})

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from services.scorer.checkpoint import load_model, read_checkpoint
 from services.scorer.data import (
     cached_crops,
@@ -76,3 +78,32 @@ def test_thinning_drops_only_irrelevant_negatives():
     assert len(thin.plans) == 4 and thin.labels[:2] == [1, 0]
     assert thin.sources.count(LabelSource.IRRELEVANT) == 2
     assert ex.thinned(9, np.random.default_rng(0)) is ex
+
+
+def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path):
+    """One model for several sets: the kept epoch's validation metrics, per dataset."""
+    import shutil
+
+    from services.scorer.train import TrainConfig, train
+
+    second = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, second)
+    cfg = TrainConfig(
+        datasets=[str(tiny_dataset), str(second)],
+        out=str(tmp_path / "two.pt"),
+        epochs=1,
+        batch_problems=4,
+        val_fraction=0.2,
+        progress=False,
+        device="cpu",
+        select="top1",
+        irrelevant_per_problem=2,
+        model={"d_model": 16, "d_ff": 32, "cnn_channels": (4, 8, 8, 8), "dropout": 0.0},
+    )
+    progress = train(cfg)
+    by = progress["metrics_by_dataset"]
+    assert set(by) == {str(tiny_dataset), str(second)}
+    assert sum(m.get("n", 0) for m in by.values()) == progress["metrics"]["n"]
+    assert "top1" in progress["metrics"] and "balanced_accuracy" in progress["metrics"]
+    with pytest.raises(ValueError, match="select"):
+        train(TrainConfig(datasets=cfg.datasets, out=cfg.out, select="luck"))
