@@ -137,8 +137,11 @@ def main() -> None:
             sink.write(json.dumps(row) + "\n")
             sink.flush()
             done[(ps, seed, name)] = row
+    from services.planner.dataset.generate import code_version
+
     results = {
         "machine": platform.platform(),
+        "code": code_version(),
         "seeds": args.seeds,
         "complete": all(
             (ps, seed, name) in done
