@@ -142,6 +142,26 @@ def test_a_killed_worker_fails_its_job_with_a_reason(stack):
         assert c.wait(job.id, timeout=120).result.success
 
 
+def test_evaluate_via_http_runs_through_the_worker_pool(stack, tmp_path):
+    from services.evaluation.run import EvaluateConfig, evaluate
+    from services.planner.batch_sorted import PlannerConfig
+    from services.planner.refinement.refiner import Budget
+
+    config = EvaluateConfig(
+        problem_set="table-to-fridge",
+        n=1,
+        out=tmp_path,
+        planners=("baseline", "oracle"),
+        via="http",
+        planner_url=stack.planner_url,
+        planner=PlannerConfig(k=10, budget=Budget(seconds=3.0, attempts=20), max_seconds=60.0),
+    )
+    rows = evaluate(config, progress=False)
+    assert {r["planner"] for r in rows} == {"baseline", "oracle"}
+    assert all(r["via"] == "http" for r in rows)
+    assert all(r["valid"] is True for r in rows if r["success"])
+
+
 def test_a_pigi_job_falls_back_when_the_scorer_stops(stack):
     """Last of the module's stack tests: it takes the scorer down for good."""
     scorer = next(p for p in stack.processes if p.name == "scorer")
@@ -206,7 +226,7 @@ def test_compose_runs_the_same_commands_as_the_local_stack():
     local = {
         "renderer": commands.renderer_command("0.0.0.0", 8003),
         "scorer": commands.scorer_command(
-            "0.0.0.0", 8004, "models/table-to-fridge.pt", "http://renderer:8003"
+            "0.0.0.0", 8004, "models/fridges.pt", "http://renderer:8003"
         ),
         "planner-api": commands.planner_command("0.0.0.0", 8002),
         "planner-worker": commands.worker_command(),
