@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(PIGI) generate-problem --problem-set table-to-fridge --seed 100001 --out build/demo/problem.json
-	$(PIGI) plan build/demo/problem.json --planner pigi --model models/table-to-fridge.pt --out build/demo/solution.json
+	$(PIGI) plan build/demo/problem.json --planner pigi --model models/fridges.pt --out build/demo/solution.json
 	$(PIGI) validate build/demo/solution.json
 	$(PIGI) stack-demo --workers 2 --seeds 100001,100002
 

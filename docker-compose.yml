@@ -2,7 +2,7 @@
 # (services/stack/commands.py; tests/services/test_stack.py checks the commands match).
 #   docker compose up --build                      # planner API on http://localhost:8002
 #   docker compose up --scale planner-worker=8     # more workers on the same queue
-# The scorer needs a checkpoint at ./models/table-to-fridge.pt (mounted read-only).
+# The scorer needs a checkpoint at ./models/fridges.pt (mounted read-only).
 # Commands are written as JSON arrays, one line each, so the test can read them without YAML.
 
 x-pigi: &pigi
@@ -36,7 +36,7 @@ services:
 
   scorer:
     <<: *pigi
-    command: ["python", "-m", "services.stack", "scorer", "--host", "0.0.0.0", "--port", "8004", "--model", "models/table-to-fridge.pt", "--renderer-url", "http://renderer:8003"]
+    command: ["python", "-m", "services.stack", "scorer", "--host", "0.0.0.0", "--port", "8004", "--model", "models/fridges.pt", "--renderer-url", "http://renderer:8003"]
     volumes:
       - ./models:/app/models:ro
     depends_on:

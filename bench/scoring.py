@@ -4,7 +4,7 @@ Images (render + encode) are timed apart from plan scoring. Uses a checkpoint wh
 (--model), else a freshly initialised default-size model (speed does not depend on the
 weights). Prints JSON and writes bench/results/scoring.json.
 
-    .venv/bin/python bench/scoring.py [--model models/table-to-fridge.pt] [--repeats 5]
+    .venv/bin/python bench/scoring.py [--model models/fridges.pt] [--repeats 5]
 """
 
 from __future__ import annotations

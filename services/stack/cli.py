@@ -163,7 +163,7 @@ def _stack_options(p: argparse.ArgumentParser, workers: int = 2) -> None:
     p.add_argument("--workers", type=non_negative, default=workers)
     p.add_argument(
         "--model",
-        help="scorer checkpoint (default: $PIGI_SCORER_MODEL or models/table-to-fridge.pt); "
+        help="scorer checkpoint (default: $PIGI_SCORER_MODEL or models/fridges.pt); "
         "missing: no scorer",
     )
     p.add_argument("--port", type=port_or_any, help="planner API port (default 8002; 0: any free)")
