@@ -32,7 +32,7 @@ from services.planner.batch_sorted import PlannerConfig, plan
 from services.planner.problems import PROBLEM_SETS, generate_problem
 from services.planner.refinement.refiner import Budget
 from services.planner.scoring import BaselineScorer
-from services.planner.validator import Violation, validate
+from services.planner.validator import verdict
 
 MAX_SECONDS = 120.0
 DEFAULT = PlannerConfig(max_seconds=MAX_SECONDS)
@@ -53,13 +53,7 @@ def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
     problem = generate_problem(problem_set, seed)
     solution = plan(problem, BaselineScorer(), config)
     s = solution.statistics
-    valid = None
-    if s.success:
-        try:
-            validate(solution)
-            valid = True
-        except Violation as err:
-            valid = str(err)
+    valid = verdict(solution)
     success_seconds = [a.seconds for a in s.attempts if a.outcome == "success"]
     return {
         "success": s.success,

@@ -62,16 +62,10 @@ def oracle_labels(solution: Solution) -> dict[str, float]:
 
 
 def row_of(problem: Problem, planner: str, solution: Solution, via: str) -> dict:
-    from services.planner.validator import Violation, validate
+    from services.planner.validator import verdict
 
     s = solution.statistics
-    valid: bool | str | None = None
-    if s.success:
-        try:
-            validate(solution)
-            valid = True
-        except Violation as err:
-            valid = str(err)
+    valid = verdict(solution)
     return {
         "problem_set": problem.problem_set,
         "seed": problem.seed,

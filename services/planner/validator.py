@@ -219,3 +219,15 @@ def validate(solution: Solution) -> None:
         replay.run()
     finally:
         replay.close()
+
+
+def verdict(solution: Solution) -> bool | str | None:
+    """For reports: None when there is no solution to check, True when it validates, else
+    the first violation as a line."""
+    if not solution.statistics.success:
+        return None
+    try:
+        validate(solution)
+    except Violation as err:
+        return str(err)
+    return True
