@@ -7,7 +7,7 @@ workers, and submission-to-start latency (rq's enqueued_at -> started_at). On a 
 with fewer free cores than workers the ratio is bounded by the cores, not the service:
 the output records the CPU count and the load average at the start.
 
-    python bench/planner_service.py --seeds 0:6 --out bench/results/planner_service.json
+    python bench/planner_service.py --seeds 0:10 --max-seconds 40 --out bench/results/planner_service.json
 """
 
 from __future__ import annotations
@@ -84,6 +84,8 @@ def main() -> None:
     parser.add_argument("--plan-seconds", type=float, default=10.0)
     parser.add_argument("--plan-attempts", type=int, default=20)
     parser.add_argument("--k", type=int, default=20)
+    # a per-job cap keeps one slow problem from being the whole tail of a short list
+    parser.add_argument("--max-seconds", type=float, default=None)
     parser.add_argument("--workers", default="1,2")
     parser.add_argument("--out", default="bench/results/planner_service.json")
     args = parser.parse_args()
@@ -93,7 +95,10 @@ def main() -> None:
     else:
         seeds = [int(s) for s in args.seeds.split(",")]
     options = PlanOptions(
-        k=args.k, plan_seconds=args.plan_seconds, plan_attempts=args.plan_attempts
+        k=args.k,
+        plan_seconds=args.plan_seconds,
+        plan_attempts=args.plan_attempts,
+        max_seconds=args.max_seconds,
     )
     load = os.getloadavg()
     runs = [run(int(w), seeds, args.problem_set, options) for w in args.workers.split(",")]

@@ -315,11 +315,13 @@ def build_parser() -> argparse.ArgumentParser:
     serve.set_defaults(run=_serve)
 
     from services.evaluation.cli import add_evaluate_parser
+    from services.evaluation.studies_cli import add_study_parsers
     from services.scorer.cli import add_train_parser
     from services.stack.cli import add_commands
 
     add_train_parser(sub)
     add_evaluate_parser(sub)
+    add_study_parsers(sub)
     add_commands(sub)
     return parser
 

@@ -123,6 +123,19 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
     return out
 
 
+def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) -> dict:
+    """A saved model's metrics on labelled examples it may never have seen (as `evaluate`)."""
+    from services.scorer.checkpoint import load_model
+
+    device = pick_device()
+    model, _ = load_model(path, device)
+    vocab = Vocabulary(model.config.words)
+    groups = [
+        _items(e, featurize(e.problem, crops[e.key], vocab, e.key), vocab) for e in examples
+    ]
+    return evaluate(model, groups, device)
+
+
 def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -> dict:
     """Train and write the best checkpoint to cfg.out; returns the final progress record."""
     if cfg.select not in SELECTABLE:

@@ -1,0 +1,95 @@
+"""`pigi evaluate-ablations` and `pigi evaluate-generalisation`: model studies (resumable)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from services.cli.arguments import CliError, non_negative, positive, positive_float
+
+
+def _study(args: argparse.Namespace):
+    from services.evaluation.study import Budget, Study
+
+    for ds in args.dataset:
+        if not (Path(ds) / "problems.jsonl.gz").exists():
+            raise CliError(f"--dataset {ds}: no problems.jsonl.gz there (run pigi generate)")
+    budget = Budget(
+        epochs=args.epochs,
+        max_minutes=args.max_minutes,
+        seed=args.seed,
+        threads=args.threads,
+        max_len=args.max_len,
+        irrelevant_per_problem=args.irrelevant_per_problem,
+    )
+    return Study(
+        datasets=tuple(args.dataset),
+        out=Path(args.out),
+        checkpoints=Path(args.checkpoints),
+        budget=budget,
+        progress=not args.quiet,
+    )
+
+
+def _words(text: str | None) -> list[str] | None:
+    return [w.strip() for w in text.split(",") if w.strip()] if text else None
+
+
+def _ablations(args: argparse.Namespace) -> None:
+    from services.evaluation.ablations import VARIANTS, run_ablations, table
+
+    variants = _words(args.variants)
+    bad = [v for v in variants or [] if v not in VARIANTS]
+    if bad:
+        raise CliError(f"--variants: unknown ablation {bad[0]!r}; choose from {', '.join(VARIANTS)}")
+    rows = run_ablations(_study(args), variants)
+    print(table(rows))
+    print(f"figure: {Path(args.out) / 'ablations.png'}")
+
+
+def _generalisation(args: argparse.Namespace) -> None:
+    from services.evaluation.generalisation import run_generalisation, table
+
+    try:
+        rows = run_generalisation(_study(args), _words(args.assets))
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    print(table(rows))
+    print(f"figure: {Path(args.out) / 'generalisation.png'}")
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    from services.evaluation.study import Budget
+
+    b = Budget()
+    p.add_argument("--dataset", action="append", required=True, help="dataset dir (repeat)")
+    p.add_argument("--out", default="docs/results", help="where the JSON and the PNG go")
+    p.add_argument("--checkpoints", default="models/studies", help="the study's models")
+    p.add_argument("--epochs", type=positive, default=b.epochs)
+    p.add_argument("--max-minutes", type=positive_float, default=b.max_minutes,
+                   help="training time cap per model (the same for every model)")  # fmt: skip
+    p.add_argument("--seed", type=int, default=b.seed)
+    p.add_argument("--threads", type=positive, help="torch CPU threads")
+    p.add_argument("--max-len", type=positive, default=b.max_len)
+    p.add_argument("--irrelevant-per-problem", type=non_negative, default=b.irrelevant_per_problem)
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def add_study_parsers(subparsers) -> None:
+    a = subparsers.add_parser(
+        "evaluate-ablations",
+        help="validation accuracy of the full model and its --no-images/--no-init/--no-values "
+        "ablations (ablations.json, ablations.png; resumable)",
+    )
+    _common(a)
+    a.add_argument("--variants", help="comma list (default: full,no-images,no-init,no-values)")
+    a.set_defaults(run=_ablations)
+    g = subparsers.add_parser(
+        "evaluate-generalisation",
+        help="leave-one-asset-out: accuracy on seen vs held-out-asset problems "
+        "(generalisation.json, generalisation.png; resumable)",
+    )
+    _common(g)
+    g.add_argument("--assets", help="comma list of asset ids (default: 3 food + 3 fridge, "
+                   "the ones most goals involve)")  # fmt: skip
+    g.set_defaults(run=_generalisation)

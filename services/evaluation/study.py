@@ -1,0 +1,114 @@
+"""What the model studies (ablations, leave-one-asset-out) share: one training budget for
+every model they compare, the labelled data loaded once, and a resumable table of rows.
+
+Each row is one trained model, written to `<out>/<study>.json` as soon as it is done, so a
+stopped study resumes where it was; a row made with another budget is trained again.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from services.scorer.data import Example
+
+
+@dataclass(frozen=True)
+class Budget:
+    """The training every model of a study gets (the shipped model's settings by default,
+    with a time cap so a study of several models fits in an hour on this CPU)."""
+
+    epochs: int = 30
+    max_minutes: float | None = 5.0
+    seed: int = 0
+    threads: int | None = None
+    max_len: int = 48
+    irrelevant_per_problem: int | None = 16
+    select: str = "balanced_accuracy"
+    model: dict = field(default_factory=dict)  # PigiConfig overrides shared by every model
+
+    def train_config(self, datasets: list[str], out: Path, model: dict, progress: bool):
+        from services.scorer.train import TrainConfig
+
+        return TrainConfig(
+            datasets=list(datasets),
+            out=str(out),
+            epochs=self.epochs,
+            max_minutes=self.max_minutes,
+            seed=self.seed,
+            threads=self.threads,
+            select=self.select,
+            irrelevant_per_problem=self.irrelevant_per_problem,
+            progress=progress,
+            model={"max_len": self.max_len, **self.model, **model},
+        )
+
+
+@dataclass(frozen=True)
+class Study:
+    datasets: tuple[str, ...]
+    out: Path  # where <name>.json and <name>.png go, e.g. docs/results/
+    checkpoints: Path  # where the study's models go (not committed)
+    budget: Budget = Budget()
+    progress: bool = True
+
+    def signature(self) -> dict:
+        """What a row must have been made with to be reused on resume."""
+        signature = {"datasets": list(self.datasets), "budget": asdict(self.budget)}
+        return json.loads(json.dumps(signature))  # as it reads back from the file
+
+
+def load_data(study: Study) -> tuple[list[Example], dict]:
+    """The labelled examples of every dataset, with their cached crops."""
+    from services.scorer.model import PigiConfig
+    from services.scorer.train import load_examples
+
+    return load_examples(list(study.datasets), PigiConfig().crop_size, study.progress)
+
+
+def train_one(
+    study: Study, name: str, examples: list[Example], crops: dict, model: dict | None = None
+) -> tuple[Path, dict]:
+    """Train one model of the study on `examples`; returns its checkpoint and progress."""
+    from services.scorer.train import train
+
+    path = study.checkpoints / f"{name}.pt"
+    cfg = study.budget.train_config(list(study.datasets), path, model or {}, study.progress)
+    return path, train(cfg, examples=examples, crops=crops)
+
+
+class Rows:
+    """The study's results table, one row per model, kept on disk after every row."""
+
+    def __init__(self, path: Path, signature: dict):
+        self.path, self.signature = path, signature
+        self.rows: dict[str, dict] = {}
+        if path.exists():
+            data = json.loads(path.read_text())
+            if data.get("signature") == signature:
+                self.rows = {r["name"]: r for r in data.get("rows", [])}
+
+    def done(self, name: str) -> bool:
+        return name in self.rows
+
+    def put(self, row: dict) -> None:
+        self.rows[row["name"]] = row
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_suffix(".tmp")
+        body = {"signature": self.signature, "rows": list(self.rows.values())}
+        tmp.write_text(json.dumps(body, indent=1) + "\n")
+        tmp.replace(self.path)
+
+    def ordered(self, names: list[str]) -> list[dict]:
+        return [self.rows[n] for n in names if n in self.rows]
+
+
+def headline(metrics: dict) -> dict:
+    """The metrics a study reports for one model on one set of problems."""
+    keys = ("accuracy", "balanced_accuracy", "auroc", "f1", "top1", "n")
+    return {k: metrics.get(k) for k in keys}
+
+
+def fmt(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f}"

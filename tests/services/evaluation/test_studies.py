@@ -1,0 +1,104 @@
+"""Model studies on a tiny dataset: each ablation trains its variant, leave-one-asset-out
+keeps the held-out asset's problems out of training, both resume, both draw their figure."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from services.cli.main import main
+from services.evaluation import ablations, generalisation, study
+from services.evaluation.study import Budget, Study
+from services.scorer.checkpoint import read_checkpoint
+from services.scorer.data import examples_from_records, read_records
+from tests.builders import tiny_dataset as tiny
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+SMALL = {"d_model": 32, "d_ff": 64, "cnn_channels": (8, 16, 16, 16), "dropout": 0.0}
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    path = tmp_path_factory.mktemp("data") / "table-to-fridge"
+    tiny(path, n_problems=10, k=12)
+    return path
+
+
+def _study(dataset, tmp_path) -> Study:
+    budget = Budget(epochs=1, max_minutes=None, max_len=32, irrelevant_per_problem=None,
+                    model=SMALL)  # fmt: skip
+    return Study((str(dataset),), tmp_path / "results", tmp_path / "models", budget, False)
+
+
+def test_ablations_train_each_variant_and_resume(dataset, tmp_path, monkeypatch):
+    s = _study(dataset, tmp_path)
+    rows = ablations.run_ablations(s, ["full", "no-init"])
+    assert [r["name"] for r in rows] == ["full", "no-init"]
+    assert (s.out / "ablations.png").stat().st_size > 0
+    assert read_checkpoint(rows[0]["checkpoint"])["config"]["use_init"] is True
+    assert read_checkpoint(rows[1]["checkpoint"])["config"]["use_init"] is False
+    for r in rows:
+        assert 0.0 <= r["val"]["accuracy"] <= 1.0 and r["epochs_run"] == 1
+    stored = json.loads((s.out / "ablations.json").read_text())
+    assert stored["signature"]["budget"]["epochs"] == 1
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("a finished row was trained again")
+
+    monkeypatch.setattr(ablations, "train_one", no_training)
+    again = ablations.run_ablations(s, ["full", "no-init"])
+    assert again == rows
+    assert "| no-init |" in ablations.table(again)
+
+
+def test_a_new_budget_trains_again(dataset, tmp_path):
+    s = _study(dataset, tmp_path)
+    ablations.run_ablations(s, ["no-values"])
+    other = Study(s.datasets, s.out, s.checkpoints, Budget(**{**vars(s.budget), "seed": 1}),
+                  False)  # fmt: skip
+    assert not study.Rows(s.out / "ablations.json", other.signature()).done("no-values")
+
+
+def test_goal_assets_name_the_goal_food_and_fridge(dataset):
+    ex = examples_from_records(read_records(dataset))
+    problem = ex[0].problem
+    assets = generalisation.goal_assets(problem)
+    bodies = {b.name: b for b in problem.scene.bodies}
+    food = problem.goal[0].args[0]
+    assert bodies[food].asset.id in assets
+    kinds = generalisation.asset_kinds(ex)
+    assert {str(kinds[a]) for a in assets} <= {"food", "fridge"}
+    chosen = generalisation.most_common(ex, per_kind=1)
+    assert [str(kinds[a]) for a in chosen] == ["food", "fridge"]
+
+
+def test_leave_one_asset_out_holds_the_asset_out(dataset, tmp_path):
+    s = _study(dataset, tmp_path)
+    ex = examples_from_records(read_records(dataset))
+    asset = generalisation.most_common(ex, per_kind=1)[0]
+    held = sum(asset in generalisation.goal_assets(e.problem) for e in ex)
+    (row,) = generalisation.run_generalisation(s, [asset])
+    assert row["held_out_problems"] == held
+    # the model trained on the others only: its split (train + validation) excludes them
+    blob = read_checkpoint(row["checkpoint"])
+    split = blob["progress"]["train"]["problems"] + blob["progress"]["val"]["problems"]
+    assert split == len(ex) - held
+    assert row["held_out"]["n"] == sum(
+        len(e.plans) for e in ex if asset in generalisation.goal_assets(e.problem)
+    )
+    assert (s.out / "generalisation.png").stat().st_size > 0
+
+
+def test_cli_rejects_unknown_names(dataset, tmp_path, capsys):
+    out = str(tmp_path / "r")
+    assert main(["evaluate-ablations", "--dataset", str(dataset), "--out", out,
+                 "--variants", "no-wheels"]) != 0  # fmt: skip
+    assert "--variants: unknown ablation 'no-wheels'" in capsys.readouterr().err
+    assert main(["evaluate-generalisation", "--dataset", str(dataset), "--out", out,
+                 "--assets", "unicorn", "--epochs", "1", "--quiet"]) != 0  # fmt: skip
+    assert "--assets: 'unicorn'" in capsys.readouterr().err
+    assert main(["evaluate-ablations", "--dataset", str(tmp_path / "none")]) != 0
+    assert "no problems.jsonl.gz" in capsys.readouterr().err
