@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 PIGI := $(VENV)/bin/pigi
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test test-slow lint format bench clean
+.PHONY: demo test test-slow lint format bench results clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -36,6 +36,17 @@ bench: $(STAMP)
 	$(PY) bench/task_planning.py --out bench/results/task_planning.json
 	$(PY) bench/planning_baseline.py --seeds 20 --out bench/results/planning_baseline.json
 	$(PY) bench/render.py
+	$(PY) bench/scoring.py --model models/fridges.pt
+	$(PY) bench/planner_service.py --seeds 0:24 --max-seconds 60
+
+# The evaluation of docs/results/ (issue 8; about 80 minutes here): Baseline vs PIGI vs
+# Oracle on 30 held-out problems per set, then the ablations and leave-one-asset-out.
+DATASETS := --dataset data/table-to-fridge --dataset data/fridge-to-fridge
+results: $(STAMP)
+	$(PIGI) evaluate --problem-set table-to-fridge --n 30 --model models/fridges.pt --workers 2 --out docs/results/table-to-fridge
+	$(PIGI) evaluate --problem-set fridge-to-fridge --n 30 --model models/fridges.pt --workers 2 --out docs/results/fridge-to-fridge
+	$(PIGI) evaluate-ablations $(DATASETS) --out docs/results --epochs 6 --max-minutes 6 --threads 2
+	$(PIGI) evaluate-generalisation $(DATASETS) --out docs/results --epochs 4 --max-minutes 4 --threads 2
 
 clean:
 	rm -rf $(VENV) build .pytest_cache
