@@ -7,6 +7,8 @@ import json
 import statistics
 from pathlib import Path
 
+from services.evaluation.diagnosis import diagnose, explain
+
 PARTS = ("task_planning_seconds", "scoring_seconds", "refinement_seconds")
 PART_NAMES = {"task_planning_seconds": "task planning", "scoring_seconds": "scoring",
               "refinement_seconds": "refinement"}  # fmt: skip
@@ -48,6 +50,7 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
         }
     out["cuts"] = _cuts(out["planners"])
     out["targets"] = _targets(out)
+    out["diagnosis"] = diagnose(by_seed, seeds, planners)
     return out
 
 
@@ -137,6 +140,9 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
     lines += ["", "## Targets", ""]
     for name, met in summary["targets"].items():
         lines.append(f"- {name.replace('_', ' ')}: {'met' if met else 'MISSED'}")
+    why = explain(summary)
+    if why:
+        lines += ["", "## Why (read off the rows)", "", *why]
     lines += [
         "",
         "Figures: [runtime.png](runtime.png), [false_positives.png](false_positives.png).",

@@ -81,6 +81,9 @@ def row_of(problem: Problem, planner: str, solution: Solution, via: str) -> dict
         "infeasible_refined": s.infeasible_refined if s.success else None,
         "scorer_unavailable": s.scorer_unavailable,
         "plan": solution.plan.skeleton if solution.plan is not None else None,
+        # time spent refining plans that failed: what a better ordering would save
+        "wasted_seconds": sum(a.seconds for a in s.attempts if a.outcome != "success"),
+        "candidates": len(s.candidates),
         # the scorer's belief in the plan that refined (below the threshold: it was deferred)
         "solution_score": next((a.score for a in s.attempts if a.outcome == "success"), None),
     }

@@ -7,6 +7,7 @@ import json
 
 import pytest
 
+from services.evaluation.diagnosis import explain
 from services.evaluation.report import summarise, write
 from services.evaluation.run import EvaluateConfig, evaluate, read_rows
 from services.planner.batch_sorted import PlannerConfig
@@ -52,9 +53,17 @@ def test_summary_cuts_and_targets():
         "pigi_median_false_positives_at_most_1": True,
     }
     rows[1] = _row(1, "pigi", 9.0, 4, success=False)
+    rows[4] = {**_row(2, "pigi", 25.0, 3), "solution_score": 0.2}  # refined late
     s = summarise(rows, ["baseline", "pigi", "oracle"])
     assert not s["targets"]["all_planners_solve_every_problem"]
     assert not s["targets"]["pigi_cuts_mean_by_80_percent"]
+    d = s["diagnosis"]
+    assert d["unsolved"] == [{"seed": 1, "planner": "pigi", "plans_refined": None,
+                              "total_seconds": 9.0}]  # fmt: skip
+    assert d["pigi"]["deferred_seeds"] == [2]
+    assert d["pigi"]["deferred_time_share"] == pytest.approx(25.0 / 34.0)
+    why = "\n".join(explain(s))
+    assert "pigi on 1" in why and "On 1 problems (2)" in why and "Missed:" in why
 
 
 def test_a_small_evaluation_writes_its_files_and_resumes(tmp_path):

@@ -1,0 +1,107 @@
+"""Why an evaluation misses a target, read off its rows: which problems went unsolved and
+how, where each planner's time went, and what PIGI's misses cost.
+
+`diagnose` returns facts (for results.json); `explain` turns them into the sentences of
+summary.md, each naming the cause (budget, refinement, model) and what would close it.
+"""
+
+from __future__ import annotations
+
+THRESHOLD = 0.5  # the batch-sorted planner's cut: plans scored below it are refined last
+
+
+def diagnose(by_seed: dict[int, dict[str, dict]], seeds: list[int], planners: list[str]) -> dict:
+    out: dict = {"unsolved": [], "wasted_share": {}}
+    for seed in seeds:
+        for p in planners:
+            r = by_seed[seed][p]
+            if not r["success"]:
+                out["unsolved"].append(
+                    {"seed": seed, "planner": p, "plans_refined": r.get("plans_refined"),
+                     "total_seconds": round(r["total_seconds"], 1)}  # fmt: skip
+                )
+    for p in planners:
+        rows = [by_seed[s][p] for s in seeds]
+        refinement = sum(r["refinement_seconds"] for r in rows)
+        wasted = sum(r.get("wasted_seconds", 0.0) for r in rows)
+        out["wasted_share"][p] = wasted / refinement if refinement else None
+    if "pigi" in planners:
+        out["pigi"] = _pigi(by_seed, seeds, planners)
+    return out
+
+
+def _pigi(by_seed, seeds, planners) -> dict:
+    pigi = {s: by_seed[s]["pigi"] for s in seeds}
+    total = sum(r["total_seconds"] for r in pigi.values()) or 1.0
+    deferred = [
+        s for s, r in pigi.items()
+        if r["success"] and r.get("solution_score") is not None
+        and r["solution_score"] < THRESHOLD
+    ]  # fmt: skip
+    worst = sorted(pigi, key=lambda s: -pigi[s]["total_seconds"])[:3]
+    facts = {
+        "deferred_seeds": deferred,
+        "deferred_time_share": sum(pigi[s]["total_seconds"] for s in deferred) / total,
+        "worst_seeds": worst,
+        "worst_time_share": sum(pigi[s]["total_seconds"] for s in worst) / total,
+    }
+    if "baseline" in planners:
+        facts["slower_than_baseline"] = [
+            s for s in seeds if pigi[s]["total_seconds"] > by_seed[s]["baseline"]["total_seconds"]
+        ]
+    return facts
+
+
+def explain(summary: dict) -> list[str]:
+    """Sentences for summary.md: the cause of each missed target and what would close it."""
+    d, targets = summary["diagnosis"], summary["targets"]
+    lines = []
+    if not targets.get("all_planners_solve_every_problem", True):
+        cases = ", ".join(
+            f"{u['planner']} on {u['seed']} ({u['plans_refined']} plans, {u['total_seconds']} s)"
+            for u in d["unsolved"]
+        )
+        lines.append(
+            f"- Unsolved: {cases}. A Baseline or Oracle miss is refinement's (the time cap, or "
+            "a feasible plan whose samplers ran out), not the model's: more refinement success "
+            "(issue 3) or a larger cap closes it. A PIGI-only miss is the model's ordering."
+        )
+    share = {p: v for p, v in d["wasted_share"].items() if v is not None}
+    if share:
+        lines.append(
+            "- Refinement time spent on plans that failed: "
+            + ", ".join(f"{p} {100 * v:.0f}%" for p, v in share.items())
+            + "."
+        )
+    pigi = d.get("pigi")
+    if pigi is None:
+        return lines
+    missed = [k for k, v in targets.items() if k.startswith("pigi") and not v]
+    if pigi["deferred_seeds"]:
+        lines.append(
+            f"- On {len(pigi['deferred_seeds'])} problems ({_seeds(pigi['deferred_seeds'])}) "
+            f"PIGI scored the plan that refined below {THRESHOLD}, so it refined every plan "
+            f"above it first; they take {100 * pigi['deferred_time_share']:.0f}% of PIGI's "
+            "time. That is the model's recall on feasible plans: more positives (more "
+            "problems, or refined labels instead of the paper's) would close it."
+        )
+    lines.append(
+        f"- PIGI's three slowest problems ({_seeds(pigi['worst_seeds'])}) take "
+        f"{100 * pigi['worst_time_share']:.0f}% of its total time."
+    )
+    if pigi.get("slower_than_baseline"):
+        lines.append(
+            f"- PIGI is slower than Baseline on {len(pigi['slower_than_baseline'])} problems "
+            f"({_seeds(pigi['slower_than_baseline'])}): there it ranked infeasible plans above "
+            "the short feasible one the Baseline tries first."
+        )
+    if missed:
+        lines.append(
+            "- Missed: " + ", ".join(m.replace("_", " ") for m in missed) + ". The causes "
+            "above are the model's ordering unless a Baseline or Oracle miss is listed."
+        )
+    return lines
+
+
+def _seeds(seeds: list[int]) -> str:
+    return ", ".join(str(s) for s in seeds)
