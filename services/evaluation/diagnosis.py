@@ -17,8 +17,12 @@ def diagnose(by_seed: dict[int, dict[str, dict]], seeds: list[int], planners: li
             r = by_seed[seed][p]
             if not r["success"]:
                 out["unsolved"].append(
-                    {"seed": seed, "planner": p, "plans_refined": r.get("plans_refined"),
-                     "total_seconds": round(r["total_seconds"], 1)}  # fmt: skip
+                    {
+                        "seed": seed,
+                        "planner": p,
+                        "plans_refined": r.get("plans_refined"),
+                        "total_seconds": round(r["total_seconds"], 1),
+                    }
                 )
     for p in planners:
         rows = [by_seed[s][p] for s in seeds]

@@ -41,7 +41,9 @@ def _ablations(args: argparse.Namespace) -> None:
     variants = _words(args.variants)
     bad = [v for v in variants or [] if v not in VARIANTS]
     if bad:
-        raise CliError(f"--variants: unknown ablation {bad[0]!r}; choose from {', '.join(VARIANTS)}")
+        raise CliError(
+            f"--variants: unknown ablation {bad[0]!r}; choose from {', '.join(VARIANTS)}"
+        )
     rows = run_ablations(_study(args), variants)
     print(table(rows))
     print(f"figure: {Path(args.out) / 'ablations.png'}")

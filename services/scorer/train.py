@@ -130,9 +130,7 @@ def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) 
     device = pick_device()
     model, _ = load_model(path, device)
     vocab = Vocabulary(model.config.words)
-    groups = [
-        _items(e, featurize(e.problem, crops[e.key], vocab, e.key), vocab) for e in examples
-    ]
+    groups = [_items(e, featurize(e.problem, crops[e.key], vocab, e.key), vocab) for e in examples]
     return evaluate(model, groups, device)
 
 
