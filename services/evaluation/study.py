@@ -16,8 +16,9 @@ from services.scorer.data import Example
 
 @dataclass(frozen=True)
 class Budget:
-    """The training every model of a study gets (the shipped model's settings by default,
-    with a time cap so a study of several models fits in an hour on this CPU)."""
+    """The training every model of a study gets: the shipped model's architecture and
+    sequence length, with fewer negatives per problem and a time cap, so a study of
+    several models fits in well under an hour on this CPU."""
 
     epochs: int = 30
     max_minutes: float | None = 5.0
