@@ -199,7 +199,15 @@ def write(problem_set: str, rows: list[dict], planners: list[str], out: Path, co
     per_problem: dict[str, dict] = {}
     for r in sorted(rows, key=lambda r: (r["seed"], r["planner"])):
         per_problem.setdefault(str(r["seed"]), {})[r["planner"]] = r
-    results = {"problem_set": problem_set, "summary": summary, "problems": per_problem}
+    from services.planner.dataset.generate import code_version
+
+    results = {
+        "problem_set": problem_set,
+        "code": code_version(),
+        "command": command,
+        "summary": summary,
+        "problems": per_problem,
+    }
     (out / "results.json").write_text(json.dumps(results, indent=1) + "\n")
     (out / "summary.md").write_text(markdown(problem_set, summary, command))
     if summary["problems"]:
