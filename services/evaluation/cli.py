@@ -45,8 +45,11 @@ def _evaluate(args: argparse.Namespace) -> None:
     )
     if args.max_seconds:
         config = replace(config, planner=replace(config.planner, max_seconds=args.max_seconds))
+    from services.planner.dataset.generate import code_version
+
+    code = code_version()  # before the run: what the rows are made by
     rows = evaluate(config, progress=not args.quiet)
-    summary = write(args.problem_set, rows, list(planners), config.out, _command(args))
+    summary = write(args.problem_set, rows, list(planners), config.out, _command(args), code)
     print((config.out / "summary.md").read_text())
     if summary["problems"] == 0:
         raise CliError("no problem has a row for every planner")

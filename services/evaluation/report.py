@@ -194,16 +194,22 @@ def figures(problem_set: str, summary: dict, out: Path) -> None:
     plt.close(fig)
 
 
-def write(problem_set: str, rows: list[dict], planners: list[str], out: Path, command: str) -> dict:
+def write(
+    problem_set: str,
+    rows: list[dict],
+    planners: list[str],
+    out: Path,
+    command: str,
+    code: str | None = None,
+) -> dict:
+    """results.json, summary.md and the figures; `code` is the version the rows were run by."""
     summary = summarise(rows, planners)
     per_problem: dict[str, dict] = {}
     for r in sorted(rows, key=lambda r: (r["seed"], r["planner"])):
         per_problem.setdefault(str(r["seed"]), {})[r["planner"]] = r
-    from services.planner.dataset.generate import code_version
-
     results = {
         "problem_set": problem_set,
-        "code": code_version(),
+        "code": code,
         "command": command,
         "summary": summary,
         "problems": per_problem,
