@@ -50,10 +50,16 @@ def _pigi(by_seed, seeds, planners) -> dict:
         "worst_time_share": sum(pigi[s]["total_seconds"] for s in worst) / total,
     }
     if "baseline" in planners:
-        facts["slower_than_baseline"] = [
-            s for s in seeds if pigi[s]["total_seconds"] > by_seed[s]["baseline"]["total_seconds"]
-        ]
+        base = {s: by_seed[s]["baseline"] for s in seeds}
+        slower = [s for s in seeds if pigi[s]["total_seconds"] > base[s]["total_seconds"]]
+        # more failed plans than the Baseline: the order; else a longer or luckless plan
+        facts["slower_by_order"] = [s for s in slower if _failed(pigi[s]) > _failed(base[s])]
+        facts["slower_otherwise"] = [s for s in slower if s not in facts["slower_by_order"]]
     return facts
+
+
+def _failed(row: dict) -> int:
+    return (row.get("plans_refined") or 0) - int(bool(row["success"]))
 
 
 def explain(summary: dict) -> list[str]:
@@ -93,11 +99,18 @@ def explain(summary: dict) -> list[str]:
         f"- PIGI's three slowest problems ({_seeds(pigi['worst_seeds'])}) take "
         f"{100 * pigi['worst_time_share']:.0f}% of its total time."
     )
-    if pigi.get("slower_than_baseline"):
+    if pigi.get("slower_by_order"):
         lines.append(
-            f"- PIGI is slower than Baseline on {len(pigi['slower_than_baseline'])} problems "
-            f"({_seeds(pigi['slower_than_baseline'])}): there it ranked infeasible plans above "
-            "the short feasible one the Baseline tries first."
+            f"- PIGI is slower than Baseline and refined more failing plans on "
+            f"{len(pigi['slower_by_order'])} problems ({_seeds(pigi['slower_by_order'])}): "
+            "there it ranked infeasible plans above the feasible one the Baseline reached."
+        )
+    if pigi.get("slower_otherwise"):
+        lines.append(
+            f"- PIGI is slower than Baseline without refining more failing plans on "
+            f"{len(pigi['slower_otherwise'])} problems ({_seeds(pigi['slower_otherwise'])}): "
+            "it chose a different feasible plan that took longer to refine (e.g. one more "
+            "door pulled), or its samples were less lucky."
         )
     if missed:
         lines.append(

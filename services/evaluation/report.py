@@ -51,7 +51,17 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
     out["cuts"] = _cuts(out["planners"])
     out["targets"] = _targets(out)
     out["diagnosis"] = diagnose(by_seed, seeds, planners)
+    out["solved_by_all"] = _solved_by_all(by_seed, seeds, planners)
     return out
+
+
+def _solved_by_all(by_seed: dict, seeds: list[int], planners: list[str]) -> dict:
+    """The same statistics over the problems every planner solved: problems no planner can
+    solve within the cap add the cap to every mean alike and hide the ordering's effect."""
+    common = [s for s in seeds if all(by_seed[s][p]["success"] for p in planners)]
+    times = {p: _stats([by_seed[s][p]["total_seconds"] for s in common]) for p in planners}
+    return {"problems": len(common), "total_seconds": times,
+            "cuts": _cuts({p: {"total_seconds": t} for p, t in times.items()})}  # fmt: skip
 
 
 def _cut(a: float | None, b: float | None) -> float | None:
@@ -131,6 +141,20 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
         lines.append(
             f"- PIGI against Oracle: mean {_f(c['pigi_over_oracle_mean'])}x, median "
             f"{_f(c['pigi_over_oracle_median'])}x the Oracle's."
+        )
+    both = summary.get("solved_by_all", {})
+    if both.get("problems") and "pigi_vs_baseline_mean" in both["cuts"]:
+        bc = both["cuts"]
+        lines.append(
+            f"- On the {both['problems']} problems every planner solved: PIGI's mean cut by "
+            f"{_pct(bc['pigi_vs_baseline_mean'])}, median by "
+            f"{_pct(bc['pigi_vs_baseline_median'])} against Baseline"
+            + (
+                f"; {_f(bc['pigi_over_oracle_mean'])}x the Oracle's mean"
+                if bc.get("pigi_over_oracle_mean") is not None
+                else ""
+            )
+            + "."
         )
     if "pigi" in summary["planners"]:
         d = summary["planners"]["pigi"]["deferred_solutions"]

@@ -62,6 +62,9 @@ def test_summary_cuts_and_targets():
                               "total_seconds": 9.0}]  # fmt: skip
     assert d["pigi"]["deferred_seeds"] == [2]
     assert d["pigi"]["deferred_time_share"] == pytest.approx(25.0 / 34.0)
+    assert s["solved_by_all"]["problems"] == 1  # seed 1: pigi failed
+    assert s["solved_by_all"]["cuts"]["pigi_vs_baseline_mean"] == pytest.approx(1 - 25.0 / 30.0)
+    assert d["pigi"]["slower_by_order"] == [] and d["pigi"]["slower_otherwise"] == []
     why = "\n".join(explain(s))
     assert "pigi on 1" in why and "On 1 problems (2)" in why and "Missed:" in why
 
@@ -111,3 +114,18 @@ def test_cli_refuses_bad_input(capsys):
     assert main(["evaluate", "--problem-set", "table-to-fridge", "--via", "http",
                  "--out", "x"]) == 2  # fmt: skip
     assert "--planner-url" in capsys.readouterr().err
+
+
+def test_slower_problems_are_told_apart_by_failed_plans():
+    from services.evaluation.diagnosis import diagnose
+
+    def row(planner, total, refined):
+        return {**_row(0, planner, total, refined - 1), "plans_refined": refined}
+
+    by_seed = {
+        1: {"baseline": row("baseline", 2.0, 1), "pigi": row("pigi", 5.0, 3)},  # the order
+        2: {"baseline": row("baseline", 2.0, 2), "pigi": row("pigi", 4.0, 1)},  # a longer plan
+        3: {"baseline": row("baseline", 9.0, 4), "pigi": row("pigi", 1.0, 1)},  # faster
+    }
+    pigi = diagnose(by_seed, [1, 2, 3], ["baseline", "pigi"])["pigi"]
+    assert pigi["slower_by_order"] == [1] and pigi["slower_otherwise"] == [2]
