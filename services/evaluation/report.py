@@ -178,31 +178,43 @@ def _seed_range(seeds: list[int]) -> str:
     return f"{seeds[0]}-{seeds[-1]}" if seeds else "none"
 
 
-def figures(problem_set: str, summary: dict, out: Path) -> None:
+def figures(problem_set: str, summary: dict, out: Path, per_problem: dict) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
     names = list(summary["planners"])
     p = summary["planners"]
-    fig, ax = plt.subplots(figsize=(5, 3.6))
+    n = summary["problems"]
+    fig, (ax, dots) = plt.subplots(1, 2, figsize=(9, 3.8))
     bottom = [0.0] * len(names)
     for part in PARTS:
-        heights = [p[n][part]["mean"] or 0.0 for n in names]
+        heights = [p[name][part]["mean"] or 0.0 for name in names]
         ax.bar(names, heights, bottom=bottom, label=PART_NAMES[part])
         bottom = [b + h for b, h in zip(bottom, heights, strict=True)]
-    ax.errorbar(
-        names,
-        bottom,
-        yerr=[p[n]["total_seconds"]["std"] or 0.0 for n in names],
-        fmt="none",
-        ecolor="black",
-        capsize=4,
-    )
-    ax.set_ylabel("mean planning time (s)")
-    ax.set_title(f"{problem_set}: time per problem ({summary['problems']} problems)")
-    ax.legend(frameon=False)
+    # whiskers: the standard error of the mean (a std reaches below zero on these tails)
+    sem = [(p[name]["total_seconds"]["std"] or 0.0) / max(n, 1) ** 0.5 for name in names]
+    ax.errorbar(names, bottom, yerr=sem, fmt="none", ecolor="black", capsize=4)
+    ax.set_ylabel("mean planning time (s), whiskers: s.e.m.")
+    ax.set_title(f"time per problem ({n} problems)")
+    ax.legend(frameon=False, fontsize=8, loc="upper right")
+    # every problem's total, so the tail that drives the means is visible
+    seeds = [str(seed) for seed in summary["seeds"]]
+    jitter = np.random.default_rng(0).uniform(-0.15, 0.15, len(seeds))
+    for i, name in enumerate(names):
+        totals = [per_problem[seed][name]["total_seconds"] for seed in seeds]
+        solved = [per_problem[seed][name]["success"] for seed in seeds]
+        colours = ["tab:blue" if ok else "tab:red" for ok in solved]
+        dots.scatter(i + jitter, totals, s=12, c=colours, alpha=0.7)
+        if totals:
+            dots.hlines(np.median(totals), i - 0.3, i + 0.3, colors="black")
+    dots.set_xticks(range(len(names)), names)
+    dots.set_yscale("log")
+    dots.set_ylabel("total seconds per problem (log)")
+    dots.set_title("each problem (red: unsolved; bar: median)")
+    fig.suptitle(problem_set)
     fig.tight_layout()
     fig.savefig(out / "runtime.png", dpi=120)
     plt.close(fig)
@@ -241,5 +253,5 @@ def write(
     (out / "results.json").write_text(json.dumps(results, indent=1) + "\n")
     (out / "summary.md").write_text(markdown(problem_set, summary, command))
     if summary["problems"]:
-        figures(problem_set, summary, out)
+        figures(problem_set, summary, out, per_problem)
     return summary
