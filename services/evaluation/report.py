@@ -219,12 +219,17 @@ def figures(problem_set: str, summary: dict, out: Path, per_problem: dict) -> No
     fig.savefig(out / "runtime.png", dpi=120)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(5, 3.6))
-    means = [p[n]["infeasible_refined"]["mean"] or 0.0 for n in names]
-    stds = [p[n]["infeasible_refined"]["std"] or 0.0 for n in names]
-    ax.bar(names, means, yerr=stds, capsize=4, color="tab:red")
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    counts = [
+        [per_problem[seed][name]["infeasible_refined"] for seed in seeds
+         if per_problem[seed][name]["success"]]
+        for name in names
+    ]  # fmt: skip
+    ax.boxplot(counts, showmeans=True, meanprops={"marker": "D", "markerfacecolor": "tab:red"})
+    ax.set_xticks(range(1, len(names) + 1), names)
     ax.set_ylabel("infeasible plans refined before success")
-    ax.set_title(f"{problem_set}: false positives")
+    ax.set_title(f"{problem_set}: false positives", fontsize=11)
+    ax.set_xlabel("solved problems; box: quartiles and median, diamond: mean", fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "false_positives.png", dpi=120)
     plt.close(fig)
