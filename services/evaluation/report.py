@@ -250,7 +250,9 @@ def write(
         per_problem.setdefault(str(r["seed"]), {})[r["planner"]] = r
     results = {
         "problem_set": problem_set,
-        "code": code,
+        "code": code,  # the version that wrote this summary
+        # the versions that planned the rows (rows from before this field: not known)
+        "rows_code": sorted({r.get("code", "unknown") for r in rows}),
         "command": command,
         "summary": summary,
         "problems": per_problem,

@@ -84,9 +84,16 @@ def row_of(problem: Problem, planner: str, solution: Solution, via: str) -> dict
         # time spent refining plans that failed: what a better ordering would save
         "wasted_seconds": sum(a.seconds for a in s.attempts if a.outcome != "success"),
         "candidates": len(s.candidates),
+        "code": _code(),  # the version that planned this row (a resumed run may mix them)
         # the scorer's belief in the plan that refined (below the threshold: it was deferred)
         "solution_score": next((a.score for a in s.attempts if a.outcome == "success"), None),
     }
+
+
+def _code() -> str:
+    from services.planner.dataset.generate import code_version
+
+    return code_version()
 
 
 _SCORERS: dict[str, object] = {}  # per worker process: the pigi model loads once
