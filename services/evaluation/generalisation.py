@@ -99,7 +99,7 @@ def plot(rows: list[dict], path) -> None:
                 ax.annotate(r["name"], (x, y), fontsize=7, xytext=(3, 3),
                             textcoords="offset points")  # fmt: skip
         values = [v for r in rows for v in (r["seen"][metric], r["held_out"][metric]) if v]
-        low = min([*values, 0.5]) - 0.05
+        low = max(0.0, min(values, default=0.5) - 0.05)
         ax.plot([low, 1], [low, 1], "k--", lw=0.8, label="held out = seen")
         ax.set_xlim(low, 1.0)
         ax.set_ylim(low, 1.0)
