@@ -41,8 +41,10 @@ def most_common(examples: list[Example], per_kind: int = 3) -> list[str]:
 
 
 def run_generalisation(study: Study, assets: list[str] | None = None) -> list[dict]:
+    from services.scorer.train import evaluate_checkpoint
+
     rows = Rows(study.out / "generalisation.json", study.signature())
-    examples, crops = [], {}
+    examples, crops, kinds = [], {}, {}
     if assets is None or not all(rows.done(a) for a in assets):
         examples, crops = load_data(study)
         kinds = asset_kinds(examples)
@@ -59,13 +61,11 @@ def run_generalisation(study: Study, assets: list[str] | None = None) -> list[di
         seen = [e for e in examples if asset not in goal_assets(e.problem)]
         if not held:
             raise ValueError(f"--assets: no problem's goal involves {asset!r}")
-        from services.scorer.train import evaluate_checkpoint
-
         path, progress = train_one(study, f"loao-{asset}", seen, crops)
         rows.put(
             {
                 "name": asset,
-                "kind": str(asset_kinds(examples)[asset]),
+                "kind": str(kinds[asset]),
                 "seen": headline(progress.get("metrics", {})),
                 "held_out": headline(evaluate_checkpoint(path, held, crops)),
                 "train_problems": progress.get("train", {}).get("problems"),
