@@ -4,7 +4,8 @@ the same problem split, compared by validation metrics."""
 
 from __future__ import annotations
 
-from services.evaluation.study import Rows, Study, fmt, headline, load_data, train_one
+from services.evaluation.report import fmt
+from services.evaluation.study import Rows, Study, headline, load_data, train_one, trained
 
 # name -> PigiConfig overrides (the `pigi train --no-*` switches)
 VARIANTS: dict[str, dict] = {
@@ -20,7 +21,9 @@ def run_ablations(study: Study, variants: list[str] | None = None) -> list[dict]
     names = variants or list(VARIANTS)
     unknown = [n for n in names if n not in VARIANTS]
     if unknown:
-        raise ValueError(f"unknown ablation {unknown[0]!r}; choose from {', '.join(VARIANTS)}")
+        raise ValueError(
+            f"--variants: unknown ablation {unknown[0]!r}; choose from {', '.join(VARIANTS)}"
+        )
     rows = Rows(study.out / "ablations.json", study.signature())
     todo = [n for n in names if not rows.done(n)]
     if todo:
@@ -35,10 +38,7 @@ def run_ablations(study: Study, variants: list[str] | None = None) -> list[dict]
                     "val_by_dataset": {
                         ds: headline(m) for ds, m in progress.get("metrics_by_dataset", {}).items()
                     },
-                    "best_epoch": progress.get("best_epoch"),
-                    "epochs_run": progress.get("epochs_run"),
-                    "seconds": round(progress.get("total_seconds", 0.0), 1),
-                    "checkpoint": str(path),
+                    **trained(path, progress),
                 }
             )
     result = rows.ordered(names)
@@ -76,7 +76,7 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         v = r["val"]
         lines.append(
-            f"| {r['name']} | {fmt(v['accuracy'])} | {fmt(v['balanced_accuracy'])} | "
-            f"{fmt(v['auroc'])} | {fmt(v['top1'])} | {r['epochs_run']} | {r['seconds']:.0f} |"
+            f"| {r['name']} | {fmt(v['accuracy'], 3)} | {fmt(v['balanced_accuracy'], 3)} | "
+            f"{fmt(v['auroc'], 3)} | {fmt(v['top1'], 3)} | {r['epochs_run']} | {r['seconds']:.0f} |"
         )
     return "\n".join(lines)

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from collections import Counter
 
-from services.evaluation.study import Rows, Study, fmt, headline, load_data, train_one
+from services.evaluation.report import fmt
+from services.evaluation.study import Rows, Study, headline, load_data, train_one, trained
 from services.scorer.data import Example
 from shared.schemas import Problem
 from shared.schemas.scene import Category
@@ -70,10 +71,7 @@ def run_generalisation(study: Study, assets: list[str] | None = None) -> list[di
                 "held_out": headline(evaluate_checkpoint(path, held, crops)),
                 "train_problems": progress.get("train", {}).get("problems"),
                 "held_out_problems": len(held),
-                "best_epoch": progress.get("best_epoch"),
-                "epochs_run": progress.get("epochs_run"),
-                "seconds": round(progress.get("total_seconds", 0.0), 1),
-                "checkpoint": str(path),
+                **trained(path, progress),
             }
         )
     result = rows.ordered(assets)
@@ -119,7 +117,9 @@ def table(rows: list[dict]) -> str:
              "|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         s, h = r["seen"], r["held_out"]
-        cells = [f"{fmt(s[m])} / {fmt(h[m])}" for m in ("accuracy", "balanced_accuracy", "auroc")]
+        cells = [
+            f"{fmt(s[m], 3)} / {fmt(h[m], 3)}" for m in ("accuracy", "balanced_accuracy", "auroc")
+        ]
         lines.append(f"| {r['name']} | {r['kind']} | {r['held_out_problems']} | " +
                      " | ".join(cells) + " |")  # fmt: skip
     return "\n".join(lines)

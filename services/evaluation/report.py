@@ -101,7 +101,8 @@ def _targets(summary: dict) -> dict:
     return targets
 
 
-def _f(x, digits: int = 2) -> str:
+def fmt(x, digits: int = 2) -> str:
+    """A number for a table cell; '-' when there is none."""
     return "-" if x is None else f"{x:.{digits}f}"
 
 
@@ -125,10 +126,10 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
     for name, p in summary["planners"].items():
         t, fp = p["total_seconds"], p["infeasible_refined"]
         lines.append(
-            f"| {name} | {_pct(p['success_rate'])} | {_f(t['mean'])} | {_f(t['median'])} | "
-            f"{_f(t['std'])} | {_f(p['task_planning_seconds']['mean'])} | "
-            f"{_f(p['scoring_seconds']['mean'])} | {_f(p['refinement_seconds']['mean'])} | "
-            f"{_f(fp['median'], 1)} / {_f(fp['mean'], 1)} / {fp['max'] if fp['max'] is not None else '-'} |"
+            f"| {name} | {_pct(p['success_rate'])} | {fmt(t['mean'])} | {fmt(t['median'])} | "
+            f"{fmt(t['std'])} | {fmt(p['task_planning_seconds']['mean'])} | "
+            f"{fmt(p['scoring_seconds']['mean'])} | {fmt(p['refinement_seconds']['mean'])} | "
+            f"{fmt(fp['median'], 1)} / {fmt(fp['mean'], 1)} / {fp['max'] if fp['max'] is not None else '-'} |"
         )
     c = summary["cuts"]
     lines += ["", "## Headline", ""]
@@ -139,8 +140,8 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
         )
     if "pigi_over_oracle_mean" in c:
         lines.append(
-            f"- PIGI against Oracle: mean {_f(c['pigi_over_oracle_mean'])}x, median "
-            f"{_f(c['pigi_over_oracle_median'])}x the Oracle's."
+            f"- PIGI against Oracle: mean {fmt(c['pigi_over_oracle_mean'])}x, median "
+            f"{fmt(c['pigi_over_oracle_median'])}x the Oracle's."
         )
     both = summary.get("solved_by_all", {})
     if both.get("problems") and "pigi_vs_baseline_mean" in both["cuts"]:
@@ -150,7 +151,7 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
             f"{_pct(bc['pigi_vs_baseline_mean'])}, median by "
             f"{_pct(bc['pigi_vs_baseline_median'])} against Baseline"
             + (
-                f"; {_f(bc['pigi_over_oracle_mean'])}x the Oracle's mean"
+                f"; {fmt(bc['pigi_over_oracle_mean'])}x the Oracle's mean"
                 if bc.get("pigi_over_oracle_mean") is not None
                 else ""
             )

@@ -13,6 +13,7 @@ Rows are appended to `results.jsonl` as each problem finishes; a rerun skips fin
 
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -90,7 +91,9 @@ def row_of(problem: Problem, planner: str, solution: Solution, via: str) -> dict
     }
 
 
+@functools.cache
 def _code() -> str:
+    """The code version, once per process (it does not change during a run)."""
     from services.planner.dataset.generate import code_version
 
     return code_version()

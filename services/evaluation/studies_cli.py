@@ -36,15 +36,12 @@ def _words(text: str | None) -> list[str] | None:
 
 
 def _ablations(args: argparse.Namespace) -> None:
-    from services.evaluation.ablations import VARIANTS, run_ablations, table
+    from services.evaluation.ablations import run_ablations, table
 
-    variants = _words(args.variants)
-    bad = [v for v in variants or [] if v not in VARIANTS]
-    if bad:
-        raise CliError(
-            f"--variants: unknown ablation {bad[0]!r}; choose from {', '.join(VARIANTS)}"
-        )
-    rows = run_ablations(_study(args), variants)
+    try:
+        rows = run_ablations(_study(args), _words(args.variants))
+    except ValueError as e:
+        raise CliError(str(e)) from None
     print(table(rows))
     print(f"figure: {Path(args.out) / 'ablations.png'}")
 

@@ -111,5 +111,11 @@ def headline(metrics: dict) -> dict:
     return {k: metrics.get(k) for k in keys}
 
 
-def fmt(x: float | None) -> str:
-    return "-" if x is None else f"{x:.3f}"
+def trained(path: Path, progress: dict) -> dict:
+    """The row fields every study records of how one of its models was trained."""
+    return {
+        "best_epoch": progress.get("best_epoch"),
+        "epochs_run": progress.get("epochs_run"),
+        "seconds": round(progress.get("total_seconds", 0.0), 1),
+        "checkpoint": str(path),
+    }
