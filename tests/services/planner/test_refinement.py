@@ -82,8 +82,11 @@ def _outcomes(tmp_path, name: str) -> list[tuple[str, str]]:
     problem = tmp_path / "p.json"
     problem.write_text(one_fridge_problem(door_angle=0.0).model_dump_json())
     out = tmp_path / f"{name}.json"
+    # The time cap is lifted so that only the work budget (attempts, samples, motion checks)
+    # binds: a loaded machine must not turn a failure into a timeout.
+    command = [sys.executable, "-m", "services.cli.main", "plan", str(problem)]
     done = subprocess.run(
-        [sys.executable, "-m", "services.cli.main", "plan", str(problem), "--out", str(out)],
+        [*command, "--plan-seconds", "600", "--out", str(out)],
         capture_output=True,
         text=True,
     )
