@@ -1,9 +1,10 @@
 """Top-k task planning with IBM's K* planner (the `kstar-planner` wheel).
 
-K* enumerates plans in ascending cost. We ask for more than k because two plans that
-differ only in the order of consecutive pulls are one skeleton for us (as the paper's
-forbid-search, which forbids sets of actions); we canonicalise, deduplicate, check every
-plan against the Python grounding, and keep the first k.
+K* enumerates plans in ascending cost. We deduplicate, check every plan against the Python
+grounding, and keep the first k (asking for more when duplicates leave fewer). Orders of
+consecutive pulls are kept apart: they commute symbolically but not geometrically (a partly
+open door can block its neighbour's handle). `canonical` sorts such runs, for callers that
+want one skeleton per set of pulls.
 """
 
 from __future__ import annotations
@@ -132,7 +133,9 @@ def _distinct(raw: list[dict], task) -> list[TaskPlan]:
     seen: set[str] = set()
     plans: list[TaskPlan] = []
     for entry in raw:
-        plan = canonical(TaskPlan(actions=tuple(_action(a) for a in entry["actions"])))
+        # Pull orders are kept: symbolically consecutive pulls commute, geometrically they do
+        # not (a partly open door can block its neighbour's handle, so only one order works).
+        plan = TaskPlan(actions=tuple(_action(a) for a in entry["actions"]))
         if plan.skeleton in seen:
             continue
         if not task.solves(plan):

@@ -51,3 +51,15 @@ def test_planners_sharing_a_directory_do_not_collide(tmp_path, monkeypatch):
         results = list(pool.map(lambda _: plan_topk(problem, k=30), range(3)))
     assert len({tuple(p.skeleton for p in r.plans) for r in results}) == 1
     assert list(tmp_path.iterdir()) == []  # K*'s scratch files stay in its own directory
+
+
+def test_pull_orders_stay_apart():
+    # fridge-to-fridge seed 0: fridge1's door2 starts partly open and blocks door1's handle,
+    # so the only order that refines pulls door2 first; both orders must be candidates
+    from services.planner.problems import generate_problem
+
+    skeletons = {
+        p.skeleton for p in plan_topk(generate_problem("fridge-to-fridge", 0), k=100).plans
+    }
+    assert any("pull(fridge1::door2) pull(fridge1::door1)" in s for s in skeletons)
+    assert any("pull(fridge1::door1) pull(fridge1::door2)" in s for s in skeletons)
