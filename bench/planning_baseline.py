@@ -71,11 +71,13 @@ def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
 
 
 def summarise(rows: list[dict]) -> dict:
+    if not rows:
+        return {"problems": 0}
     solved = [r for r in rows if r["success"]]
     wasted = [r["infeasible_refined"] for r in solved]
     return {
         "problems": len(rows),
-        "success_rate": round(len(solved) / len(rows), 3) if rows else None,
+        "success_rate": round(len(solved) / len(rows), 3),
         "valid_solutions": sum(r["valid"] is True for r in solved),
         "median_total_seconds": round(statistics.median(r["total_seconds"] for r in rows), 2),
         "median_seconds_per_successful_refinement": round(

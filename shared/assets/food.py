@@ -10,7 +10,8 @@ from shared.assets.sampling import Range, jitter_rgba, uniform
 from shared.schemas.geometry import Box, Capsule, Cylinder, Pose, Shape, Sphere
 from shared.schemas.scene import AssetRef, Body, Category
 
-# The Panda's fingers open to 8 cm: every food item is at most this wide.
+# The Panda's fingers open to 8 cm: every food item is at most this wide across its
+# narrow side, and grasps close across a side no wider than this.
 MAX_GRASP_WIDTH = 0.075
 
 
@@ -63,6 +64,13 @@ class FoodAsset:
             "capsule": lambda: p["h"] + 2 * p["r"],
             "bottle": lambda: 1.3 * p["h"],
         }[self.form]()
+
+    def width_across(self, p: dict, angle: float) -> float:
+        """Horizontal extent along a direction `angle` rad from the item's own x axis: what
+        the fingers must span when they close along that direction."""
+        if self.form == "box":
+            return float(2 * (p["x"] * abs(np.cos(angle)) + p["y"] * abs(np.sin(angle))))
+        return 2 * p["r"]
 
     def footprint_radius(self, p: dict) -> float:
         """Radius of the circle that contains the item seen from above."""

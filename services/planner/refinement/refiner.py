@@ -24,6 +24,7 @@ from services.planner.refinement.kinematics import ArmIK, grasp_frame, joint_lim
 from services.planner.refinement.motion import plan_arm_motion
 from services.planner.refinement.outcome import Refinement, Status
 from shared.assets import FOODS, FRIDGES
+from shared.assets.food import MAX_GRASP_WIDTH
 from shared.assets.fridge import WALL
 from shared.domain.relations import locate, region_frame
 from shared.schemas import Action, ActionName, Pose, Problem, RegionKind, TaskPlan
@@ -42,6 +43,7 @@ ROOM_X = -0.9  # open floor in front of the furniture, for base detours
 SIDE_GRASP_CLEARANCE = 0.03  # grip at least this high on an item
 SIDE_GRASP_TILT = (0.0, 0.9)  # rad below horizontal
 SIDE_GRASP_SPREAD = 0.6  # rad around +x (from the room side) for items on tables
+END_ON_EXTRA = 0.6  # rad further round that an end-on grasp of a long item may come from
 IK_BRANCHES = 8  # arm postures tried at one grasp before the grasp is given up
 MAX_JOINT_JUMP = 0.6  # rad per pull step: more means IK jumped to another branch
 TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
@@ -328,7 +330,7 @@ class Refiner:
 
     # --- pick ---------------------------------------------------------------------------
     def _grasps(
-        self, body: str, into_space: bool = False
+        self, body: str, index: int, into_space: bool = False
     ) -> Iterator[tuple[str, np.ndarray, np.ndarray, float]]:
         """Candidate grasps: (name, approach direction, finger opening axis, height).
 
@@ -339,16 +341,26 @@ class Refiner:
         An item that the plan places into a space next is held the same way (the grasp is
         kept through the place), so its grasps are nearly level side grasps too."""
         food = self.problem.scene.body(body)
-        height = FOODS[food.asset.id].height(food.asset.params)
-        region = locate(self.problem.scene, body, self.world.pose(body))
+        asset, params = FOODS[food.asset.id], food.asset.params
+        height = asset.height(params)
+        pose = self.world.pose(body)
+        region = locate(self.problem.scene, body, pose)
         inside = region is not None and region.kind == RegionKind.SPACE
         heading = self._inward_heading(region.name) if inside else 0.0
         spread = SPACE_GRASP_SPREAD if inside else SIDE_GRASP_SPREAD
         tilts = SPACE_GRASP_TILT if inside or into_space else SIDE_GRASP_TILT
         top = 0.0 if inside or into_space else TOP_GRASP_PROBABILITY
+
+        def fits(opening_yaw: float) -> bool:
+            return asset.width_across(params, opening_yaw - pose.yaw) <= MAX_GRASP_WIDTH
+
         for _ in range(4):
             if self.rng.random() < top:
-                yaw = self.rng.uniform(-math.pi, math.pi)
+                # Fingers close across the item's narrow side (any side of a round item).
+                yaw = pose.yaw + math.pi / 2 + self.rng.uniform(-0.15, 0.15)
+                yaw += math.pi * int(self.rng.integers(2))
+                if not fits(yaw):
+                    yaw = self.rng.uniform(-math.pi, math.pi)
                 yield (
                     f"top-{yaw:.2f}",
                     np.array([0.0, 0.0, -1.0]),
@@ -357,6 +369,14 @@ class Refiner:
                 )
             else:
                 theta = heading + self.rng.uniform(-spread, spread)
+                if not fits(theta + math.pi / 2):
+                    # A long item is taken end-on: come in along its long axis, from the end
+                    # nearer the usual heading, when that is not too far round.
+                    ends = (pose.yaw + k * math.pi + self.rng.uniform(-0.1, 0.1) for k in (0, 1))
+                    theta = min(ends, key=lambda t: abs(math.remainder(t - heading, 2 * math.pi)))
+                    if abs(math.remainder(theta - heading, 2 * math.pi)) > spread + END_ON_EXTRA:
+                        self._fail(index, "grasp width")
+                        continue
                 tilt = self.rng.uniform(*tilts)
                 d = np.array(
                     [
@@ -386,15 +406,19 @@ class Refiner:
         start_base = self.world.robot.base()
         region = locate(self.problem.scene, obj, pose)
         distance = SPACE_APPROACH if region and region.kind == RegionKind.SPACE else APPROACH
-        for name, approach, opening, h in self._grasps(obj, self._placed_into_space(obj, index)):
+        for name, approach, opening, h in self._grasps(
+            obj, index, self._placed_into_space(obj, index)
+        ):
             self.world.set_pose(obj, pose)  # a failed candidate may have carried it off
             grasp_pos = (pose.x, pose.y, pose.z + h)
             quat = gripper_orientation(approach, opening)
             base = self._base_for(grasp_pos, approach, index, None)
             if base is None:
                 continue
+            # The open fingers come around the item without touching it (the validator's
+            # rule too): contact is allowed only once it is held.
             reached = self._reach(
-                base, grasp_pos, quat, approach, index, None, frozenset({obj}), distance
+                base, grasp_pos, quat, approach, index, None, frozenset(), distance
             )
             if reached is None:
                 continue
@@ -408,6 +432,9 @@ class Refiner:
             lift = self._retreat(line, held, index)
             if lift is None:
                 continue
+            # The base drives up before the grasp: the item stands where it was, not where
+            # the last checked arm configuration carried it.
+            self.world.set_pose(obj, pose)
             base_path = self._base_path(start_base, base, None, index)
             if base_path is None:
                 continue

@@ -1,16 +1,18 @@
 """Refinement and the batch-sorted planner on the golden one-fridge problem."""
 
 import json
+import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from services.planner.batch_sorted import PlannerConfig, plan
 from services.planner.refinement.refiner import Refiner
 from services.planner.scoring import BaselineScorer, OracleScorer
 from services.planner.validator import Violation, validate
-from shared.schemas import TaskPlan
+from shared.schemas import Literal, TaskPlan
 from shared.schemas.solution import Solution
 from tests.builders import one_fridge_problem
 
@@ -101,7 +103,6 @@ def test_same_seed_and_budget_give_the_same_outcome_sequence(tmp_path):
 
 def test_self_collision_pairs_left_out_never_meet():
     """The arm link pairs the checker skips stay apart over random configurations."""
-    import numpy as np
 
     from services.planner.refinement.collision import SELF_PAIRS
     from services.planner.refinement.kinematics import joint_limits
@@ -123,3 +124,69 @@ def test_self_collision_pairs_left_out_never_meet():
             for a, b in skipped:
                 points = world.client.getClosestPoints(arm, arm, 0.0, a, b)
                 assert not any(p[8] < -1e-3 for p in points), (a, b)
+
+
+def _with_cheese(yaw: float):
+    """The golden problem with a long cheese (9 x 5 cm) on the table instead of the tomato,
+    to be moved on the table."""
+    from shared.assets import FOODS
+
+    problem = one_fridge_problem(door_angle=0.0)
+    scene = problem.scene
+    tomato = scene.body("tomato1")
+    cheese = FOODS["food-05"].build(
+        "cheese1",
+        {"x": 0.045, "y": 0.025, "z": 0.02},
+        tomato.pose.model_copy(update={"yaw": yaw}),
+        np.random.default_rng(0),
+    )
+    bodies = [b for b in scene.bodies if b.name != "tomato1"] + [cheese]
+    return problem.model_copy(
+        update={
+            "scene": scene.model_copy(update={"bodies": bodies}),
+            "goal": [Literal(predicate="On", args=("cheese1", "table1"))],
+        }
+    )
+
+
+def _opening_yaw(grasp: str) -> float:
+    """The direction the fingers close along, from a grasp name: "top-<yaw>" closes along
+    <yaw>; "side-<heading>-tilt-<t>" closes across the heading."""
+    kind, angle = grasp.split("-", 1)
+    if kind == "top":
+        return float(angle)
+    return float(angle.rsplit("-tilt-", 1)[0]) + math.pi / 2
+
+
+@pytest.mark.parametrize("yaw", [0.0, 1.0, math.pi / 2])
+@pytest.mark.parametrize("seed", [0, 2])
+def test_a_long_item_is_grasped_across_its_narrow_side(yaw, seed):
+    """The fingers open to 8 cm: a 9 cm cheese is taken end-on or from above, the base
+    drives up to it with the item still on the table, and the validator accepts it."""
+    from shared.assets import FOODS
+    from shared.assets.food import MAX_GRASP_WIDTH
+
+    problem = _with_cheese(yaw)
+    with Refiner(problem, seed=seed) as refiner:
+        result = refiner.refine(TaskPlan.parse("pick(cheese1) place(cheese1, table1)"))
+    assert result.success, result.reason()
+    cheese = problem.scene.body("cheese1").asset.params
+    across = _opening_yaw(result.bindings[0].grasp) - yaw
+    assert FOODS["food-05"].width_across(cheese, across) <= MAX_GRASP_WIDTH
+    solution = Solution(
+        problem=problem,
+        planner="baseline",
+        plan=result.plan,
+        bindings=result.bindings,
+        segments=result.segments,
+    )
+    validate(solution)
+
+
+def test_width_across_a_box_and_a_round_item():
+    from shared.assets import FOODS
+
+    cheese = {"x": 0.045, "y": 0.025, "z": 0.02}
+    assert FOODS["food-05"].width_across(cheese, 0.0) == pytest.approx(0.09)
+    assert FOODS["food-05"].width_across(cheese, math.pi / 2) == pytest.approx(0.05)
+    assert FOODS["food-01"].width_across({"r": 0.03}, 1.234) == pytest.approx(0.06)
