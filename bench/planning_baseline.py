@@ -45,6 +45,8 @@ CONFIGS = {
 def _sampler(reason: str) -> str:
     """The sampler that ran out, from a failure reason such as
     "failure: action 1 (place(x, fridge1::space1)): approach ran out; ..."."""
+    if "is shut by" in reason:
+        return "opening"
     match = re.search(r"\): ([a-z ]+) ran out", reason)
     return match.group(1) if match else "unknown"
 

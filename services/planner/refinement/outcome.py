@@ -9,6 +9,8 @@ from pydantic import BaseModel
 from shared.schemas import TaskPlan
 from shared.schemas.solution import Binding, Segment
 
+SHUT = "opening"  # the sampler name of a plan stopped before sampling: doors shut the way
+
 
 class Status(StrEnum):
     SUCCESS = "success"
@@ -39,5 +41,9 @@ class Refinement(BaseModel):
             if (self.failed_action is not None)
             else "plan"
         )
+        if self.failed_sampler == SHUT:
+            return f"{self.status}: {where}: the way through the front is shut by " + ", ".join(
+                self.colliding
+            )
         hits = f"; collisions with {', '.join(self.colliding)}" if self.colliding else ""
         return f"{self.status}: {where}: {self.failed_sampler} ran out{hits}"

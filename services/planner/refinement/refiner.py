@@ -22,7 +22,8 @@ from services.planner.refinement.collision import Attachment, CollisionChecker
 from services.planner.refinement.frames import gripper_orientation, offset
 from services.planner.refinement.kinematics import ArmIK, grasp_frame, joint_limits
 from services.planner.refinement.motion import plan_arm_motion
-from services.planner.refinement.outcome import Refinement, Status
+from services.planner.refinement.opening import shut_opening
+from services.planner.refinement.outcome import SHUT, Refinement, Status
 from shared.assets import FOODS, FRIDGES
 from shared.assets.food import MAX_GRASP_WIDTH
 from shared.assets.fridge import WALL
@@ -96,6 +97,7 @@ class Refiner:
     def refine(self, plan: TaskPlan) -> Refinement:
         rng = np.random.default_rng([self.seed, *(ord(ch) for ch in plan.skeleton[:64])])
         self.rng = rng
+        self.check_rng = np.random.default_rng([self.seed, 1])
         self.ik = ArmIK(self.world, rng)
         self.checker = CollisionChecker(self.world)
         self.lower, self.upper = joint_limits(self.world)
@@ -107,6 +109,17 @@ class Refiner:
         steps: list[_Step] = []
         status = Status.FAILURE
         with self.world.saved():
+            shut = shut_opening(self.world, plan.actions, self._check_placement, SPACE_APPROACH)
+            if shut is not None:
+                return Refinement(
+                    plan=plan,
+                    status=Status.FAILURE,
+                    seconds=time.perf_counter() - start,
+                    attempts=0,
+                    failed_action=shut.action,
+                    failed_sampler=SHUT,
+                    colliding=shut.doors,
+                )
             try:
                 if self._search(plan.actions, 0, None, steps):
                     status = Status.SUCCESS
@@ -453,7 +466,15 @@ class Refiner:
         return None
 
     # --- place --------------------------------------------------------------------------
-    def _placement(self, obj: str, region_name: str) -> tuple[float, float, float, float] | None:
+    def _check_placement(self, obj: str, region_name: str):
+        """Placements for the opening check, from their own generator (the search's draws
+        stay as they were)."""
+        return self._placement(obj, region_name, self.check_rng)
+
+    def _placement(
+        self, obj: str, region_name: str, rng: np.random.Generator | None = None
+    ) -> tuple[float, float, float, float] | None:
+        rng = rng or self.rng
         scene = self.problem.scene
         region = scene.region(region_name)
         food = scene.body(obj)
@@ -483,9 +504,9 @@ class Refiner:
             else -hx + radius
         )
         local = Pose(
-            x=float(self.rng.uniform(back, hx - radius)),
-            y=float(self.rng.uniform(-hy + side, hy - side)),
-            z=float(levels[int(self.rng.integers(len(levels)))]) + 0.002,
+            x=float(rng.uniform(back, hx - radius)),
+            y=float(rng.uniform(-hy + side, hy - side)),
+            z=float(levels[int(rng.integers(len(levels)))]) + 0.002,
         )
         world = frame.compose(local)
         return (world.x, world.y, world.z, 0.0)
