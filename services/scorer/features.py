@@ -37,6 +37,7 @@ class ProblemFeatures:
     values: np.ndarray  # (V, VALUE_DIM) float32
     goal: list[list[Element]]
     init: list[list[Element]]
+    parents: bool = False  # a part's tokens carry its body too (see `part_elements`)
     index: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -53,12 +54,26 @@ class Vocabulary:
         return self.ids.get(word, self.unknown)
 
 
+def part_elements(name: str, objects: dict[str, int], parents: bool) -> list[Element]:
+    """The object elements a name contributes to a token: itself, and, with `parents`, for
+    a part (`fridge2::door1`) the body it belongs to (`fridge2`) as well. A door's image
+    alone does not say whose door it is; with its body beside it in the token, the plan's
+    `pull(fridge2::door1)` meets the goal's `fridge1::space1` through one shared element
+    rather than through an `IsJointTo` init literal two attention hops away."""
+    elements: list[Element] = [(OBJECT, objects.setdefault(name, len(objects)))]
+    body, part, _ = name.partition("::")
+    if parents and part:
+        elements.append((OBJECT, objects.setdefault(body, len(objects))))
+    return elements
+
+
 def _literal_tokens(
     literals: list[Literal],
     vocab: Vocabulary,
     objects: dict[str, int],
     values: list[np.ndarray],
     problem: Problem,
+    parents: bool,
 ) -> list[list[Element]]:
     tokens = []
     for lit in literals:
@@ -70,7 +85,7 @@ def _literal_tokens(
             elif arg.startswith("@"):
                 elements.append((TEXT, vocab(arg)))
             else:
-                elements.append((OBJECT, objects.setdefault(arg, len(objects))))
+                elements += part_elements(arg, objects, parents)
         tokens.append(elements)
     return tokens
 
@@ -85,13 +100,18 @@ def _borrowed(problem: Problem, name: str, crops: dict[str, list[np.ndarray]]) -
 
 
 def featurize(
-    problem: Problem, crops: dict[str, list[np.ndarray]], vocab: Vocabulary, key: str = ""
+    problem: Problem,
+    crops: dict[str, list[np.ndarray]],
+    vocab: Vocabulary,
+    key: str = "",
+    parents: bool = False,
 ) -> ProblemFeatures:
-    """The object, value and token tables of one problem; `crops` maps name -> per-camera."""
+    """The object, value and token tables of one problem; `crops` maps name -> per-camera;
+    `parents` as in `part_elements` (the model's config says which it was trained with)."""
     objects: dict[str, int] = {}  # first appearance in goal then init: crop-independent
     values: list[np.ndarray] = []
-    goal = _literal_tokens(list(problem.goal), vocab, objects, values, problem)
-    init = _literal_tokens(init_literals(problem), vocab, objects, values, problem)
+    goal = _literal_tokens(list(problem.goal), vocab, objects, values, problem, parents)
+    init = _literal_tokens(init_literals(problem), vocab, objects, values, problem, parents)
     for name in crops:
         objects.setdefault(name, len(objects))
     names = list(objects)
@@ -113,6 +133,7 @@ def featurize(
         values=table.astype(np.float32),
         goal=goal,
         init=init,
+        parents=parents,
     )
 
 
@@ -124,5 +145,8 @@ def plan_tokens(plan: TaskPlan, vocab: Vocabulary, feats: ProblemFeatures) -> li
             if arg not in feats.index:
                 raise UnknownName(f"plan action {action} names {arg!r}, not an object here")
             elements.append((OBJECT, feats.index[arg]))
+            body, part, _ = arg.partition("::")
+            if feats.parents and part and body in feats.index:
+                elements.append((OBJECT, feats.index[body]))
         tokens.append(elements)
     return tokens

@@ -82,7 +82,7 @@ class Scorer:
             if self.images is None:
                 self.images = LocalImages(self.model.config.crop_size)
             crops = self.images.crops(problem)
-        return featurize(problem, crops, self.vocab)
+        return featurize(problem, crops, self.vocab, parents=self.model.config.part_parents)
 
     @torch.no_grad()
     def object_embeddings(self, feats: ProblemFeatures) -> torch.Tensor:

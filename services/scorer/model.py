@@ -38,6 +38,7 @@ class PigiConfig:
     use_images: bool = True
     use_init: bool = True
     use_values: bool = True
+    part_parents: bool = True  # a door's or space's tokens carry its body (features.py)
     sentence_dim: int = SENTENCE_DIM
     value_dim: int = VALUE_DIM
 
@@ -49,6 +50,7 @@ class PigiConfig:
     @classmethod
     def from_dict(cls, d: dict) -> PigiConfig:
         d = dict(d)
+        d.setdefault("part_parents", False)  # checkpoints from before the option
         d["cnn_channels"] = tuple(d.get("cnn_channels", (32, 64, 96, 128)))
         return cls(**d)
 

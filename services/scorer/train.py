@@ -130,7 +130,11 @@ def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) 
     device = pick_device()
     model, _ = load_model(path, device)
     vocab = Vocabulary(model.config.words)
-    groups = [_items(e, featurize(e.problem, crops[e.key], vocab, e.key), vocab) for e in examples]
+    parents = model.config.part_parents
+    groups = [
+        _items(e, featurize(e.problem, crops[e.key], vocab, e.key, parents), vocab)
+        for e in examples
+    ]
     return evaluate(model, groups, device)
 
 
@@ -154,7 +158,10 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     model_cfg.n_cameras = len(first)
     model_cfg.crop_size = first[0].shape[0]
     vocab = Vocabulary(model_cfg.words)
-    feats = {e.key: featurize(e.problem, crops[e.key], vocab, e.key) for e in examples}
+    feats = {
+        e.key: featurize(e.problem, crops[e.key], vocab, e.key, model_cfg.part_parents)
+        for e in examples
+    }
     train_ex, val_ex = split_by_problem(examples, cfg.val_fraction, cfg.seed)
     if cfg.irrelevant_per_problem is not None:
         thin = np.random.default_rng([cfg.seed, 7])

@@ -26,10 +26,11 @@ from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM
 WORLD_BOUNDS = AABB(lower=(-2.0, -2.5, 0.0), upper=(2.0, 2.5, 2.0))
 MAX_DOORS = 5
 # table-to-fridge: how often a second table, and a second fridge on it, stand in the scene.
-# Their doors are what a length-ordered planner wastes time on (issue 3 asks that most
-# problems leave room for learning), so they are common.
-SECOND_TABLE = 0.9
-SECOND_FRIDGE = 0.9
+# The paper's scenes always have both ("a second table with a second fridge or cabinet";
+# we have no cabinets); their doors are what a length-ordered planner wastes time on.
+# Drawn all the same, so each seed's random stream stays as it was with rarer seconds.
+SECOND_TABLE = 1.0
+SECOND_FRIDGE = 1.0
 MAX_ATTEMPTS = 300  # door, item and robot draws per layout
 LAYOUT_ATTEMPTS = 5  # layouts (tables, fridges, items) per seed
 REACH_BAND = 0.22  # how deep onto a table items are placed, from its front edge

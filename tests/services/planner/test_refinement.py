@@ -190,3 +190,21 @@ def test_width_across_a_box_and_a_round_item():
     assert FOODS["food-05"].width_across(cheese, 0.0) == pytest.approx(0.09)
     assert FOODS["food-05"].width_across(cheese, math.pi / 2) == pytest.approx(0.05)
     assert FOODS["food-01"].width_across({"r": 0.03}, 1.234) == pytest.approx(0.06)
+
+
+def test_a_shut_front_fails_the_plan_before_any_sampling():
+    with Refiner(one_fridge_problem(door_angle=0.0), seed=0) as refiner:
+        result = refiner.refine(TaskPlan.parse(PICK_PLACE))
+    assert result.attempts == 0 and result.failed_sampler == "opening"
+    assert result.colliding == ["fridge1::door1"]
+    assert "shut by fridge1::door1" in result.reason()
+
+
+@pytest.mark.parametrize("door_angle", [1.3, 1.9])
+def test_an_open_door_does_not_shut_the_front(door_angle):
+    """The check only stops what no sample could pass: with the door open the same plan
+    refines (and the pull plan is never stopped: its door is taken at its most open)."""
+    problem = one_fridge_problem(door_angle=door_angle)
+    with Refiner(problem, seed=0) as refiner:
+        result = refiner.refine(TaskPlan.parse(PICK_PLACE))
+    assert result.success, result.reason()

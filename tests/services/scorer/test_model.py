@@ -84,3 +84,22 @@ def _items(config):
     feats = featurize(problem, _random_crops(problem), vocab)
     plan = TaskPlan.parse("pick(tomato1) place(tomato1, fridge1::space1)")
     return feats, plan_tokens(plan, vocab, feats), 1.0
+
+
+def test_a_part_token_carries_its_body_only_when_asked():
+    """`pull(fridge1::door1)` is (pull, door1, fridge1) with part parents, (pull, door1)
+    without; checkpoints from before the option load without it."""
+    problem = one_fridge_problem(0.0)
+    vocab = Vocabulary(PigiConfig().words)
+    plan = TaskPlan.parse("pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)")
+    for parents, expected in ((True, 3), (False, 2)):
+        feats = featurize(problem, _random_crops(problem), vocab, parents=parents)
+        pull = plan_tokens(plan, vocab, feats)[0]
+        assert len(pull) == expected
+        if parents:
+            assert pull[2] == (2, feats.index["fridge1"])  # (OBJECT, the body's slot)
+        goal = feats.goal[0]  # In(tomato1, fridge1::space1)
+        assert (2, feats.index["fridge1"]) in goal or not parents
+    old = PigiConfig().to_dict()
+    del old["part_parents"]
+    assert PigiConfig.from_dict(old).part_parents is False
