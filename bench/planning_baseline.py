@@ -1,7 +1,7 @@
 """Baseline planner over seeds per Fridges set: success, refinement cost, wasted plans.
 
 Two configurations in one run, interleaved per problem so machine noise hits both alike:
-the default per-plan refinement budget and half of it. Results per problem are
+the default per-plan refinement budget and double it. Results per problem are
 appended to a JSON-lines file as they finish, so a rerun resumes where it stopped.
 
     python bench/planning_baseline.py --seeds 20 --workers 2 --out bench/results/planning_baseline.json
@@ -38,7 +38,7 @@ MAX_SECONDS = 120.0
 DEFAULT = PlannerConfig(max_seconds=MAX_SECONDS)
 CONFIGS = {
     "default-budget": DEFAULT,
-    "half-budget": replace(DEFAULT, budget=Budget(attempts=30, motion_checks=2000)),
+    "double-budget": replace(DEFAULT, budget=Budget(attempts=60, motion_checks=4000)),
 }
 
 

@@ -1,10 +1,10 @@
 """Problem generators for the Fridges problem sets: table-to-fridge and fridge-to-fridge.
 
-The paper's randomisation: tables of random assets and heights with small fridges on
+The paper's randomisation: two tables of random assets and heights with small fridges on
 them, food on tables or inside fridges, every door closed with probability 0.5 or else
-open at a uniform fraction of (here: the first 60% of) its range, a random robot base pose. Doors, food and the
-robot are resampled until the initial state is collision-free, with a bounded number of
-attempts.
+open at a uniform fraction of (here: the first 45% of) its range, a random robot base
+pose. Doors, food and the robot are resampled until the initial state is collision-free,
+with a bounded number of attempts.
 """
 
 from __future__ import annotations
@@ -39,8 +39,10 @@ DOOR_SWING_MARGIN = 0.12  # clearance kept between items on tables and a door's 
 LIFT = 0.001  # objects are placed this far above their support, so resting is not contact
 # An open door stands at a uniform fraction of its range up to this one: mostly partly open,
 # in the way of an arm reaching in (the paper's "partially open doors that block"), so that a
-# length-ordered planner still has doors to learn about once the robot reaches well.
-OPEN_FRACTION = 0.6
+# length-ordered planner still has doors to learn about once the robot reaches well. At 0.6
+# a quarter of table-to-fridge problems needed no pull at all and only 35% refined two or
+# more infeasible plans first (issue 3 asks for half); at 0.45, 50% (bench/README).
+OPEN_FRACTION = 0.45
 
 
 @dataclass(frozen=True)
