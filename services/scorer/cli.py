@@ -30,8 +30,8 @@ def _train(args: argparse.Namespace) -> None:
         model["use_init"] = False
     if args.no_values:
         model["use_values"] = False
-    if args.no_part_parents:
-        model["part_parents"] = False
+    if args.part_parents:
+        model["part_parents"] = True
     if args.max_len:
         model["max_len"] = args.max_len
     cfg = TrainConfig(
@@ -100,9 +100,9 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-init", action="store_true", help="ablation: no init literals")
     p.add_argument("--no-values", action="store_true", help="ablation: no continuous values")
     p.add_argument(
-        "--no-part-parents",
+        "--part-parents",
         action="store_true",
-        help="a door's or space's tokens without its body (the paper's tokens)",
+        help="a door's or space's tokens carry its body too (docs/model.md: measured, not shipped)",
     )
     p.add_argument("--no-augment", action="store_true", help="no image augmentation")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

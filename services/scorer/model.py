@@ -38,7 +38,7 @@ class PigiConfig:
     use_images: bool = True
     use_init: bool = True
     use_values: bool = True
-    part_parents: bool = True  # a door's or space's tokens carry its body (features.py)
+    part_parents: bool = False  # a door's or space's tokens carry its body (features.py)
     sentence_dim: int = SENTENCE_DIM
     value_dim: int = VALUE_DIM
 

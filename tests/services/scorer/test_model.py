@@ -100,6 +100,6 @@ def test_a_part_token_carries_its_body_only_when_asked():
             assert pull[2] == (2, feats.index["fridge1"])  # (OBJECT, the body's slot)
         goal = feats.goal[0]  # In(tomato1, fridge1::space1)
         assert (2, feats.index["fridge1"]) in goal or not parents
-    old = PigiConfig().to_dict()
+    old = PigiConfig(part_parents=True).to_dict()
     del old["part_parents"]
     assert PigiConfig.from_dict(old).part_parents is False
