@@ -12,6 +12,14 @@ from shared.schemas import Problem
 from shared.schemas.io import SchemaError, dump, load
 
 
+def _budget(args: argparse.Namespace):
+    """The per-plan refinement budget: the refiner's defaults, with what the flags set."""
+    from services.planner.refinement.refiner import Budget
+
+    given = {"seconds": args.plan_seconds, "attempts": args.plan_attempts}
+    return Budget(**{k: v for k, v in given.items() if v is not None})
+
+
 def _generate_problem(args: argparse.Namespace) -> None:
     from services.planner.problems import SamplingFailed, UnknownProblemSet, generate_problem
 
@@ -98,13 +106,12 @@ def _scorer(args: argparse.Namespace):
 
 def _plan(args: argparse.Namespace) -> None:
     from services.planner.batch_sorted import PlannerConfig, plan
-    from services.planner.refinement.refiner import Budget
 
     problem = _problem_from_args(args)
     scorer = _scorer(args)
     config = PlannerConfig(
         k=args.k,
-        budget=Budget(seconds=args.plan_seconds, attempts=args.plan_attempts),
+        budget=_budget(args),
         max_seconds=args.max_seconds,
         seed=args.refine_seed,
     )
@@ -161,7 +168,6 @@ def _generate(args: argparse.Namespace) -> None:
     from services.planner.dataset.generate import GenerateConfig, generate
     from services.planner.dataset.seeds import SeedRangeError, parse_seeds
     from services.planner.problems import PROBLEM_SETS
-    from services.planner.refinement.refiner import Budget
 
     if args.problem_set not in PROBLEM_SETS:
         raise CliError(
@@ -177,7 +183,7 @@ def _generate(args: argparse.Namespace) -> None:
         labels=args.labels,
         planner=PlannerConfig(
             k=args.k,
-            budget=Budget(seconds=args.plan_seconds, attempts=args.plan_attempts),
+            budget=_budget(args),
             max_seconds=args.problem_seconds,
         ),
         refine_cap=args.refine_cap,
@@ -265,11 +271,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--plan-seconds",
         type=positive_float,
-        default=8.0,
-        help="refinement time budget per task plan",
+        help="refinement time budget per task plan (default: the refiner's, 20 s)",
     )
     run.add_argument(
-        "--plan-attempts", type=positive, default=60, help="refinement sample budget per task plan"
+        "--plan-attempts",
+        type=positive,
+        help="refinement sample budget per task plan (default: the refiner's, 30)",
     )
     run.add_argument("--max-seconds", type=positive_float, help="overall time cap")
     run.add_argument("--refine-seed", type=non_negative, default=0)
@@ -288,8 +295,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen_data.add_argument("--out", required=True, help="dataset directory")
     gen_data.add_argument("--labels", choices=["paper", "refined"], default="paper")
     gen_data.add_argument("--k", type=positive, default=100)
-    gen_data.add_argument("--plan-seconds", type=positive_float, default=20.0)
-    gen_data.add_argument("--plan-attempts", type=positive, default=60)
+    gen_data.add_argument("--plan-seconds", type=positive_float, help="default: the refiner's")
+    gen_data.add_argument("--plan-attempts", type=positive, help="default: the refiner's")
     gen_data.add_argument(
         "--problem-seconds",
         type=positive_float,

@@ -16,13 +16,16 @@ from shared.schemas import Pose
 from shared.schemas.solution import Segment, Solution
 from shared.world import World
 from shared.world.robot import FINGER_JOINTS as FINGERS
-from shared.world.robot import GRASP_LINK, MOUNT_LINKS
+from shared.world.robot import FINGER_OPEN, GRASP_LINK, MOUNT_LINKS
 from shared.world.robot import HAND_LINKS as HAND
 
 PENETRATION = 1e-3
 JOIN_TOLERANCE = 1e-3
 GRASP_REACH = 0.06  # the grasp frame must be this close to what it picks up
-HANDLE_REACH = 0.03
+# Open fingers stand FINGER_OPEN either side of the grasp centre: a handle between them is
+# at most that far from each. (3 cm was too tight: the fingers sit 2.7 cm from a handle held
+# dead centre, and IK is accepted within 5 mm of its target.)
+HANDLE_REACH = FINGER_OPEN
 
 
 class Violation(Exception):

@@ -24,7 +24,7 @@ class PlanOptions(BaseModel):
 
     k: int = Field(100, ge=1)
     plan_seconds: float = Field(20.0, gt=0)  # refinement time cap per task plan
-    plan_attempts: int = Field(60, ge=1)  # refinement sample budget per task plan
+    plan_attempts: int = Field(30, ge=1)  # refinement sample budget per task plan
     max_seconds: float | None = Field(None, gt=0)  # overall cap for the job
     threshold: float = Field(0.5, ge=0.0, le=1.0)
     refine_seed: int = Field(0, ge=0)

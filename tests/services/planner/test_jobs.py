@@ -78,3 +78,12 @@ def test_oracle_job_refines_only_the_labelled_plan():
 def test_oracle_needs_labels():
     with pytest.raises(ValueError, match="labels"):
         JobRequest(problem_set="table-to-fridge", seed=1, planner="oracle")
+
+
+def test_job_options_default_to_the_refiner_budget():
+    """A job with no options plans as `pigi plan` does: with the refiner's budget."""
+    from services.planner.refinement.refiner import Budget
+    from shared.schemas.jobs import PlanOptions
+
+    options, budget = PlanOptions(), Budget()
+    assert (options.plan_seconds, options.plan_attempts) == (budget.seconds, budget.attempts)

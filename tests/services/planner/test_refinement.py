@@ -208,3 +208,25 @@ def test_an_open_door_does_not_shut_the_front(door_angle):
     with Refiner(problem, seed=0) as refiner:
         result = refiner.refine(TaskPlan.parse(PICK_PLACE))
     assert result.success, result.reason()
+
+
+def test_a_pulled_handle_sits_between_the_fingers_with_ik_slack_to_spare(solved):
+    """The validator's "hand at the handle" must hold for any IK solution the refiner accepts:
+    the fingers' distance to the handle, plus the IK tolerance, stays within its reach."""
+    from services.planner.refinement.kinematics import POSITION_TOLERANCE
+    from services.planner.validator import FINGERS, HANDLE_REACH
+    from shared.world import World
+
+    pull = next(s for s in solved.segments if s.kind == "pull")
+    base, arm, angle = pull.waypoint(0)
+    with World(solved.problem.scene) as world:
+        world.robot.set_base(*base)
+        world.robot.set_arm(arm)
+        world.set_door(pull.door, angle)
+        body, _, link = pull.door.partition("::")
+        door = (world.body_ids[body], world.link_indices[(body, link)])
+        for finger in FINGERS:
+            points = world.client.getClosestPoints(
+                world.robot.arm_id, door[0], 0.2, finger, door[1]
+            )
+            assert min(p[8] for p in points) + POSITION_TOLERANCE <= HANDLE_REACH
