@@ -37,7 +37,7 @@ class ProblemFeatures:
     values: np.ndarray  # (V, VALUE_DIM) float32
     goal: list[list[Element]]
     init: list[list[Element]]
-    parents: bool = False  # a part's tokens carry its body too (see `part_elements`)
+    parents: bool = False  # a part's tokens carry its body too (see `part_body`)
     index: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -54,15 +54,22 @@ class Vocabulary:
         return self.ids.get(word, self.unknown)
 
 
-def part_elements(name: str, objects: dict[str, int], parents: bool) -> list[Element]:
-    """The object elements a name contributes to a token: itself, and, with `parents`, for
-    a part (`fridge2::door1`) the body it belongs to (`fridge2`) as well. A door's image
-    alone does not say whose door it is; with its body beside it in the token, the plan's
-    `pull(fridge2::door1)` meets the goal's `fridge1::space1` through one shared element
-    rather than through an `IsJointTo` init literal two attention hops away."""
-    elements: list[Element] = [(OBJECT, objects.setdefault(name, len(objects)))]
+def part_body(name: str, parents: bool) -> str | None:
+    """With `parents`, the body a part (`fridge2::door1`) belongs to (`fridge2`), whose
+    element joins the part's in a token; else None. A door's image alone does not say whose
+    door it is; with its body beside it, the plan's `pull(fridge2::door1)` meets the goal's
+    `fridge1::space1` through one shared element rather than through an `IsJointTo` init
+    literal two attention hops away."""
     body, part, _ = name.partition("::")
-    if parents and part:
+    return body if parents and part else None
+
+
+def part_elements(name: str, objects: dict[str, int], parents: bool) -> list[Element]:
+    """The object elements a name contributes to a literal's token (see `part_body`),
+    adding names to the object table as they first appear."""
+    elements: list[Element] = [(OBJECT, objects.setdefault(name, len(objects)))]
+    body = part_body(name, parents)
+    if body is not None:
         elements.append((OBJECT, objects.setdefault(body, len(objects))))
     return elements
 
@@ -107,7 +114,7 @@ def featurize(
     parents: bool = False,
 ) -> ProblemFeatures:
     """The object, value and token tables of one problem; `crops` maps name -> per-camera;
-    `parents` as in `part_elements` (the model's config says which it was trained with)."""
+    `parents` as in `part_body` (the model's config says which it was trained with)."""
     objects: dict[str, int] = {}  # first appearance in goal then init: crop-independent
     values: list[np.ndarray] = []
     goal = _literal_tokens(list(problem.goal), vocab, objects, values, problem, parents)
@@ -145,8 +152,8 @@ def plan_tokens(plan: TaskPlan, vocab: Vocabulary, feats: ProblemFeatures) -> li
             if arg not in feats.index:
                 raise UnknownName(f"plan action {action} names {arg!r}, not an object here")
             elements.append((OBJECT, feats.index[arg]))
-            body, part, _ = arg.partition("::")
-            if feats.parents and part and body in feats.index:
+            body = part_body(arg, feats.parents)
+            if body in feats.index:
                 elements.append((OBJECT, feats.index[body]))
         tokens.append(elements)
     return tokens

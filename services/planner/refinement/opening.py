@@ -64,8 +64,9 @@ def shut_opening(
         if action.name == ActionName.PICK:
             if item in moved:
                 continue  # where an earlier place left it is not known before sampling
-            region = locate(scene, item, world.pose(item))
-            starts = [world.pose(item).position]
+            pose = world.pose(item)
+            region = locate(scene, item, pose)
+            starts = [pose.position]
         else:
             moved.add(item)
             region = scene.region(action.args[1])

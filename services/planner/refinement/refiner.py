@@ -388,9 +388,12 @@ class Refiner:
                 if not fits(theta + math.pi / 2):
                     # A long item is taken end-on: come in along its long axis, from the end
                     # nearer the usual heading, when that is not too far round.
+                    def off(t: float) -> float:
+                        return abs(math.remainder(t - heading, 2 * math.pi))
+
                     ends = (pose.yaw + k * math.pi + self.rng.uniform(-0.1, 0.1) for k in (0, 1))
-                    theta = min(ends, key=lambda t: abs(math.remainder(t - heading, 2 * math.pi)))
-                    if abs(math.remainder(theta - heading, 2 * math.pi)) > spread + END_ON_EXTRA:
+                    theta = min(ends, key=off)
+                    if off(theta) > spread + END_ON_EXTRA:
                         self._fail(index, "grasp width")
                         continue
                 tilt = self.rng.uniform(*tilts)
@@ -477,7 +480,7 @@ class Refiner:
     def _placement(
         self, obj: str, region_name: str, rng: np.random.Generator | None = None
     ) -> tuple[float, float, float, float] | None:
-        rng = rng or self.rng
+        rng = self.rng if rng is None else rng
         scene = self.problem.scene
         region = scene.region(region_name)
         food = scene.body(obj)
