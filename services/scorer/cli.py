@@ -32,6 +32,8 @@ def _train(args: argparse.Namespace) -> None:
         model["use_values"] = False
     if args.part_parents:
         model["part_parents"] = True
+    if args.object_ids:
+        model["object_ids"] = True
     if args.max_len:
         model["max_len"] = args.max_len
     cfg = TrainConfig(
@@ -103,6 +105,11 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         "--part-parents",
         action="store_true",
         help="a door's or space's tokens carry its body too (docs/model.md: measured, not shipped)",
+    )
+    p.add_argument(
+        "--object-ids",
+        action="store_true",
+        help="objects carry an identity tag besides their images (docs/model.md)",
     )
     p.add_argument("--no-augment", action="store_true", help="no image augmentation")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -39,6 +39,10 @@ class PigiConfig:
     use_init: bool = True
     use_values: bool = True
     part_parents: bool = False  # a door's or space's tokens carry its body (features.py)
+    # Each object's image embedding plus an identity tag: two doors that look alike stay
+    # two objects. Tags are shuffled per problem in training (`shuffled_tags`), so a tag
+    # means "the same object as elsewhere in this sequence", never a particular object.
+    object_ids: bool = False
     sentence_dim: int = SENTENCE_DIM
     value_dim: int = VALUE_DIM
 
@@ -50,7 +54,8 @@ class PigiConfig:
     @classmethod
     def from_dict(cls, d: dict) -> PigiConfig:
         d = dict(d)
-        d.setdefault("part_parents", False)  # checkpoints from before the option
+        d.setdefault("part_parents", False)  # checkpoints from before these options
+        d.setdefault("object_ids", False)
         d["cnn_channels"] = tuple(d.get("cnn_channels", (32, 64, 96, 128)))
         return cls(**d)
 
@@ -64,6 +69,18 @@ def sinusoidal(steps: torch.Tensor, dim: int) -> torch.Tensor:
     pe[..., 0::2] = torch.sin(angles)
     pe[..., 1::2] = torch.cos(angles)
     return pe
+
+
+def shuffled_tags(
+    slots: torch.Tensor, n_tags: int, generator: torch.Generator | None
+) -> torch.Tensor:
+    """Each problem's objects (a run of `slots` starting at 0) get distinct tags drawn at
+    random from `n_tags`: training sees every assignment, so no tag is tied to a role."""
+    out = slots.clone()
+    starts = (slots == 0).nonzero().flatten().tolist() + [len(slots)]
+    for a, b in zip(starts[:-1], starts[1:], strict=True):
+        out[a:b] = torch.randperm(n_tags, generator=generator)[: b - a]
+    return out
 
 
 def attention_mask(ttype: torch.Tensor, n_head: int) -> torch.Tensor:
@@ -96,6 +113,8 @@ class PigiNet(nn.Module):
                 nn.Linear(f, d), nn.ReLU(), nn.Linear(d, d), nn.ReLU(), nn.Linear(d, d)
             )
             self.no_image = nn.Parameter(torch.zeros(d))
+            if c.object_ids:
+                self.id_embedding = nn.Embedding(c.max_objects, d)
         else:
             self.slot_embedding = nn.Embedding(c.max_objects, d)
         self.pe_goal = nn.Parameter(torch.randn(d) * 0.02)
@@ -122,7 +141,10 @@ class PigiNet(nn.Module):
         feats = self.image_encoder(crops.reshape(o * n_cam, *crops.shape[2:]))
         emb = self.image_mlp(feats.reshape(o, -1))
         has = batch["has_image"].unsqueeze(1)
-        return torch.where(has, emb, self.no_image.expand_as(emb))
+        emb = torch.where(has, emb, self.no_image.expand_as(emb))
+        if c.object_ids:
+            emb = emb + self.id_embedding(batch["slots"].clamp(max=c.max_objects - 1))
+        return emb
 
     def tokens(self, batch: dict[str, torch.Tensor], objects: torch.Tensor) -> torch.Tensor:
         """(B, T, d_model) input tokens: mean of element embeddings + positional encoding."""

@@ -29,7 +29,7 @@ from services.scorer.data import (
 )
 from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
 from services.scorer.metrics import SELECTABLE, classification, top1
-from services.scorer.model import PigiConfig, PigiNet
+from services.scorer.model import PigiConfig, PigiNet, shuffled_tags
 from services.scorer.vocab import sentence_embeddings
 
 
@@ -206,6 +206,8 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         for i in range(0, len(order), cfg.batch_problems):
             items = [it for j in order[i : i + cfg.batch_problems] for it in train_groups[j]]
             batch = collate(items, model_cfg.max_len, model_cfg.use_init, model_cfg.use_values, gen)
+            if model_cfg.object_ids:
+                batch["slots"] = shuffled_tags(batch["slots"], model_cfg.max_objects, gen)
             batch = {k: v.to(device) for k, v in batch.items()}
             if augment is not None:
                 crops_t = batch["crops"].permute(0, 1, 4, 2, 3).float() / 255.0

@@ -7,7 +7,7 @@ import torch
 
 from services.scorer.batch import Item, collate
 from services.scorer.features import Vocabulary, featurize, plan_tokens
-from services.scorer.model import PigiConfig, PigiNet
+from services.scorer.model import PigiConfig, PigiNet, shuffled_tags
 from shared.schemas import TaskPlan
 from tests.builders import one_fridge_problem
 
@@ -103,3 +103,28 @@ def test_a_part_token_carries_its_body_only_when_asked():
     old = PigiConfig(part_parents=True).to_dict()
     del old["part_parents"]
     assert PigiConfig.from_dict(old).part_parents is False
+
+
+def test_identity_tags_tell_alike_objects_apart():
+    """With `object_ids`, two objects with the same crops embed differently (without, the
+    same); training tags are distinct within each problem and drawn from the generator."""
+    problem = one_fridge_problem(0.0)
+    vocab = Vocabulary(PigiConfig().words)
+    crop = np.full((64, 64, 3), 90, np.uint8)
+    crops = {n: [crop] for n in ("tomato1", "table1", "fridge1::space1", "fridge1::door1")}
+    feats = featurize(problem, crops, vocab)
+    door, table = feats.index["fridge1::door1"], feats.index["table1"]
+    for ids in (True, False):
+        torch.manual_seed(0)
+        model = PigiNet(PigiConfig(**SMALL, object_ids=ids)).eval()
+        emb = model.encode_objects(collate([Item(feats, [])]))
+        assert torch.allclose(emb[door], emb[table], atol=1e-3) is not ids
+    slots = torch.tensor([0, 1, 2, 0, 1, 2, 3])
+    a = shuffled_tags(slots, 128, torch.Generator().manual_seed(0))
+    b = shuffled_tags(slots, 128, torch.Generator().manual_seed(0))
+    c = shuffled_tags(slots, 128, torch.Generator().manual_seed(1))
+    assert torch.equal(a, b) and not torch.equal(a, c)
+    assert len(set(a[:3].tolist())) == 3 and len(set(a[3:].tolist())) == 4
+    old = PigiConfig(object_ids=True).to_dict()
+    del old["object_ids"]
+    assert PigiConfig.from_dict(old).object_ids is False
