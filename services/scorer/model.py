@@ -114,7 +114,9 @@ class PigiNet(nn.Module):
             )
             self.no_image = nn.Parameter(torch.zeros(d))
             if c.object_ids:
+                # small, like the image embeddings it is added to (N(0, 1) swamps them)
                 self.id_embedding = nn.Embedding(c.max_objects, d)
+                nn.init.normal_(self.id_embedding.weight, std=0.1)
         else:
             self.slot_embedding = nn.Embedding(c.max_objects, d)
         self.pe_goal = nn.Parameter(torch.randn(d) * 0.02)
