@@ -98,9 +98,18 @@ def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path):
         device="cpu",
         select="top1",
         irrelevant_per_problem=2,
-        model={"d_model": 16, "d_ff": 32, "cnn_channels": (4, 8, 8, 8), "dropout": 0.0},
+        model={
+            "d_model": 16,
+            "d_ff": 32,
+            "cnn_channels": (4, 8, 8, 8),
+            "dropout": 0.0,
+            "object_ids": True,  # the training loop's tag shuffling runs too
+        },
     )
     progress = train(cfg)
+    from services.scorer.checkpoint import load_model
+
+    assert load_model(cfg.out, "cpu")[0].config.object_ids
     by = progress["metrics_by_dataset"]
     assert set(by) == {str(tiny_dataset), str(second)}
     assert sum(m.get("n", 0) for m in by.values()) == progress["metrics"]["n"]
