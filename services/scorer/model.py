@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
+from itertools import pairwise
 
 import torch
 import torch.nn.functional as F
@@ -77,8 +78,8 @@ def shuffled_tags(
     """Each problem's objects (a run of `slots` starting at 0) get distinct tags drawn at
     random from `n_tags`: training sees every assignment, so no tag is tied to a role."""
     out = slots.clone()
-    starts = (slots == 0).nonzero().flatten().tolist() + [len(slots)]
-    for a, b in zip(starts[:-1], starts[1:], strict=True):
+    starts = [*(slots == 0).nonzero().flatten().tolist(), len(slots)]
+    for a, b in pairwise(starts):
         out[a:b] = torch.randperm(n_tags, generator=generator)[: b - a]
     return out
 
