@@ -2,7 +2,7 @@
 
 A batch of k task plans from K*, scored together; plans scored below the threshold are
 set aside, the rest refined in descending score (ties: shorter first); the first plan
-that refines is the solution. When a batch is used up, the next batch comes from K*; when
+that refines, and whose trajectory the validator accepts, is the solution. When a batch is used up, the next batch comes from K*; when
 K* has no more, the set-aside plans are refined too, at lower priority, so the planner
 stays complete.
 """
@@ -17,7 +17,9 @@ from services.planner.refinement.refiner import Budget, Refiner
 from services.planner.remote_scorer import ScorerUnavailable
 from services.planner.scoring import Scorer
 from services.planner.task_planning import plan_topk
+from services.planner.validator import Violation, validate
 from shared.schemas import Problem, TaskPlan
+from shared.schemas.outcome import AttemptStatus, PlannerName
 from shared.schemas.solution import PlanAttempt, Solution, Statistics
 
 THRESHOLD = 0.5
@@ -32,6 +34,37 @@ class PlannerConfig:
     max_seconds: float | None = None  # overall cap; None plans until the rounds run out
     rounds: int = 3  # passes over all plans, each with fresh refinement samples
     seed: int = 0
+    precheck: bool = True  # the opening check before sampling (off: the paper's baseline)
+
+    @classmethod
+    def from_options(
+        cls,
+        *,
+        planner: PlannerName | str = PlannerName.BASELINE,
+        k: int = 100,
+        plan_seconds: float | None = None,
+        plan_attempts: int | None = None,
+        threshold: float = THRESHOLD,
+        max_seconds: float | None = None,
+        seed: int = 0,
+        precheck: bool | None = None,
+    ) -> PlannerConfig:
+        """The one place a config is built from user options (CLI, jobs, dataset
+        generation, evaluation). Unset budgets take the refiner's defaults; an unset
+        `precheck` takes the planner's (off only for `baseline-paper`)."""
+        default = Budget()
+        budget = Budget(
+            seconds=default.seconds if plan_seconds is None else plan_seconds,
+            attempts=default.attempts if plan_attempts is None else plan_attempts,
+        )
+        return cls(
+            k=k,
+            budget=budget,
+            threshold=threshold,
+            max_seconds=max_seconds,
+            seed=seed,
+            precheck=PlannerName(planner).precheck if precheck is None else precheck,
+        )
 
 
 def _ordered(plans: list[TaskPlan], scores: list[float]) -> list[tuple[float, TaskPlan]]:
@@ -53,35 +86,42 @@ def plan(
     stats = Statistics()
     seen: set[str] = set()
     deferred: list[tuple[float, TaskPlan]] = []
-    with Refiner(problem, budget=config.budget, seed=config.seed) as refiner:
+    with Refiner(
+        problem, budget=config.budget, seed=config.seed, precheck=config.precheck
+    ) as refiner:
 
         def attempt(score: float, task_plan: TaskPlan) -> Solution | None:
             if on_start:
                 on_start(len(stats.attempts) + 1, score, task_plan)
             result = refiner.refine(task_plan)
             stats.refinement_seconds += result.seconds
-            record = PlanAttempt(
-                plan=task_plan.skeleton,
-                score=score,
-                outcome=str(result.status),
-                seconds=result.seconds,
-                reason=result.reason(),
-            )
+            record = result.attempt(score)
+            solution = None
+            if result.success:
+                solution = Solution(
+                    problem=problem,
+                    planner=scorer.name,
+                    plan=task_plan,
+                    bindings=result.bindings,
+                    segments=result.segments,
+                    statistics=stats,
+                )
+                # No solution leaves unvalidated: a refused one is this plan's failure.
+                t = time.perf_counter()
+                try:
+                    validate(solution)
+                except Violation as violation:
+                    record.status, record.violation = AttemptStatus.INVALID, str(violation)
+                    solution = None
+                stats.validation_seconds += time.perf_counter() - t
             stats.attempts.append(record)
             if on_attempt:
                 on_attempt(record)
-            if not result.success:
+            if solution is None:
                 stats.infeasible_refined += 1
                 return None
             stats.success = True
-            return Solution(
-                problem=problem,
-                planner=scorer.name,
-                plan=task_plan,
-                bindings=result.bindings,
-                segments=result.segments,
-                statistics=stats,
-            )
+            return solution
 
         def out_of_time() -> bool:
             return config.max_seconds is not None and (

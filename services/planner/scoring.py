@@ -25,7 +25,11 @@ def problem_key(problem: Problem) -> str:
 
 
 class BaselineScorer:
-    name = "baseline"
+    """Length order (every plan scores 1; ties go shorter first). Named for the planner
+    it serves: `baseline`, or `baseline-paper` (the same order, run without the precheck)."""
+
+    def __init__(self, name: str = "baseline") -> None:
+        self.name = name
 
     def score(self, problem: Problem, plans: list[TaskPlan]) -> list[float]:
         return [1.0] * len(plans)

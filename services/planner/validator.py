@@ -1,9 +1,11 @@
 """The validator: an independent referee that replays a Solution in a fresh World.
 
 It shares no code with refinement's checks. Every waypoint is collision-free (allowed
-contacts: the hand with the item it holds or the door handle it grasps), consecutive
-segments join up, grasps and door states stay consistent from step to step, and the goal
-literals hold at the end.
+contacts: the hand with the item it holds or the door handle it grasps) and within the
+joint limits (arm, torso, doors); consecutive waypoints of a segment are at most one
+step apart (`shared.schemas.solution`'s MAX_*_STEP), so nothing sweeps unchecked between
+them; consecutive segments join up; grasps and door states stay consistent from step to
+step; and the goal literals hold at the end.
 """
 
 from __future__ import annotations
@@ -13,14 +15,23 @@ from dataclasses import dataclass
 
 from shared.domain.relations import holds
 from shared.schemas import Pose
-from shared.schemas.solution import Segment, Solution
+from shared.schemas.solution import (
+    MAX_ARM_STEP,
+    MAX_BASE_STEP,
+    MAX_BASE_TURN,
+    MAX_DOOR_STEP,
+    Segment,
+    Solution,
+)
 from shared.world import World
+from shared.world.robot import ARM_JOINTS, FINGER_OPEN, GRASP_LINK, MOUNT_LINKS
 from shared.world.robot import FINGER_JOINTS as FINGERS
-from shared.world.robot import FINGER_OPEN, GRASP_LINK, MOUNT_LINKS
 from shared.world.robot import HAND_LINKS as HAND
 
 PENETRATION = 1e-3
 JOIN_TOLERANCE = 1e-3
+STEP_SLACK = 1e-6  # rounding in the refiner's interpolation
+LIMIT_SLACK = 1e-6
 GRASP_REACH = 0.06  # the grasp frame must be this close to what it picks up
 # Open fingers stand FINGER_OPEN either side of the grasp centre: a handle between them is
 # at most that far from each. (3 cm was too tight: the fingers sit 2.7 cm from a handle held
@@ -49,6 +60,25 @@ class _Replay:
         self.held: _Held | None = None
         self.released: str | None = None  # the hand may still touch it while backing off
         self.doors = {d: self.world.door_angle(d) for d in self.scene.door_names()}
+        self.door_limits = {
+            f"{body.name}::{link.name}": (link.joint.lower, link.joint.upper)
+            for body in self.scene.bodies
+            for link in body.links
+            if link.is_door
+        }
+        # Doors of one body can meet (French doors): a body's own links are no other body.
+        self.door_pairs = [
+            (
+                self.world.body_ids[body.name],
+                self.world.link_indices[(body.name, a.name)],
+                self.world.link_indices[(body.name, b.name)],
+            )
+            for body in self.scene.bodies
+            for i, a in enumerate(body.doors)
+            for b in body.doors[i + 1 :]
+        ]
+        info = [self.c.getJointInfo(self.arm, j) for j in ARM_JOINTS]
+        self.arm_limits = [(i[8], i[9]) for i in info]
         self.last: tuple | None = (self.scene.robot.base, None)
 
     def close(self) -> None:
@@ -87,6 +117,9 @@ class _Replay:
                     if self._allowed(p, held, handle):
                         continue
                     bad.append(f"{self._name(a, p[3])} with {self._name(b, p[4])}")
+        for body, a, b in self.door_pairs:
+            if any(p[8] < -PENETRATION for p in self.c.getClosestPoints(body, body, 0.0, a, b)):
+                bad.append(f"{self._name(body, a)} with {self._name(body, b)}")
         for la in range(1, GRASP_LINK):  # panda_link1 on; link0 rides the torso
             for lb in range(la + 3, GRASP_LINK + 1):
                 if {la, lb} <= HAND:
@@ -122,19 +155,63 @@ class _Replay:
             self._grasp_state(segment, where)
             for i in range(len(segment)):
                 base, arm, angle = segment.waypoint(i)
+                at = f"{where}, waypoint {i}"
                 if angle is not None and segment.grasped_handle != segment.door:
                     raise Violation(f"{where}: door {segment.door} moves without its handle held")
+                self._limits(arm, segment.door, angle, at)
                 self._set(base, arm, segment.door, angle)
                 if i == 0 and segment.grasped_handle:
                     self._check_handle(segment.grasped_handle, where)
                 bad = self._contacts(segment.grasped_handle)
                 if bad:
-                    raise Violation(f"{where}, waypoint {i}: collision: {bad[0]}")
+                    raise Violation(f"{at}: collision: {bad[0]}")
+                if i > 0:
+                    self._step(segment.waypoint(i - 1), (base, arm, angle), at)
             if segment.door is not None and segment.door_angles:
                 self.doors[segment.door] = segment.door_angles[-1]
             self.last = segment.waypoint(len(segment) - 1)[:2]
         self._release_if_done(None, "end")
         self._goal()
+
+    def _limits(self, arm, door: str | None, angle: float | None, where: str) -> None:
+        for j, (q, (lo, hi)) in enumerate(zip(arm, self.arm_limits, strict=True)):
+            if not lo - LIMIT_SLACK <= q <= hi + LIMIT_SLACK:
+                raise Violation(
+                    f"{where}: arm joint {j} at {q:.3f} is outside [{lo:.3f}, {hi:.3f}]"
+                )
+        if door is not None and angle is not None:
+            lo, hi = self.door_limits[door]
+            if not lo - LIMIT_SLACK <= angle <= hi + LIMIT_SLACK:
+                raise Violation(
+                    f"{where}: door {door} at {angle:.3f} is outside [{lo:.3f}, {hi:.3f}]"
+                )
+
+    def _step(self, a, b, where: str) -> None:
+        """Consecutive waypoints at most one step apart: nothing is swept unchecked."""
+        (base_a, arm_a, door_a), (base_b, arm_b, door_b) = a, b
+        arm_step = max(abs(u - v) for u, v in zip(arm_a, arm_b, strict=True))
+        if arm_step > MAX_ARM_STEP + STEP_SLACK:
+            raise Violation(
+                f"{where}: the arm moves {arm_step:.3f} in one step (at most {MAX_ARM_STEP})"
+            )
+        move = math.dist(base_a[:2], base_b[:2])
+        if move > MAX_BASE_STEP + STEP_SLACK:
+            raise Violation(
+                f"{where}: the base moves {move:.3f} m in one step (at most {MAX_BASE_STEP})"
+            )
+        turn = abs(math.remainder(base_b[2] - base_a[2], 2 * math.pi))
+        if turn > MAX_BASE_TURN + STEP_SLACK:
+            raise Violation(
+                f"{where}: the base turns {turn:.3f} rad in one step (at most {MAX_BASE_TURN})"
+            )
+        if (
+            door_a is not None
+            and door_b is not None
+            and abs(door_b - door_a) > MAX_DOOR_STEP + STEP_SLACK
+        ):
+            raise Violation(
+                f"{where}: the door moves {abs(door_b - door_a):.3f} rad in one step (at most {MAX_DOOR_STEP})"
+            )
 
     def _join(self, segment: Segment, where: str) -> None:
         base, arm, angle = segment.waypoint(0)

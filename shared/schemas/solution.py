@@ -3,14 +3,25 @@ statistics of the planner run that found it. The validator replays these."""
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, computed_field
 
+from shared.schemas.outcome import AttemptStatus, Sampler, describe
 from shared.schemas.plan import TaskPlan
 from shared.schemas.problem import Problem
 from shared.schemas.version import SCHEMA_VERSION
 
 BaseConf = tuple[float, float, float]
 ArmConf = tuple[float, ...]
+
+# The largest step between consecutive waypoints of a segment: what a replay may
+# interpolate over without checking (the validator refuses larger steps; the refiner
+# produces no larger ones). An arm joint moves at most MAX_ARM_STEP (rad; metres for the
+# torso lift), the base at most MAX_BASE_STEP (m) and MAX_BASE_TURN (rad), a door at most
+# MAX_DOOR_STEP (rad).
+MAX_ARM_STEP = 0.05
+MAX_BASE_STEP = 0.05
+MAX_BASE_TURN = 0.1
+MAX_DOOR_STEP = 0.06
 
 
 class Segment(BaseModel):
@@ -57,13 +68,35 @@ class Binding(BaseModel):
 
 
 class PlanAttempt(BaseModel):
-    """One task plan the planner tried to refine, in order."""
+    """One task plan the planner tried to refine, in order, and how it ended: a value
+    (status, failed action, sampler, colliding parts), with its sentence rendered once."""
 
     plan: str
     score: float
-    outcome: str  # success, failure, timeout
+    status: AttemptStatus
     seconds: float
-    reason: str
+    attempts: int = 0  # candidate draws the refinement made
+    failed_action: int | None = None  # index into the plan's actions
+    failed_text: str | None = None  # that action, e.g. pick(can1)
+    sampler: Sampler | None = None
+    colliding: list[str] = []  # most often seen colliding parts, most frequent first
+    violation: str | None = None  # the validator's verdict on an `invalid` refinement
+
+    @property
+    def success(self) -> bool:
+        return self.status == AttemptStatus.SUCCESS
+
+    @computed_field
+    @property
+    def reason(self) -> str:
+        return describe(
+            self.status,
+            self.failed_text,
+            self.failed_action,
+            self.sampler,
+            self.colliding,
+            self.violation,
+        )
 
 
 class Statistics(BaseModel):
@@ -74,6 +107,7 @@ class Statistics(BaseModel):
     plans_considered: int = 0
     candidates: list[str] = []  # every distinct task plan the task planner gave, in order
     attempts: list[PlanAttempt] = []
+    validation_seconds: float = 0.0  # replaying refined plans in the validator
     infeasible_refined: int = 0  # plans refined and failed before the solution (false positives)
     success: bool = False
     scorer_unavailable: bool = False  # the scorer could not be reached: baseline order used

@@ -1,49 +1,64 @@
-"""Typed results of refining a task plan: bound values and trajectories, or why not."""
+"""What refining one task plan gives: bound values and trajectories, or why not."""
 
 from __future__ import annotations
 
-from enum import StrEnum
-
 from pydantic import BaseModel
 
+from services.planner.refinement.opening import Shut
 from shared.schemas import TaskPlan
-from shared.schemas.solution import Binding, Segment
-
-SHUT = "opening"  # the sampler name of a plan stopped before sampling: doors shut the way
-
-
-class Status(StrEnum):
-    SUCCESS = "success"
-    FAILURE = "failure"
-    TIMEOUT = "timeout"
+from shared.schemas.outcome import AttemptStatus, Sampler, describe
+from shared.schemas.solution import Binding, PlanAttempt, Segment
 
 
 class Refinement(BaseModel):
     plan: TaskPlan
-    status: Status
+    status: AttemptStatus
     seconds: float
     attempts: int
     bindings: list[Binding] = []
     segments: list[Segment] = []
     failed_action: int | None = None
-    failed_sampler: str | None = None
+    sampler: Sampler | None = None
     colliding: list[str] = []  # most often seen colliding parts, most frequent first
+
+    @classmethod
+    def precheck(cls, plan: TaskPlan, seconds: float, shut: Shut) -> Refinement:
+        """A plan stopped before sampling: the doors in `shut` close the way."""
+        return cls(
+            plan=plan,
+            status=AttemptStatus.PRECHECK,
+            seconds=seconds,
+            attempts=0,
+            failed_action=shut.action,
+            sampler=Sampler.OPENING,
+            colliding=shut.doors,
+        )
 
     @property
     def success(self) -> bool:
-        return self.status == Status.SUCCESS
+        return self.status == AttemptStatus.SUCCESS
+
+    @property
+    def failed_text(self) -> str | None:
+        if self.failed_action is None or self.failed_action >= len(self.plan.actions):
+            return None
+        return str(self.plan.actions[self.failed_action])
 
     def reason(self) -> str:
-        if self.success:
-            return "refined"
-        where = (
-            f"action {self.failed_action} ({self.plan.actions[self.failed_action]})"
-            if (self.failed_action is not None)
-            else "plan"
+        return describe(
+            self.status, self.failed_text, self.failed_action, self.sampler, self.colliding
         )
-        if self.failed_sampler == SHUT:
-            return f"{self.status}: {where}: the way through the front is shut by " + ", ".join(
-                self.colliding
-            )
-        hits = f"; collisions with {', '.join(self.colliding)}" if self.colliding else ""
-        return f"{self.status}: {where}: {self.failed_sampler} ran out{hits}"
+
+    def attempt(self, score: float) -> PlanAttempt:
+        """The record of this refinement in a planner run's statistics."""
+        return PlanAttempt(
+            plan=self.plan.skeleton,
+            score=score,
+            status=self.status,
+            seconds=self.seconds,
+            attempts=self.attempts,
+            failed_action=self.failed_action,
+            failed_text=self.failed_text,
+            sampler=self.sampler,
+            colliding=self.colliding,
+        )

@@ -13,6 +13,7 @@ from services.planner.refinement.refiner import Refiner
 from services.planner.scoring import BaselineScorer, OracleScorer
 from services.planner.validator import Violation, validate
 from shared.schemas import Literal, TaskPlan
+from shared.schemas.outcome import AttemptStatus, Sampler
 from shared.schemas.solution import Solution
 from tests.builders import one_fridge_problem
 
@@ -46,7 +47,8 @@ def test_pull_pick_place_succeeds_and_validates(solved):
     stats = solved.statistics
     assert stats.success
     assert [a.plan for a in stats.attempts] == [PICK_PLACE, PULL_PICK_PLACE]
-    assert stats.attempts[0].outcome != "success" and "fridge1::door1" in stats.attempts[0].reason
+    assert stats.attempts[0].status == AttemptStatus.PRECHECK
+    assert stats.attempts[0].colliding == ["fridge1::door1"]
     assert stats.infeasible_refined == 1
     assert solved.plan.skeleton == PULL_PICK_PLACE
     assert solved.bindings[0].door_angle > 1.0  # the door is left open
@@ -94,9 +96,10 @@ def _outcomes(tmp_path, name: str) -> list[tuple[str, str]]:
     )
     assert done.returncode == 0, done.stderr
     attempts = json.loads(out.read_text())["statistics"]["attempts"]
-    return [(a["plan"], a["outcome"]) for a in attempts]
+    return [(a["plan"], a["status"]) for a in attempts]
 
 
+@pytest.mark.slow
 def test_same_seed_and_budget_give_the_same_outcome_sequence(tmp_path):
     assert _outcomes(tmp_path, "a") == _outcomes(tmp_path, "b")
 
@@ -195,8 +198,8 @@ def test_width_across_a_box_and_a_round_item():
 def test_a_shut_front_fails_the_plan_before_any_sampling():
     with Refiner(one_fridge_problem(door_angle=0.0), seed=0) as refiner:
         result = refiner.refine(TaskPlan.parse(PICK_PLACE))
-    assert result.attempts == 0 and result.failed_sampler == "opening"
-    assert result.colliding == ["fridge1::door1"]
+    assert result.attempts == 0 and result.status == AttemptStatus.PRECHECK
+    assert result.sampler == Sampler.OPENING and result.colliding == ["fridge1::door1"]
     assert "shut by fridge1::door1" in result.reason()
 
 

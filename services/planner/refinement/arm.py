@@ -1,0 +1,122 @@
+"""Arm pieces every manipulation sampler uses: IK with a straight Cartesian approach, OMPL
+motions between the tucked arm and the approach, and the retreat back along the line."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from services.planner.refinement.collision import Attachment
+from services.planner.refinement.context import Context
+from services.planner.refinement.frames import offset
+from services.planner.refinement.motion import Conf, interpolate, plan_arm_motion
+from shared.schemas.outcome import Sampler
+from shared.schemas.solution import MAX_ARM_STEP
+from shared.world.robot import TUCKED_ARM
+
+APPROACH = 0.08  # straight-line approach and retreat, metres
+# Into or out of a storage space the straight line is longer: it starts outside the front,
+# so the OMPL motion runs in open space rather than threading the fridge's opening.
+SPACE_APPROACH = 0.24
+APPROACH_STEP = 0.01  # metres between the line's IK waypoints
+IK_BRANCHES = 8  # arm postures tried at one grasp before the grasp is given up
+MAX_JOINT_JUMP = 0.6  # rad between IK waypoints 1 cm apart: more means IK changed branch
+
+
+def valid_fn(ctx: Context, held: Attachment | None, allowed: frozenset[str] = frozenset()):
+    """Validity of arm configurations at the current base pose (checked already)."""
+
+    def valid(q) -> bool:
+        ctx.world.robot.set_arm(q)
+        return ctx.checker.free(held, allowed, base_moved=False)
+
+    return valid
+
+
+def motion(ctx: Context, start: Conf, goal: Conf, held: Attachment | None) -> list[Conf] | None:
+    return plan_arm_motion(
+        start, goal, ctx.lower, ctx.upper, valid_fn(ctx, held), ctx.budget.motion_checks, ctx.rng
+    )
+
+
+def reach(
+    ctx: Context,
+    base,
+    grasp_pos,
+    quat,
+    approach: np.ndarray,
+    index: int,
+    held: Attachment | None,
+    allowed: frozenset[str],
+    distance: float = APPROACH,
+) -> tuple[list[Conf], list[Conf]] | None:
+    """IK at the grasp and pre-grasp (`distance` back along the approach), a
+    collision-free straight approach, and an OMPL motion from the tucked arm to the
+    pre-grasp. Returns (motion, approach) paths."""
+    ctx.world.robot.set_base(*base)
+    valid_near = valid_fn(ctx, held, allowed)
+    found = _approach_line(ctx, grasp_pos, quat, approach, valid_near, index, distance)
+    if found is None:
+        return None
+    q_pre, line = found
+    path = motion(ctx, TUCKED_ARM, q_pre, held)
+    if path is None:
+        ctx.fail(index, Sampler.ARM_MOTION)
+        return None
+    return path, line
+
+
+def _approach_line(ctx: Context, grasp_pos, quat, approach, valid_near, index, distance):
+    """The pre-grasp and a collision-free straight line from it to the grasp, trying up to
+    IK_BRANCHES arm postures at the grasp; None (and the failing step counted) if none
+    works."""
+    sampler = Sampler.INVERSE_KINEMATICS
+    for q_grasp in itertools.islice(ctx.ik.solutions(grasp_pos, quat), IK_BRANCHES):
+        if not valid_near(q_grasp):
+            sampler = Sampler.APPROACH
+            continue
+        pre = offset(grasp_pos, approach, -distance)
+        q_pre = ctx.ik.solve(pre, quat, seed=q_grasp, restart=False)  # same branch
+        if q_pre is None:
+            continue
+        line = _cartesian_line(ctx, grasp_pos, quat, approach, q_pre, distance)
+        sampler = Sampler.APPROACH
+        if line is not None and all(valid_near(q) for q in line):
+            return q_pre, line
+    ctx.fail(index, sampler)
+    return None
+
+
+def _cartesian_line(ctx: Context, grasp_pos, quat, approach, q_pre, distance) -> list | None:
+    """Joint waypoints moving the hand in a straight line from the pre-grasp to the grasp,
+    each solved by IK from the one before (so the path stays on one IK branch), joined in
+    joint space so no joint steps more than MAX_ARM_STEP."""
+    line = [q_pre]
+    steps = max(1, round(distance / APPROACH_STEP))
+    for t in range(1, steps + 1):
+        target = offset(grasp_pos, approach, -distance * (1 - t / steps))
+        q = ctx.ik.solve(target, quat, seed=line[-1], restart=False)
+        if q is None or max(abs(np.asarray(q) - line[-1])) > MAX_JOINT_JUMP:
+            return None
+        line.append(q)
+    return interpolate(line, MAX_ARM_STEP)
+
+
+def retreat(
+    ctx: Context,
+    line: list[Conf],
+    held: Attachment | None,
+    index: int,
+    touching: frozenset[str] = frozenset(),
+) -> list[Conf] | None:
+    """Back out along the approach line, then an OMPL motion to the tucked arm."""
+    back = list(reversed(line))
+    near = valid_fn(ctx, held, touching)
+    if not all(near(q) for q in back):
+        ctx.fail(index, Sampler.RETREAT)
+        return None
+    path = motion(ctx, back[-1], TUCKED_ARM, held)
+    if path is None:
+        ctx.fail(index, Sampler.ARM_MOTION)
+    return path

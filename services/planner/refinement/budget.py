@@ -1,0 +1,23 @@
+"""The per-plan refinement budget, counted in work so outcomes do not depend on load."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Per-plan refinement budget, counted in work so outcomes do not depend on machine load:
+    sized so that a typical infeasible plan costs a few seconds. `seconds` is a safety cap."""
+
+    seconds: float = 20.0
+    # Halved from 60 and 4,000 once the opening check took the hopeless plans: on 20
+    # seeds per set the planner then solves every problem in 120 s, where the double budget
+    # misses two fridge-to-fridge problems (bench/planning_baseline.py compares both).
+    attempts: int = 30  # candidate draws over the whole plan
+    samples_per_action: int = 6  # candidate draws before an action gives up (backtracks)
+    motion_checks: int = 2000  # validity checks per OMPL query
+
+
+class OutOfBudget(Exception):
+    """The plan's draws or its time cap ran out."""

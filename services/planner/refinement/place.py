@@ -1,0 +1,143 @@
+"""The place sampler: a free placement on a surface or a shelf, keeping the grasp, with
+the reach and the retreat of the empty hand."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from services.planner.refinement import arm, base
+from services.planner.refinement.collision import Attachment
+from services.planner.refinement.context import Context, Step
+from services.planner.refinement.grasp import SPACE_GRASP_SPREAD, inward_heading
+from shared.assets import FOODS, FRIDGES
+from shared.assets.fridge import WALL
+from shared.domain.relations import region_frame
+from shared.schemas import Action, Pose, RegionKind, Scene
+from shared.schemas.outcome import Sampler
+from shared.schemas.solution import Binding, Segment
+from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM
+
+SPACE_REACH_DEPTH = 0.25  # placements inside a space stay this close to its open front
+SURFACE_HEADING_SPREAD = 0.5  # rad around the room side for a side grasp onto a table
+PLACEMENT_DRAWS = 4
+
+Placement = tuple[float, float, float, float]  # x, y, z, yaw
+
+
+def placement(
+    scene: Scene, obj: str, region_name: str, rng: np.random.Generator
+) -> Placement | None:
+    """A placement of `obj` in the region that fits its footprint (collisions unchecked),
+    or None when it cannot fit."""
+    region = scene.region(region_name)
+    food = scene.body(obj)
+    radius = FOODS[food.asset.id].footprint_radius(food.asset.params) + 0.01
+    height = FOODS[food.asset.id].height(food.asset.params)
+    frame = region_frame(scene, region)
+    hx, hy, _hz = region.half_extents
+    if region.kind == RegionKind.SURFACE:
+        levels = [0.0]
+    else:
+        body = scene.body(region.body)
+        asset = FRIDGES[body.asset.id]
+        levels = [
+            z - region.box_pose.z
+            for z, free in asset.levels(body.asset.params)
+            if free > height + 0.02
+        ]
+        hx -= WALL / 2
+    # Inside a space, keep room for the hand between the item and the side walls.
+    side = max(radius, HAND_HALF_WIDTH) if region.kind == RegionKind.SPACE else radius
+    if not levels or hx <= radius or hy <= side:
+        return None
+    # ... and within reach of its open front (the frame's +x end).
+    back = (
+        max(-hx + radius, hx - SPACE_REACH_DEPTH)
+        if region.kind == RegionKind.SPACE
+        else -hx + radius
+    )
+    local = Pose(
+        x=float(rng.uniform(back, hx - radius)),
+        y=float(rng.uniform(-hy + side, hy - side)),
+        z=float(levels[int(rng.integers(len(levels)))]) + 0.002,
+    )
+    world = frame.compose(local)
+    return (world.x, world.y, world.z, 0.0)
+
+
+def place(ctx: Context, action: Action, index: int, held: Attachment | None) -> Step | None:
+    obj, region = action.args
+    if held is None or held.body != obj:
+        ctx.fail(index, Sampler.HOLDING)
+        return None
+    world = ctx.world
+    c = world.client
+    start_base = world.robot.base()
+    into = ctx.scene.region(region).kind == RegionKind.SPACE
+    distance = arm.SPACE_APPROACH if into else arm.APPROACH
+    for _ in range(PLACEMENT_DRAWS):
+        spot = placement(ctx.scene, obj, region, ctx.rng)
+        if spot is None:
+            ctx.fail(index, Sampler.PLACEMENT)
+            return None
+        x, y, z, _ = spot
+        # Keep the grasp: the item's new pose fixes where the hand must be. Turn the
+        # item so that a side grasp reaches in from the open side of the region.
+        inv = c.invertTransform(*held.grasp_to_body)
+        _, hand0 = c.multiplyTransforms((0, 0, 0), (0, 0, 0, 1), *inv)
+        approach0 = np.array(c.getMatrixFromQuaternion(hand0)).reshape(3, 3)[:, 2]
+        if abs(approach0[2]) > 0.7:
+            yaw = float(ctx.rng.uniform(-math.pi, math.pi))
+        else:
+            spread = SPACE_GRASP_SPREAD if into else SURFACE_HEADING_SPREAD
+            heading = inward_heading(ctx.scene, region) + float(ctx.rng.uniform(-spread, spread))
+            yaw = heading - math.atan2(approach0[1], approach0[0])
+        body_quat = c.getQuaternionFromEuler((0, 0, yaw))
+        hand_pos, hand_quat = c.multiplyTransforms((x, y, z), body_quat, *inv)
+        approach = np.array(c.getMatrixFromQuaternion(hand_quat)).reshape(3, 3)[:, 2]
+        blocked = _blocked(
+            ctx, obj, Pose(x=x, y=y, z=z, yaw=c.getEulerFromQuaternion(body_quat)[2])
+        )
+        if blocked:
+            ctx.checker.seen.update({b: 1 for b in blocked})
+            ctx.fail(index, Sampler.PLACEMENT)
+            continue
+        at = base.base_for(ctx, hand_pos, approach, index, held)
+        if at is None:
+            continue
+        reached = arm.reach(
+            ctx, at, hand_pos, hand_quat, approach, index, held, frozenset(), distance
+        )
+        if reached is None:
+            continue
+        motion, line = reached
+        world.robot.set_arm(line[-1])
+        ctx.checker.place_attached(held)
+        placed = world.pose(obj)
+        retreat = arm.retreat(ctx, line, None, index, touching=frozenset({obj}))
+        if retreat is None:
+            continue
+        path = base.base_path(ctx, start_base, at, held, index)
+        if path is None:
+            continue
+        segments = [
+            Segment(kind="base", action=index, base=path, arm=[TUCKED_ARM], held=obj),
+            Segment(kind="arm", action=index, base=[at], arm=motion, held=obj),
+            Segment(kind="approach", action=index, base=[at], arm=line, held=obj),
+            Segment(kind="retreat", action=index, base=[at], arm=list(reversed(line))),
+            Segment(kind="arm", action=index, base=[at], arm=retreat),
+        ]
+        binding = Binding(action=index, text=str(action), base=at, pose=placed.as_tuple())
+        return Step(binding, segments, None)
+    return None
+
+
+def _blocked(ctx: Context, obj: str, pose: Pose) -> list[str]:
+    """The parts the item would penetrate at `pose`, the robot out of the way."""
+    world = ctx.world
+    with world.saved():
+        world.robot.set_base(100, 100, 0)
+        world.set_pose(obj, pose)
+        return [a for pair in world.collisions() for a in pair if obj in pair and a != obj]

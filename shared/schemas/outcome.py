@@ -1,0 +1,74 @@
+"""Typed outcomes of refining one task plan, and the planners that produce them.
+
+A result that crosses a boundary is a value: a status, the failed action's index, the
+sampler that ran out there and the parts it kept hitting. The one sentence a person
+reads is rendered from these, once, by `describe`.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+
+class AttemptStatus(StrEnum):
+    SUCCESS = "success"
+    FAILURE = "failure"  # a sampler ran out of candidates at `failed_action`
+    TIMEOUT = "timeout"  # the plan's budget (draws or seconds) ran out first
+    PRECHECK = "precheck"  # stopped before any sampling: doors shut the way
+    INVALID = "invalid"  # refined, but the validator refused the trajectory
+
+
+class Sampler(StrEnum):
+    """The step of an action's refinement that ran out of candidates."""
+
+    BASE_POSE = "base pose"
+    BASE_MOTION = "base motion"
+    GRASP = "grasp"
+    GRASP_WIDTH = "grasp width"
+    INVERSE_KINEMATICS = "inverse kinematics"
+    APPROACH = "approach"
+    ARM_MOTION = "arm motion"
+    RETREAT = "retreat"
+    PLACEMENT = "placement"
+    HOLDING = "holding"
+    DOOR_ANGLE = "door angle"
+    PULL_ARC = "pull arc"
+    PULL_RETREAT = "pull retreat"
+    OPENING = "opening"  # the precheck: the front of a space is shut by its doors
+    VALIDATION = "validation"  # the validator's replay of a refined plan
+
+
+class PlannerName(StrEnum):
+    """The planners a user can ask for: an order over task plans, with or without the
+    opening precheck."""
+
+    BASELINE = "baseline"  # length order, opening precheck on
+    BASELINE_PAPER = "baseline-paper"  # the paper's baseline: length order, sampling only
+    PIGI = "pigi"  # PIGINet's feasibility order
+    ORACLE = "oracle"  # known labels first
+
+    @property
+    def precheck(self) -> bool:
+        """Whether this planner's default is to run the opening precheck."""
+        return self != PlannerName.BASELINE_PAPER
+
+
+def describe(
+    status: AttemptStatus,
+    action: str | None = None,
+    failed_action: int | None = None,
+    sampler: Sampler | None = None,
+    colliding: list[str] | tuple[str, ...] = (),
+    violation: str | None = None,
+) -> str:
+    """The one line a person reads for an attempt; `action` is the failed action's text."""
+    if status == AttemptStatus.SUCCESS:
+        return "refined"
+    where = f"action {failed_action} ({action})" if failed_action is not None else "plan"
+    if status == AttemptStatus.INVALID:
+        return f"{status}: the validator refused the refined plan: {violation}"
+    if status == AttemptStatus.PRECHECK:
+        return f"{status}: {where}: the way through the front is shut by " + ", ".join(colliding)
+    hits = f"; collisions with {', '.join(colliding)}" if colliding else ""
+    ran_out = f"{sampler} ran out" if sampler is not None else "nothing to sample"
+    return f"{status}: {where}: {ran_out}{hits}"
