@@ -1,0 +1,144 @@
+"""The validator refuses what the refiner must never produce, and the planner never
+reports a solution the validator refuses."""
+
+import pytest
+
+from services.planner import batch_sorted
+from services.planner.batch_sorted import PlannerConfig, plan
+from services.planner.scoring import BaselineScorer
+from services.planner.validator import Violation, validate
+from shared.schemas.outcome import AttemptStatus
+from shared.schemas.solution import MAX_ARM_STEP, MAX_BASE_STEP, MAX_BASE_TURN, MAX_DOOR_STEP
+from tests.builders import one_fridge_problem
+
+
+@pytest.fixture(scope="module")
+def solved():
+    solution = plan(one_fridge_problem(door_angle=0.0), BaselineScorer(), PlannerConfig(seed=0))
+    assert solution.statistics.success
+    return solution
+
+
+def _long(solution, kind: str):
+    return max((s for s in solution.segments if s.kind == kind), key=len)
+
+
+def test_the_refiners_steps_are_within_the_bounds(solved):
+    """Every consecutive pair of waypoints of every segment is one step at most."""
+    import math
+
+    for segment in solved.segments:
+        for i in range(1, len(segment)):
+            (b0, q0, d0), (b1, q1, d1) = segment.waypoint(i - 1), segment.waypoint(i)
+            assert max(abs(u - v) for u, v in zip(q0, q1, strict=True)) <= MAX_ARM_STEP + 1e-9
+            assert math.dist(b0[:2], b1[:2]) <= MAX_BASE_STEP + 1e-9
+            assert abs(math.remainder(b1[2] - b0[2], 2 * math.pi)) <= MAX_BASE_TURN + 1e-9
+            if d0 is not None:
+                assert abs(d1 - d0) <= MAX_DOOR_STEP + 1e-9
+
+
+def test_a_mid_segment_arm_jump_is_refused(solved):
+    tampered = solved.model_copy(deep=True)
+    motion = _long(tampered, "arm")
+    middle = len(motion.arm) // 2
+    q = list(motion.arm[middle])
+    q[2] += 2.5  # the second Panda joint, past its limit
+    motion.arm[middle] = tuple(q)
+    with pytest.raises(Violation):
+        validate(tampered)
+
+
+def test_a_jump_within_the_limits_is_refused_as_a_step(solved):
+    tampered = solved.model_copy(deep=True)
+    motion = _long(tampered, "arm")
+    middle = len(motion.arm) // 2
+    q = list(motion.arm[middle])
+    q[7] += 0.3 if q[7] < 0 else -0.3  # the wrist turns: no collision, just a jump
+    motion.arm[middle] = tuple(q)
+    with pytest.raises(Violation, match="in one step"):
+        validate(tampered)
+
+
+def test_an_arm_joint_beyond_its_limit_is_refused(solved):
+    tampered = solved.model_copy(deep=True)
+    motion = _long(tampered, "arm")
+    q = list(motion.arm[-1])
+    q[0] = -0.05  # the torso below its travel
+    motion.arm[-1] = tuple(q)
+    with pytest.raises(Violation, match="outside"):
+        validate(tampered)
+
+
+def test_a_door_beyond_its_limit_is_refused(solved):
+    tampered = solved.model_copy(deep=True)
+    pull = next(s for s in tampered.segments if s.kind == "pull")
+    door = tampered.problem.scene.body("fridge1").links[0]
+    pull.door_angles[-1] = door.joint.upper + 0.05
+    with pytest.raises(Violation, match="outside"):
+        validate(tampered)
+
+
+def test_a_base_that_spins_in_one_step_is_refused(solved):
+    tampered = solved.model_copy(deep=True)
+    drive = _long(tampered, "base")
+    middle = len(drive.base) // 2
+    x, y, yaw = drive.base[middle]
+    drive.base[middle] = (x, y, yaw + 0.5)
+    with pytest.raises(Violation, match="turns"):
+        validate(tampered)
+
+
+def test_a_planted_violation_is_caught_and_the_search_goes_on(monkeypatch):
+    """A refiner bug that moves an arm waypoint: the planner validates before reporting
+    success, records that plan as invalid with the violation, and goes on."""
+    real = batch_sorted.Refiner.refine
+    planted = []
+
+    def buggy(self, task_plan):
+        result = real(self, task_plan)
+        if result.success and not planted:
+            motion = max((s for s in result.segments if s.kind == "arm"), key=len)
+            q = list(motion.arm[len(motion.arm) // 2])
+            q[2] += 2.5
+            motion.arm[len(motion.arm) // 2] = tuple(q)
+            planted.append(task_plan.skeleton)
+        return result
+
+    monkeypatch.setattr(batch_sorted.Refiner, "refine", buggy)
+    solution = plan(one_fridge_problem(door_angle=0.0), BaselineScorer(), PlannerConfig(seed=0))
+    statuses = [a.status for a in solution.statistics.attempts]
+    assert AttemptStatus.INVALID in statuses
+    invalid = solution.statistics.attempts[statuses.index(AttemptStatus.INVALID)]
+    assert invalid.plan == planted[0] and invalid.violation
+    assert "validator refused" in invalid.reason
+    assert solution.statistics.success and statuses[-1] == AttemptStatus.SUCCESS
+    validate(solution)
+
+
+def test_the_refiner_refuses_a_held_item_grazing_deeper_than_its_margin():
+    """What the refiner accepts, the validator must accept: a held item 0.75 mm into the
+    table passes the validator's 1 mm tolerance but not the refiner's stricter check."""
+    from services.planner.refinement.collision import Attachment, CollisionChecker
+    from services.planner.refinement.kinematics import grasp_frame
+    from services.planner.validator import PENETRATION
+    from shared.world import World
+
+    with World(one_fridge_problem().scene) as world:
+        c = world.client
+        item, table = world.body_ids["tomato1"], world.body_ids["table1"]
+        x, y, z = c.getBasePositionAndOrientation(item)[0]
+
+        def depth(height: float) -> float:
+            c.resetBasePositionAndOrientation(item, (x, y, height), (0, 0, 0, 1))
+            points = c.getClosestPoints(item, table, 0.01)
+            return min(p[8] for p in points)
+
+        lo, hi = z - 0.01, z + 0.005  # bisect for a penetration of 0.75 mm
+        for _ in range(40):
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if depth(mid) < -0.00075 else (lo, mid)
+        assert -PENETRATION < depth(hi) < -0.0005
+        world.robot.set_base(100, 100, 0)  # the robot far off: only the item can collide
+        hand = c.invertTransform(*grasp_frame(world))
+        held = Attachment("tomato1", c.multiplyTransforms(*hand, (x, y, hi), (0, 0, 0, 1)))
+        assert not CollisionChecker(world).free(held, base_moved=False)
