@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import re
 import statistics
 import sys
 from collections import Counter
@@ -30,25 +29,26 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from services.planner.batch_sorted import PlannerConfig, plan
 from services.planner.problems import PROBLEM_SETS, generate_problem
-from services.planner.refinement.refiner import Budget
 from services.planner.scoring import BaselineScorer
 from services.planner.validator import verdict
+from shared.schemas.outcome import AttemptStatus, Sampler
+from shared.schemas.solution import PlanAttempt
 
 MAX_SECONDS = 120.0
-DEFAULT = PlannerConfig(max_seconds=MAX_SECONDS)
+DEFAULT = PlannerConfig.from_options(max_seconds=MAX_SECONDS)
 CONFIGS = {
     "default-budget": DEFAULT,
-    "double-budget": replace(DEFAULT, budget=Budget(attempts=60, motion_checks=4000)),
+    "double-budget": replace(
+        DEFAULT, budget=replace(DEFAULT.budget, attempts=60, motion_checks=4000)
+    ),
 }
 
 
-def _sampler(reason: str) -> str:
-    """The sampler that ran out, from a failure reason such as
-    "failure: action 1 (place(x, fridge1::space1)): approach ran out; ..."."""
-    if "is shut by" in reason:
-        return "opening"
-    match = re.search(r"\): ([a-z ]+) ran out", reason)
-    return match.group(1) if match else "unknown"
+def _sampler(attempt: PlanAttempt) -> str:
+    """The sampler that ran out on a failed attempt (the precheck's: `opening`)."""
+    if attempt.status == AttemptStatus.PRECHECK:
+        return str(Sampler.OPENING)
+    return str(attempt.sampler) if attempt.sampler is not None else "unknown"
 
 
 def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
@@ -56,7 +56,7 @@ def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
     solution = plan(problem, BaselineScorer(), config)
     s = solution.statistics
     valid = verdict(solution)
-    success_seconds = [a.seconds for a in s.attempts if a.outcome == "success"]
+    success_seconds = [a.seconds for a in s.attempts if a.success]
     return {
         "success": s.success,
         "valid": valid,
@@ -66,9 +66,7 @@ def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
         "plans_refined": len(s.attempts),
         "infeasible_refined": s.infeasible_refined if s.success else None,
         "success_refinement_seconds": success_seconds[0] if success_seconds else None,
-        "samplers_out": dict(
-            Counter(_sampler(a.reason) for a in s.attempts if a.outcome != "success")
-        ),
+        "samplers_out": dict(Counter(_sampler(a) for a in s.attempts if not a.success)),
     }
 
 

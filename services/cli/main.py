@@ -10,14 +10,7 @@ import sys
 from services.cli.arguments import CliError, non_negative, port, positive, positive_float
 from shared.schemas import Problem
 from shared.schemas.io import SchemaError, dump, load
-
-
-def _budget(args: argparse.Namespace):
-    """The per-plan refinement budget: the refiner's defaults, with what the flags set."""
-    from services.planner.refinement.refiner import Budget
-
-    given = {"seconds": args.plan_seconds, "attempts": args.plan_attempts}
-    return Budget(**{k: v for k, v in given.items() if v is not None})
+from shared.schemas.outcome import PlannerName
 
 
 def _generate_problem(args: argparse.Namespace) -> None:
@@ -79,9 +72,9 @@ def _problem_from_args(args: argparse.Namespace) -> Problem:
 def _scorer(args: argparse.Namespace):
     from services.planner.scoring import BaselineScorer, OracleScorer
 
-    if args.planner == "baseline":
-        return BaselineScorer()
-    if args.planner == "pigi":
+    if args.planner in (PlannerName.BASELINE, PlannerName.BASELINE_PAPER):
+        return BaselineScorer(name=args.planner)
+    if args.planner == PlannerName.PIGI:
         if bool(args.scorer_url) == bool(args.model):
             raise CliError("--planner pigi needs exactly one of --scorer-url URL or --model PATH")
         if args.scorer_url:
@@ -94,7 +87,7 @@ def _scorer(args: argparse.Namespace):
             return load_scorer(args.model)
         except (OSError, ValueError, KeyError) as err:
             raise CliError(f"--model {args.model}: cannot load: {err}") from None
-    if args.planner == "oracle":
+    if args.planner == PlannerName.ORACLE:
         if not args.labels:
             raise CliError("--planner oracle needs --labels FILE")
         try:
@@ -104,28 +97,40 @@ def _scorer(args: argparse.Namespace):
     raise CliError(f"--planner: unknown planner {args.planner!r}")
 
 
+def _plan_config(args: argparse.Namespace):
+    """`pigi plan`'s PlannerConfig, from its flags (unset ones take the planner's defaults)."""
+    from services.planner.batch_sorted import PlannerConfig
+
+    return PlannerConfig.from_options(
+        planner=args.planner,
+        k=args.k,
+        plan_seconds=args.plan_seconds,
+        plan_attempts=args.plan_attempts,
+        max_seconds=args.max_seconds,
+        seed=args.refine_seed,
+        precheck=args.precheck,
+    )
+
+
 def _plan(args: argparse.Namespace) -> None:
-    from services.planner.batch_sorted import PlannerConfig, plan
+    from services.planner.batch_sorted import plan
+    from shared.schemas.solution import PlanAttempt
 
     problem = _problem_from_args(args)
     scorer = _scorer(args)
-    config = PlannerConfig(
-        k=args.k,
-        budget=_budget(args),
-        max_seconds=args.max_seconds,
-        seed=args.refine_seed,
-    )
+    config = _plan_config(args)
     print(
         f"{problem.problem_set} seed {problem.seed}: goal {' '.join(map(str, problem.goal))}; "
-        f"planner {scorer.name}, k={args.k}",
+        f"planner {scorer.name}, k={args.k}" + ("" if config.precheck else ", no precheck"),
         flush=True,
     )
 
     def started(i: int, score: float, task_plan) -> None:
         print(f"{i:3d}  score {score:.2f}  refining {task_plan}", flush=True)
 
-    def finished(record) -> None:
-        print(f"     {record.outcome} in {record.seconds:.2f} s: {record.reason}", flush=True)
+    def finished(record: PlanAttempt) -> None:
+        # The reason is rendered from the typed attempt; it names the status when it failed.
+        print(f"     {record.reason} ({record.seconds:.2f} s)", flush=True)
 
     try:
         solution = plan(problem, scorer, config, on_attempt=finished, on_start=started)
@@ -181,9 +186,10 @@ def _generate(args: argparse.Namespace) -> None:
     config = GenerateConfig(
         problem_set=args.problem_set,
         labels=args.labels,
-        planner=PlannerConfig(
+        planner=PlannerConfig.from_options(
             k=args.k,
-            budget=_budget(args),
+            plan_seconds=args.plan_seconds,
+            plan_attempts=args.plan_attempts,
             max_seconds=args.problem_seconds,
         ),
         refine_cap=args.refine_cap,
@@ -263,7 +269,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("problem", nargs="?", help="problem JSON file (or use --problem-set/--seed)")
     run.add_argument("--problem-set")
     run.add_argument("--seed", type=non_negative)
-    run.add_argument("--planner", default="baseline", choices=["baseline", "oracle", "pigi"])
+    run.add_argument(
+        "--planner",
+        default=PlannerName.BASELINE.value,
+        choices=[p.value for p in PlannerName],
+        help="baseline (length order), baseline-paper (the same, without the opening "
+        "precheck), pigi (the model's order) or oracle (--labels first)",
+    )
     run.add_argument("--labels", help="oracle label file")
     run.add_argument("--scorer-url", help="pigi: the scorer service, e.g. http://127.0.0.1:8004")
     run.add_argument("--model", help="pigi: a checkpoint to score with in-process")
@@ -279,6 +291,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="refinement sample budget per task plan (default: the refiner's, 30)",
     )
     run.add_argument("--max-seconds", type=positive_float, help="overall time cap")
+    run.add_argument(
+        "--precheck",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the opening precheck before sampling (default: on, off for baseline-paper)",
+    )
     run.add_argument("--refine-seed", type=non_negative, default=0)
     run.add_argument("--out", help="where to write the solution JSON")
     run.set_defaults(run=_plan)

@@ -10,22 +10,23 @@ from services.cli.arguments import CliError, positive, positive_float
 
 
 def _evaluate(args: argparse.Namespace) -> None:
-    from dataclasses import replace
-
     from services.evaluation.report import write
-    from services.evaluation.run import PLANNERS, EvaluateConfig, evaluate
+    from services.evaluation.run import MAX_SECONDS, EvaluateConfig, evaluate
+    from services.planner.batch_sorted import PlannerConfig
     from services.planner.problems import PROBLEM_SETS
+    from shared.schemas.outcome import PlannerName
 
     if args.problem_set not in PROBLEM_SETS:
         raise CliError(
             f"--problem-set: unknown problem set {args.problem_set!r}; "
             f"choose one of {', '.join(PROBLEM_SETS)}"
         )
-    planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
-    unknown = [p for p in planners if p not in PLANNERS]
+    known = [p.value for p in PlannerName]
+    planners = tuple(dict.fromkeys(p.strip() for p in args.planners.split(",") if p.strip()))
+    unknown = [p for p in planners if p not in known]
     if unknown or not planners:
         raise CliError(f"--planners: unknown planner {unknown[0] if unknown else '(none)'!r}; "
-                       f"choose from {', '.join(PLANNERS)}")  # fmt: skip
+                       f"choose from {', '.join(known)}")  # fmt: skip
     if args.via == "http" and not args.planner_url:
         raise CliError("--via http needs --planner-url URL (the planner API)")
     if args.via == "process" and "pigi" in planners:
@@ -42,9 +43,8 @@ def _evaluate(args: argparse.Namespace) -> None:
         via=args.via,
         planner_url=args.planner_url,
         workers=args.workers,
+        planner=PlannerConfig.from_options(max_seconds=args.max_seconds or MAX_SECONDS),
     )
-    if args.max_seconds:
-        config = replace(config, planner=replace(config.planner, max_seconds=args.max_seconds))
     from services.planner.dataset.generate import code_version
 
     code = code_version()  # before the run: what the rows are made by
@@ -76,7 +76,11 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--problem-set", required=True)
     p.add_argument("--n", type=positive, default=50, help="problems, from the test seed range")
-    p.add_argument("--planners", default="baseline,pigi,oracle")
+    p.add_argument(
+        "--planners",
+        default="baseline,pigi,oracle",  # services.evaluation.run.PLANNERS
+        help="comma list of baseline, baseline-paper (no opening precheck), pigi, oracle",
+    )
     p.add_argument("--out", required=True, help="results directory, e.g. docs/results/<set>/")
     p.add_argument("--model", help="pigi in-process: the checkpoint")
     p.add_argument("--via", choices=["process", "http"], default="process")

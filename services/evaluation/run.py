@@ -17,16 +17,17 @@ import functools
 import json
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
 
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset.seeds import TEST_SEED_START
 from shared.schemas import Problem
+from shared.schemas.outcome import PlannerName
 from shared.schemas.solution import Solution
 
-PLANNERS = ("baseline", "pigi", "oracle")
+PLANNERS = ("baseline", "pigi", "oracle")  # the default set; any PlannerName may be asked for
 MAX_SECONDS = 120.0  # per problem and planner, as the planning bench
 
 
@@ -40,7 +41,14 @@ class EvaluateConfig:
     via: str = "process"  # or "http": through the planner API at planner_url
     planner_url: str | None = None
     workers: int = 1
-    planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(max_seconds=MAX_SECONDS))
+    planner: PlannerConfig = field(
+        default_factory=lambda: PlannerConfig.from_options(max_seconds=MAX_SECONDS)
+    )
+
+    def planner_config(self, planner: str) -> PlannerConfig:
+        """The shared k, budgets and cap, with this planner's own precheck default (off for
+        baseline-paper): planners differ in what they are, never in their budgets."""
+        return replace(self.planner, precheck=PlannerName(planner).precheck)
 
     def seeds(self) -> list[int]:
         return [TEST_SEED_START + i for i in range(self.n)]
@@ -56,7 +64,7 @@ class EvaluateConfig:
 def oracle_labels(solution: Solution) -> dict[str, float]:
     """What a Baseline run learnt of its problem: its solution feasible, the plans it refined
     and failed infeasible (within the budget)."""
-    labels = {a.plan: 0.0 for a in solution.statistics.attempts if a.outcome != "success"}
+    labels = {a.plan: 0.0 for a in solution.statistics.attempts if not a.success}
     if solution.plan is not None:
         labels[solution.plan.skeleton] = 1.0
     return labels
@@ -83,11 +91,11 @@ def row_of(problem: Problem, planner: str, solution: Solution, via: str) -> dict
         "scorer_unavailable": s.scorer_unavailable,
         "plan": solution.plan.skeleton if solution.plan is not None else None,
         # time spent refining plans that failed: what a better ordering would save
-        "wasted_seconds": sum(a.seconds for a in s.attempts if a.outcome != "success"),
+        "wasted_seconds": sum(a.seconds for a in s.attempts if not a.success),
         "candidates": len(s.candidates),
         "code": _code(),  # the version that planned this row (a resumed run may mix them)
         # the scorer's belief in the plan that refined (below the threshold: it was deferred)
-        "solution_score": next((a.score for a in s.attempts if a.outcome == "success"), None),
+        "solution_score": next((a.score for a in s.attempts if a.success), None),
     }
 
 
@@ -107,9 +115,9 @@ def _in_process(config: EvaluateConfig) -> Callable:
     from services.planner.scoring import BaselineScorer, OracleScorer, problem_key
 
     def run(problem: Problem, planner: str, labels: dict[str, float] | None) -> Solution:
-        if planner == "baseline":
-            scorer = BaselineScorer()
-        elif planner == "oracle":
+        if planner in (PlannerName.BASELINE, PlannerName.BASELINE_PAPER):
+            scorer = BaselineScorer(name=planner)
+        elif planner == PlannerName.ORACLE:
             scorer = OracleScorer({problem_key(problem): labels or {}})
         else:
             if "pigi" not in _SCORERS:
@@ -117,7 +125,7 @@ def _in_process(config: EvaluateConfig) -> Callable:
 
                 _SCORERS["pigi"] = load_scorer(config.model)
             scorer = _SCORERS["pigi"]
-        return plan(problem, scorer, config.planner)
+        return plan(problem, scorer, config.planner_config(planner))
 
     return run
 
@@ -127,20 +135,21 @@ def _over_http(config: EvaluateConfig) -> Callable:
     from shared.schemas.jobs import JobRequest, PlanOptions
 
     p = config.planner
-    options = PlanOptions(
-        k=p.k,
-        plan_seconds=p.budget.seconds,
-        plan_attempts=p.budget.attempts,
-        max_seconds=p.max_seconds,
-        threshold=p.threshold,
-        refine_seed=p.seed,
-    )
 
     def run(problem: Problem, planner: str, labels: dict[str, float] | None) -> Solution:
+        options = PlanOptions(
+            k=p.k,
+            plan_seconds=p.budget.seconds,
+            plan_attempts=p.budget.attempts,
+            max_seconds=p.max_seconds,
+            threshold=p.threshold,
+            refine_seed=p.seed,
+            precheck=config.planner_config(planner).precheck,
+        )
         request = JobRequest(
             problem=problem,
             planner=planner,
-            labels=labels if planner == "oracle" else None,
+            labels=labels if planner == PlannerName.ORACLE else None,
             options=options,
         )
         with PlannerClient(config.planner_url, timeout=60.0) as client:

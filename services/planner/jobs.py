@@ -7,18 +7,24 @@ return value is a `JobResult` as JSON. The API fills in the cap and the scorer U
 its settings so a job is self-contained: any worker can run it. Before each task plan the
 job checks whether it was asked to stop (services.planner.cancel).
 
-Progress goes to the rq job's `meta["progress"]` (a `JobProgress`), saved as each task
-plan starts and ends, so `GET /v1/jobs/{id}` shows what the worker is doing.
+Progress goes to the rq job's `meta["progress"]` (a `JobProgress`, with the last finished
+task plan's `PlanAttempt`), saved as each task plan starts and ends, so `GET /v1/jobs/{id}`
+shows what the worker is doing.
 """
 
 from __future__ import annotations
 
 import os
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from shared.schemas import Problem, TaskPlan
 from shared.schemas.jobs import JobProgress, JobRequest, JobResult
+from shared.schemas.outcome import PlannerName
+from shared.schemas.solution import PlanAttempt
+
+if TYPE_CHECKING:
+    from services.planner.batch_sorted import PlannerConfig
 
 JOB_FUNCTION = "services.planner.jobs.run_plan"  # rq enqueues by import path
 
@@ -51,9 +57,9 @@ class _OracleFor:
 def _scorer(request: JobRequest, payload: dict[str, Any]):
     from services.planner.scoring import BaselineScorer
 
-    if request.planner == "baseline":
-        return BaselineScorer()
-    if request.planner == "oracle":
+    if request.planner in (PlannerName.BASELINE, PlannerName.BASELINE_PAPER):
+        return BaselineScorer(name=request.planner.value)
+    if request.planner == PlannerName.ORACLE:
         return _OracleFor(request.labels or {})
     url = payload.get("scorer_url")
     if not url:
@@ -94,17 +100,35 @@ class _Reporter:
         self.save()
 
     def check_cancel(self) -> None:
-        from services.planner.cancel import JobCanceled, cancel_is_requested
+        from services.planner.cancel import JobCanceled, cancel_is_requested, mark_canceled
 
         if self.job is not None and cancel_is_requested(self.job.connection, self.job.id):
+            mark_canceled(self.job)  # the API reads this mark, not the exception's text
             done = self.progress.attempts_done
             raise JobCanceled(f"canceled on request while running, after {done} task plans")
 
-    def finished(self, record) -> None:
+    def finished(self, record: PlanAttempt) -> None:
         p = self.progress
         p.attempts_done += 1
-        p.last_outcome = f"{record.outcome}: {record.reason}"
+        p.last_attempt = record
         self.save()
+
+
+def planner_config(request: JobRequest, payload: dict[str, Any]) -> PlannerConfig:
+    """The job's options as the planner's config; the payload's cap when the request has none."""
+    from services.planner.batch_sorted import PlannerConfig
+
+    o = request.options
+    return PlannerConfig.from_options(
+        planner=request.planner,
+        k=o.k,
+        plan_seconds=o.plan_seconds,
+        plan_attempts=o.plan_attempts,
+        threshold=o.threshold,
+        max_seconds=o.max_seconds or payload.get("max_seconds"),
+        seed=o.refine_seed,
+        precheck=o.precheck,
+    )
 
 
 def run_plan(payload: dict[str, Any]) -> dict[str, Any]:
@@ -113,9 +137,8 @@ def run_plan(payload: dict[str, Any]) -> dict[str, Any]:
     Raises on a bad request (unknown problem set, sampling failure): rq records the
     exception and the job ends `failed` with that message.
     """
-    from services.planner.batch_sorted import PlannerConfig, plan
+    from services.planner.batch_sorted import plan
     from services.planner.problems import generate_problem
-    from services.planner.refinement.refiner import Budget
 
     start = time.perf_counter()
     request = JobRequest.model_validate(payload["request"])
@@ -124,14 +147,7 @@ def run_plan(payload: dict[str, Any]) -> dict[str, Any]:
         problem = request.problem
     else:
         problem = generate_problem(request.problem_set, request.seed)
-    o = request.options
-    config = PlannerConfig(
-        k=o.k,
-        budget=Budget(seconds=o.plan_seconds, attempts=o.plan_attempts),
-        threshold=o.threshold,
-        max_seconds=o.max_seconds or payload.get("max_seconds"),
-        seed=o.refine_seed,
-    )
+    config = planner_config(request, payload)
     scorer = _scorer(request, payload)
     reporter.progress.stage = "planning"
     reporter.save()

@@ -10,7 +10,7 @@ every result says which renderer made it.
 from __future__ import annotations
 
 import importlib.util
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -59,21 +59,6 @@ def _load_egl(client) -> bool:
         return False
 
 
-@dataclass
-class _SceneWorld(World):
-    """A World of the scene's bodies only: no robot, and the EGL plugin (when wanted) loaded
-    before any body exists, because the plugin only draws shapes created after it loads."""
-
-    egl: bool = False
-    egl_loaded: bool = field(init=False, default=False)
-
-    def __post_init__(self) -> None:
-        self.client = bullet.connect(False)
-        self.egl_loaded = self.egl and _load_egl(self.client)
-        for body in self.scene.bodies:
-            self.body_ids[body.name] = self._build(body)
-
-
 class RenderWorld:
     """A scene built for rendering: the robot left out, segments named, renderer chosen.
 
@@ -83,8 +68,11 @@ class RenderWorld:
 
     def __init__(self, scene: Scene, renderer: RendererChoice = "tiny") -> None:
         self.scene = scene
-        self.world = _SceneWorld(scene, egl=renderer != TINY)
-        self.renderer = EGL if self.world.egl_loaded else TINY
+        client = bullet.connect(False)
+        # The EGL plugin draws only shapes created after it loads: load it before the bodies.
+        egl_loaded = renderer != TINY and _load_egl(client)
+        self.world = World(scene, with_robot=False, client=client)
+        self.renderer = EGL if egl_loaded else TINY
         if renderer == EGL and self.renderer != EGL:
             self.close()
             raise RuntimeError("the EGL renderer plugin did not load")

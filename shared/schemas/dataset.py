@@ -11,6 +11,7 @@ from enum import StrEnum
 
 from pydantic import BaseModel, ConfigDict
 
+from shared.schemas.outcome import AttemptStatus
 from shared.schemas.problem import Problem
 from shared.schemas.version import SCHEMA_VERSION
 
@@ -31,8 +32,9 @@ class LabelledPlan(BaseModel):
     source: LabelSource
     paper_label: int | None = None  # the label the paper's procedure gives
     refinement_seconds: float | None = None
-    outcome: str | None = None  # success, failure, timeout
-    reason: str | None = None  # why refinement failed
+    # How its refinement ended (older datasets hold only success, failure or timeout).
+    outcome: AttemptStatus | None = None
+    reason: str | None = None  # why refinement failed, as a person reads it
 
 
 class RecordStatus(StrEnum):

@@ -9,12 +9,12 @@ rq lifecycle state, live progress, and once finished the Solution.
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from shared.schemas.outcome import PlannerName
 from shared.schemas.problem import Problem
-from shared.schemas.solution import Solution
+from shared.schemas.solution import PlanAttempt, Solution
 
 
 class PlanOptions(BaseModel):
@@ -28,6 +28,7 @@ class PlanOptions(BaseModel):
     max_seconds: float | None = Field(None, gt=0)  # overall cap for the job
     threshold: float = Field(0.5, ge=0.0, le=1.0)
     refine_seed: int = Field(0, ge=0)
+    precheck: bool | None = None  # the opening precheck; None: the planner's default
 
 
 class JobRequest(BaseModel):
@@ -38,7 +39,7 @@ class JobRequest(BaseModel):
     problem: Problem | None = None
     problem_set: str | None = None
     seed: int | None = Field(None, ge=0)
-    planner: Literal["baseline", "pigi", "oracle"] = "baseline"
+    planner: PlannerName = PlannerName.BASELINE
     # oracle: the feasibility labels of this problem's plans, {skeleton: 1 or 0}
     labels: dict[str, float] | None = None
     options: PlanOptions = Field(default_factory=PlanOptions)
@@ -50,7 +51,7 @@ class JobRequest(BaseModel):
             raise ValueError("give either `problem` or `problem_set` and `seed`, not both")
         if self.problem is None and (self.problem_set is None or self.seed is None):
             raise ValueError("give `problem`, or both `problem_set` and `seed`")
-        if (self.planner == "oracle") != (self.labels is not None):
+        if (self.planner == PlannerName.ORACLE) != (self.labels is not None):
             raise ValueError("`labels` are given with, and only with, the `oracle` planner")
         return self
 
@@ -85,7 +86,7 @@ class JobProgress(BaseModel):
     attempts_done: int = 0
     current_plan: str | None = None
     current_score: float | None = None
-    last_outcome: str | None = None
+    last_attempt: PlanAttempt | None = None  # how the latest finished task plan ended
     worker: str | None = None
 
 

@@ -1,5 +1,5 @@
 """Building a Scene in PyBullet."""
 
-from shared.world.world import Part, World, WorldState
+from shared.world.world import NoRobot, Part, World, WorldState
 
-__all__ = ["Part", "World", "WorldState"]
+__all__ = ["NoRobot", "Part", "World", "WorldState"]

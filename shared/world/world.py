@@ -2,7 +2,8 @@
 
 There is no global physics client: every World owns one, so several can live side by side
 (one per worker thread, one for the validator). Physics is never stepped: bodies are
-kinematic, placed and queried.
+kinematic, placed and queried. A World may leave the robot out (the renderer's: the robot
+is no planning object and must not appear in what the model sees).
 """
 
 from __future__ import annotations
@@ -23,12 +24,13 @@ COLLISION_TOLERANCE = 1e-3
 
 @dataclass(frozen=True)
 class WorldState:
-    """Everything that changes while planning: movable poses, door angles, robot config."""
+    """Everything that changes while planning: movable poses, door angles, robot config
+    (None in a World without the robot)."""
 
     poses: dict[str, Pose]
     doors: dict[str, float]
-    robot_base: tuple[float, float, float]
-    robot_arm: tuple[float, ...]
+    robot_base: tuple[float, float, float] | None = None
+    robot_arm: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -43,23 +45,47 @@ class Part:
         return self.body if self.link is None else f"{self.body}::{self.link}"
 
 
+class NoRobot(RuntimeError):
+    """The World was built without the robot (`with_robot=False`)."""
+
+
 @dataclass
 class World:
+    """The scene's bodies, and the robot unless `with_robot=False`: then `robot` raises
+    NoRobot, and `state`, `restore` and `collisions` cover the bodies alone.
+
+    `client`: a client already connected, for a caller that must prepare it before any
+    body exists (a renderer plugin draws only shapes created after it loads). The World
+    owns it from then on and disconnects it on `close`; None connects a new one.
+    """
+
     scene: Scene
     gui: bool = False
-    client: bullet.Client = field(init=False)
+    with_robot: bool = True
+    client: bullet.Client | None = None
     body_ids: dict[str, int] = field(init=False, default_factory=dict)
     link_indices: dict[tuple[str, str], int] = field(init=False, default_factory=dict)
-    robot: Robot = field(init=False)
+    _robot: Robot | None = field(init=False, default=None, repr=False)
 
     def __post_init__(self) -> None:
-        self.client = bullet.connect(self.gui)
+        if self.client is None:
+            self.client = bullet.connect(self.gui)
         for body in self.scene.bodies:
             self.body_ids[body.name] = self._build(body)
-        self.robot = Robot.load(self.client)
-        self.robot.set_base(*self.scene.robot.base)
-        if self.scene.robot.arm:
-            self.robot.set_arm(self.scene.robot.arm)
+        if self.with_robot:
+            self._robot = Robot.load(self.client)
+            self._robot.set_base(*self.scene.robot.base)
+            if self.scene.robot.arm:
+                self._robot.set_arm(self.scene.robot.arm)
+
+    @property
+    def robot(self) -> Robot:
+        if self._robot is None:
+            raise NoRobot("this World was built without the robot (with_robot=False)")
+        return self._robot
+
+    def _robot_ids(self) -> tuple[int, ...]:
+        return self._robot.body_ids if self._robot is not None else ()
 
     def _build(self, body: Body) -> int:
         c = self.client
@@ -129,8 +155,8 @@ class World:
         return WorldState(
             poses={name: self.pose(name) for name in self.scene.movable_names()},
             doors={door: self.door_angle(door) for door in self.scene.door_names()},
-            robot_base=self.robot.base(),
-            robot_arm=self.robot.arm(),
+            robot_base=self._robot.base() if self._robot is not None else None,
+            robot_arm=self._robot.arm() if self._robot is not None else None,
         )
 
     def restore(self, state: WorldState) -> None:
@@ -138,8 +164,9 @@ class World:
             self.set_pose(name, pose)
         for door, angle in state.doors.items():
             self.set_door(door, angle)
-        self.robot.set_base(*state.robot_base)
-        self.robot.set_arm(state.robot_arm)
+        if self._robot is not None and state.robot_base is not None:
+            self._robot.set_base(*state.robot_base)
+            self._robot.set_arm(state.robot_arm)
 
     @contextmanager
     def saved(self) -> Iterator[WorldState]:
@@ -153,7 +180,7 @@ class World:
     # --- collisions ------------------------------------------------------------------
     def part(self, body_id: int, link_index: int) -> Part:
         """Name the part hit by a contact: doors are parts of their own; the robot is `robot`."""
-        if body_id in self.robot.body_ids:
+        if body_id in self._robot_ids():
             return Part("robot")
         name = next(n for n, i in self.body_ids.items() if i == body_id)
         for (body, link), index in self.link_indices.items():
@@ -163,8 +190,8 @@ class World:
 
     def collisions(self) -> list[tuple[str, str]]:
         """Every pair of distinct bodies (doors named on their own) that interpenetrate."""
-        ids = [*self.body_ids.values(), *self.robot.body_ids]
-        robot = set(self.robot.body_ids)
+        robot_ids = self._robot_ids()
+        ids, robot = [*self.body_ids.values(), *robot_ids], set(robot_ids)
         pairs: set[tuple[str, str]] = set()
         for i, a in enumerate(ids):
             for b in ids[i + 1 :]:

@@ -75,6 +75,7 @@ def test_missing_file(tmp_path):
     assert "cannot read" in _error_line(pigi("task-plans", str(tmp_path / "none.json")))
 
 
+@pytest.mark.slow
 def test_plan_then_validate(tmp_path):
     problem = tmp_path / "p.json"
     problem.write_text(one_fridge_problem(door_angle=2.0).model_dump_json())
@@ -85,6 +86,37 @@ def test_plan_then_validate(tmp_path):
     assert "solved:" in done.stdout
     checked = pigi("validate", str(out))
     assert checked.returncode == 0 and checked.stdout.startswith("valid:")
+
+
+def test_plan_takes_the_papers_baseline_and_the_precheck_flags():
+    """In-process: the parsed flags give the scorer and the config `pigi plan` runs with."""
+    from services.cli.main import _plan_config, _scorer, build_parser
+
+    def parsed(*flags: str):
+        return build_parser().parse_args(["plan", "p.json", *flags])
+
+    paper = parsed("--planner", "baseline-paper")
+    assert _scorer(paper).name == "baseline-paper"
+    assert _plan_config(paper).precheck is False
+    assert _plan_config(parsed("--planner", "baseline-paper", "--precheck")).precheck is True
+    assert _plan_config(parsed("--no-precheck")).precheck is False
+    assert _plan_config(parsed()).precheck is True
+    assert _plan_config(parsed("--plan-attempts", "7")).budget.attempts == 7
+
+
+def test_plan_refuses_an_unknown_planner(tmp_path):
+    done = pigi("plan", str(tmp_path / "p.json"), "--planner", "nope")
+    assert done.returncode == 2 and "baseline-paper" in done.stderr
+
+
+@pytest.mark.slow
+def test_plan_with_the_papers_baseline(tmp_path):
+    problem = tmp_path / "p.json"
+    problem.write_text(one_fridge_problem(door_angle=2.0).model_dump_json())
+    done = pigi("plan", str(problem), "--planner", "baseline-paper", "--out", str(tmp_path / "s"))
+    assert done.returncode == 0, done.stderr
+    assert "planner baseline-paper" in done.stdout and "solved:" in done.stdout
+    assert json.loads((tmp_path / "s").read_text())["planner"] == "baseline-paper"
 
 
 def test_plan_input_errors(tmp_path):
@@ -112,6 +144,7 @@ def test_validate_rejects_a_failed_solution(tmp_path):
     assert "no plan" in done.stdout
 
 
+@pytest.mark.slow
 def test_plan_with_an_unreachable_scorer_falls_back_to_baseline(tmp_path):
     problem = tmp_path / "p.json"
     problem.write_text(one_fridge_problem(door_angle=2.0).model_dump_json())

@@ -1,7 +1,8 @@
 """The whole stack as processes: Redis, renderer, scorer (a tiny model), planner API and
 two workers; jobs with baseline and pigi; a worker SIGKILLed mid-job; compose matches.
 
-One stack for the module (bringing it up costs seconds; the model a little more).
+One stack for the module (bringing it up costs seconds; the model a little more). The
+tests that start processes are marked slow (`make test-slow`); the compose checks are not.
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ def stack(tiny_model, tmp_path_factory):
     down(directory, grace=5.0)
 
 
+@pytest.mark.slow
 def test_up_writes_the_pid_file_and_every_process_runs(stack):
     assert stack.scorer_url and stack.renderer_url and stack.planner_url
     recorded = json.loads(state_file(Path(stack.dir)).read_text())
@@ -77,6 +79,7 @@ def test_up_writes_the_pid_file_and_every_process_runs(stack):
         assert c.queue().workers == 2
 
 
+@pytest.mark.slow
 def test_ten_jobs_over_http_all_finish_and_validate(stack):
     """Five problems, each planned with baseline and pigi, on two workers."""
     from services.planner.validator import validate
@@ -103,6 +106,7 @@ def test_ten_jobs_over_http_all_finish_and_validate(stack):
         assert set(ids.values()) <= listed
 
 
+@pytest.mark.slow
 def test_a_running_job_is_canceled_with_its_reason(stack):
     slow = PlanOptions(k=50, plan_seconds=5.0, plan_attempts=200, max_seconds=120.0)
     with PlannerClient(stack.planner_url) as c:
@@ -126,6 +130,7 @@ def _wait_for_planning(c: PlannerClient, job_id: str):
     return status
 
 
+@pytest.mark.slow
 def test_a_killed_worker_fails_its_job_with_a_reason(stack):
     slow = PlanOptions(k=50, plan_seconds=20.0, plan_attempts=200, max_seconds=120.0)
     with PlannerClient(stack.planner_url) as c:
@@ -142,10 +147,10 @@ def test_a_killed_worker_fails_its_job_with_a_reason(stack):
         assert c.wait(job.id, timeout=120).result.success
 
 
+@pytest.mark.slow
 def test_evaluate_via_http_runs_through_the_worker_pool(stack, tmp_path):
     from services.evaluation.run import EvaluateConfig, evaluate
     from services.planner.batch_sorted import PlannerConfig
-    from services.planner.refinement.refiner import Budget
 
     config = EvaluateConfig(
         problem_set="table-to-fridge",
@@ -154,7 +159,9 @@ def test_evaluate_via_http_runs_through_the_worker_pool(stack, tmp_path):
         planners=("baseline", "oracle"),
         via="http",
         planner_url=stack.planner_url,
-        planner=PlannerConfig(k=10, budget=Budget(seconds=3.0, attempts=20), max_seconds=60.0),
+        planner=PlannerConfig.from_options(
+            k=10, plan_seconds=3.0, plan_attempts=20, max_seconds=60.0
+        ),
     )
     rows = evaluate(config, progress=False)
     assert {r["planner"] for r in rows} == {"baseline", "oracle"}
@@ -162,6 +169,7 @@ def test_evaluate_via_http_runs_through_the_worker_pool(stack, tmp_path):
     assert all(r["valid"] is True for r in rows if r["success"])
 
 
+@pytest.mark.slow
 def test_a_pigi_job_falls_back_when_the_scorer_stops(stack):
     """Last of the module's stack tests: it takes the scorer down for good."""
     scorer = next(p for p in stack.processes if p.name == "scorer")
@@ -181,6 +189,7 @@ def test_a_pigi_job_falls_back_when_the_scorer_stops(stack):
         assert status.result.scorer_unavailable and status.result.success
 
 
+@pytest.mark.slow
 def test_down_stops_everything(tiny_model, tmp_path):
     config = StackConfig(
         dir=tmp_path,

@@ -67,3 +67,17 @@ def test_schema_error_names_the_field():
     data["scene"]["bodies"][0]["pose"]["x"] = "left"
     with pytest.raises(SchemaError, match=r"scene\.bodies\.0\.pose\.x"):
         parse(Problem, json.dumps(data), "p.json")
+
+
+@pytest.mark.parametrize("old", ["success", "failure", "timeout"])
+def test_dataset_labels_written_before_typed_outcomes_still_read(old):
+    from shared.schemas.dataset import LabelledPlan
+    from shared.schemas.outcome import AttemptStatus
+
+    line = json.dumps(
+        {"plan": "pick(tomato1)", "label": 0, "source": "refinement-failed", "outcome": old}
+    )
+    entry = LabelledPlan.model_validate_json(line)
+    assert entry.outcome == AttemptStatus(old) and isinstance(entry.outcome, AttemptStatus)
+    with pytest.raises(ValidationError):
+        LabelledPlan.model_validate({**json.loads(line), "outcome": "maybe"})

@@ -2,7 +2,7 @@ import pytest
 
 from shared.domain.relations import locate
 from shared.schemas import Pose
-from shared.world import World
+from shared.world import NoRobot, World
 from tests.builders import one_fridge_problem
 
 
@@ -46,6 +46,19 @@ def test_saved_restores_the_state_even_after_an_error(world):
     assert after.doors == pytest.approx(before.doors)
     assert after.poses["tomato1"].position == pytest.approx(before.poses["tomato1"].position)
     assert after.robot_base == pytest.approx(before.robot_base)
+
+
+def test_a_world_without_the_robot_has_its_bodies_and_state_but_no_robot():
+    with World(one_fridge_problem().scene, with_robot=False) as world:
+        assert set(world.body_ids) == {"table1", "fridge1", "tomato1"}
+        with pytest.raises(NoRobot, match="with_robot=False"):
+            world.robot  # noqa: B018
+        assert world.collisions() == []
+        before = world.state()
+        assert before.robot_base is None and before.robot_arm is None
+        with world.saved():
+            world.set_door("fridge1::door1", 1.0)
+        assert world.door_angle("fridge1::door1") == pytest.approx(0.0)
 
 
 def test_worlds_do_not_share_a_client():

@@ -19,7 +19,7 @@ from rq.registry import FailedJobRegistry, FinishedJobRegistry, StartedJobRegist
 from rq.serializers import JSONSerializer
 
 from services.planner.api.settings import Settings
-from services.planner.cancel import CANCELED_MARK, cancel_is_requested, request_cancel
+from services.planner.cancel import cancel_is_requested, request_cancel, was_canceled
 from services.planner.jobs import JOB_FUNCTION
 from shared.schemas.jobs import JobProgress, JobRequest, JobResult, JobState, JobStatus, QueueInfo
 
@@ -106,7 +106,7 @@ class JobStore:
         state = JobState(job.get_status(refresh=False))
         error = error_line(job) if state == JobState.FAILED else None
         cancel_requested = cancel_is_requested(self.connection, job.id)
-        if state == JobState.FAILED and cancel_requested and CANCELED_MARK in (error or ""):
+        if state == JobState.FAILED and was_canceled(job):
             state = JobState.CANCELED  # stopped by its worker on request, while running
         request = None
         if job.args and isinstance(job.args[0], dict) and "request" in job.args[0]:

@@ -32,7 +32,9 @@ from shared.schemas.dataset import ProblemRecord, RecordStatus
 class GenerateConfig:
     problem_set: str
     labels: str = "paper"  # or "refined"
-    planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(max_seconds=300.0))
+    planner: PlannerConfig = field(
+        default_factory=lambda: PlannerConfig.from_options(max_seconds=300.0)
+    )
     refine_cap: int = 30
     workers: int = 2  # 0 runs every problem in this process (tests, debugging)
 

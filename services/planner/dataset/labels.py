@@ -70,8 +70,8 @@ def label_problem(
             entry = LabelledPlan(plan=skeleton, label=None, source=LabelSource.UNATTEMPTED)
         if attempt is not None:
             entry.refinement_seconds = attempt.seconds
-            entry.outcome = attempt.outcome
-            entry.reason = None if attempt.outcome == "success" else attempt.reason
+            entry.outcome = attempt.status
+            entry.reason = None if attempt.success else attempt.reason
         entry.paper_label = entry.label
         out.append(entry)
     if labels == "refined":
@@ -104,15 +104,20 @@ def _candidates(stats, solution) -> list[str]:
     return list(seen)
 
 
-def _refine_each(problem: Problem, plans: list[LabelledPlan], config, cap: int) -> None:
-    with Refiner(problem, budget=config.budget, seed=config.seed + 1) as refiner:
+def _refine_each(
+    problem: Problem, plans: list[LabelledPlan], config: PlannerConfig, cap: int
+) -> None:
+    with Refiner(
+        problem, budget=config.budget, seed=config.seed + 1, precheck=config.precheck
+    ) as refiner:
         for entry in plans[:cap]:
             result = refiner.refine(TaskPlan.parse(entry.plan))
             own = 1 if result.success else 0
             # Refinement only ever proves feasibility: one success anywhere makes it positive.
             entry.label = 1 if own == 1 or entry.paper_label == 1 else 0
             entry.source = LabelSource.REFINED
-            entry.outcome = str(result.status) if entry.outcome is None else entry.outcome
+            if entry.outcome is None:
+                entry.outcome = result.status
             entry.refinement_seconds = (entry.refinement_seconds or 0.0) + result.seconds
             if own == 0 and entry.reason is None and entry.label == 0:
                 entry.reason = result.reason()

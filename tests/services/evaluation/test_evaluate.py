@@ -12,7 +12,6 @@ from services.evaluation.report import summarise, write
 from services.evaluation.run import EvaluateConfig, evaluate, read_rows
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset.seeds import TEST_SEED_START
-from services.planner.refinement.refiner import Budget
 
 
 def _row(seed: int, planner: str, total: float, fps: int, success: bool = True) -> dict:
@@ -75,7 +74,7 @@ def test_a_small_evaluation_writes_its_files_and_resumes(tmp_path):
         n=1,
         out=tmp_path,
         planners=("oracle", "baseline"),
-        planner=PlannerConfig(k=10, budget=Budget(attempts=20), max_seconds=60.0),
+        planner=PlannerConfig.from_options(k=10, plan_attempts=20, max_seconds=60.0),
     )
     rows = evaluate(config, progress=False)
     assert sorted(r["planner"] for r in rows) == ["baseline", "oracle"]
@@ -114,6 +113,23 @@ def test_cli_refuses_bad_input(capsys):
     assert main(["evaluate", "--problem-set", "table-to-fridge", "--via", "http",
                  "--out", "x"]) == 2  # fmt: skip
     assert "--planner-url" in capsys.readouterr().err
+    assert main(["evaluate", "--problem-set", "table-to-fridge", "--planners",
+                 "baseline-paper,nope", "--out", "x"]) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert "'nope'" in err and "baseline-paper" in err
+
+
+def test_each_planner_runs_with_its_own_precheck_and_the_shared_budgets(tmp_path):
+    config = EvaluateConfig(
+        problem_set="table-to-fridge",
+        n=1,
+        out=tmp_path,
+        planners=("baseline", "baseline-paper"),
+        planner=PlannerConfig.from_options(k=10, plan_attempts=20, max_seconds=60.0),
+    )
+    paper, base = config.planner_config("baseline-paper"), config.planner_config("baseline")
+    assert paper.precheck is False and base.precheck is True
+    assert paper.budget == base.budget == config.planner.budget and paper.k == 10
 
 
 def test_slower_problems_are_told_apart_by_failed_plans():

@@ -33,6 +33,7 @@ def _study(dataset, tmp_path) -> Study:
     return Study((str(dataset),), tmp_path / "results", tmp_path / "models", budget, False)
 
 
+@pytest.mark.slow  # trains models
 def test_ablations_train_each_variant_and_resume(dataset, tmp_path, monkeypatch):
     s = _study(dataset, tmp_path)
     rows = ablations.run_ablations(s, ["full", "no-init"])
@@ -54,6 +55,7 @@ def test_ablations_train_each_variant_and_resume(dataset, tmp_path, monkeypatch)
     assert "| no-init |" in ablations.table(again)
 
 
+@pytest.mark.slow  # trains models
 def test_a_new_budget_trains_again(dataset, tmp_path):
     s = _study(dataset, tmp_path)
     ablations.run_ablations(s, ["no-values"])
@@ -75,6 +77,7 @@ def test_goal_assets_name_the_goal_food_and_fridge(dataset):
     assert [str(kinds[a]) for a in chosen] == ["food", "fridge"]
 
 
+@pytest.mark.slow  # trains models
 def test_leave_one_asset_out_holds_the_asset_out(dataset, tmp_path):
     s = _study(dataset, tmp_path)
     ex = examples_from_records(read_records(dataset))

@@ -71,6 +71,34 @@ def test_cancel_a_queued_job(client, settings):
     assert client.delete("/v1/jobs/nope").status_code == 404
 
 
+def test_a_running_job_stopped_on_request_ends_canceled(client, settings):
+    """The worker marks the job's meta as it stops; the API reads that mark, not the text."""
+    from services.planner.cancel import request_cancel
+    from services.planner.worker import connect
+
+    body = {"problem_set": "table-to-fridge", "seed": 1, "options": SMALL}
+    job = client.post("/v1/jobs", json=body).json()
+    # What DELETE does once a job runs: the flag its worker checks before each task plan.
+    request_cancel(connect(settings.redis_url), job["id"], ttl=60)
+    work(settings)
+    status = client.get(job["url"]).json()
+    assert status["state"] == "canceled", status
+    assert "canceled on request while running, after 0 task plans" in status["error"]
+    assert not status["cancel_requested"]
+
+
+def test_planners_by_name_and_an_unknown_one_refused(client, settings):
+    body = {"problem_set": "table-to-fridge", "seed": 1, "options": SMALL}
+    r = client.post("/v1/jobs", json={**body, "planner": "baseline-paper"})
+    assert r.status_code == 202, r.text
+    status = client.get(r.json()["url"]).json()
+    assert status["request"]["planner"] == "baseline-paper"
+    r = client.post("/v1/jobs", json={**body, "planner": "nope"})
+    assert r.status_code == 422 and "baseline-paper" in r.text
+    r = client.post("/v1/jobs", json={**body, "options": {**SMALL, "precheck": False}})
+    assert r.status_code == 202, r.text
+
+
 def test_job_timeout_follows_the_budget_and_results_keep_a_week(client, settings):
     from rq.job import Job
     from rq.serializers import JSONSerializer

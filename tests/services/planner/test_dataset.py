@@ -15,19 +15,21 @@ from services.planner.dataset.labels import relevant_objects, touches_irrelevant
 from services.planner.dataset.seeds import TEST_SEED_START, SeedRangeError, parse_seeds
 from services.planner.problems import generate_problem
 from shared.schemas import TaskPlan
-from shared.schemas.dataset import RecordStatus
+from shared.schemas.dataset import ProblemRecord, RecordStatus
 
-QUICK = PlannerConfig(k=20, max_seconds=60.0)
+QUICK = PlannerConfig.from_options(k=20, max_seconds=60.0)
 
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
+    """Three problems labelled by two worker processes (slow tests only)."""
     out = tmp_path_factory.mktemp("data")
     config = GenerateConfig(problem_set="table-to-fridge", planner=QUICK, workers=2)
     summary = generate(config, [0, 1, 2], out, progress=False)
     return out, config, summary
 
 
+@pytest.mark.slow
 def test_tiny_run_writes_valid_records_and_a_summary(tiny):
     out, _, summary = tiny
     records = list(store.read(out))
@@ -46,6 +48,7 @@ def test_tiny_run_writes_valid_records_and_a_summary(tiny):
     assert written["last_run"]["code_version"]
 
 
+@pytest.mark.slow
 def test_rerun_resumes_without_redoing_work(tiny):
     out, config, _ = tiny
     before = (out / "problems.jsonl.gz").read_bytes()
@@ -54,6 +57,7 @@ def test_rerun_resumes_without_redoing_work(tiny):
     assert summary["last_run"]["seeds_done_before"] == 3
 
 
+@pytest.mark.slow
 def test_labels_agree_with_a_fresh_refinement(tiny):
     """Each problem labelled again in a fresh process gives the same labels."""
     out, _, _ = tiny
@@ -64,7 +68,7 @@ def test_labels_agree_with_a_fresh_refinement(tiny):
         "from services.planner.dataset.labels import label_problem\n"
         "from services.planner.problems import generate_problem\n"
         "r = label_problem(generate_problem('table-to-fridge', 1), 'paper',"
-        " PlannerConfig(k=20, max_seconds=60.0))\n"
+        " PlannerConfig.from_options(k=20, max_seconds=60.0))\n"
         "print(json.dumps([[p.plan, p.label] for p in r.plans]))\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -90,11 +94,20 @@ def test_a_crash_is_recorded_and_the_rest_goes_on(tmp_path, monkeypatch):
     assert records[0].status != RecordStatus.CRASHED
 
 
-def test_a_cut_off_last_record_is_skipped(tiny, tmp_path):
-    out, _, _ = tiny
-    data = (out / "problems.jsonl.gz").read_bytes()
+def test_a_cut_off_last_record_is_skipped(tmp_path):
+    for seed in range(3):
+        record = ProblemRecord(
+            problem_set="table-to-fridge",
+            seed=seed,
+            labels="paper",
+            status=RecordStatus.CRASHED,
+            reason="x" * 200,  # long enough that cutting 40 bytes leaves a partial member
+        )
+        store.append(tmp_path / "whole", record)
+    data = (tmp_path / "whole" / "problems.jsonl.gz").read_bytes()
     (tmp_path / "problems.jsonl.gz").write_bytes(data[:-40])
-    assert len(list(store.read(tmp_path))) == 2
+    assert [r.seed for r in store.read(tmp_path / "whole")] == [0, 1, 2]
+    assert [r.seed for r in store.read(tmp_path)] == [0, 1]
 
 
 def test_generation_refuses_test_seeds():

@@ -8,7 +8,8 @@ from rq.serializers import JSONSerializer
 
 from services.planner.jobs import JOB_FUNCTION, run_plan
 from services.planner.worker import connect, make_worker
-from shared.schemas.jobs import JobRequest, JobResult
+from shared.schemas.jobs import JobProgress, JobRequest, JobResult, PlanOptions
+from shared.schemas.outcome import PlannerName
 
 SMALL = {"k": 10, "plan_seconds": 3.0, "plan_attempts": 20, "max_seconds": 60.0}
 
@@ -51,8 +52,10 @@ def test_worker_runs_jobs_as_json_and_reports_progress(redis_url):
     assert ok.get_status() == "finished"
     result = JobResult.model_validate(ok.return_value())
     assert result.success and result.worker
-    progress = ok.meta["progress"]
-    assert progress["stage"] == "done" and progress["attempts_done"] == result.attempts
+    progress = JobProgress.model_validate(ok.meta["progress"])
+    assert progress.stage == "done" and progress.attempts_done == result.attempts
+    assert progress.last_attempt == result.solution.statistics.attempts[-1]
+    assert progress.last_attempt.success
     bad.refresh()
     assert bad.get_status() == "failed"
     assert "no-such-set" in bad.latest_result().exc_string
@@ -80,10 +83,16 @@ def test_oracle_needs_labels():
         JobRequest(problem_set="table-to-fridge", seed=1, planner="oracle")
 
 
-def test_job_options_default_to_the_refiner_budget():
-    """A job with no options plans as `pigi plan` does: with the refiner's budget."""
-    from services.planner.refinement.refiner import Budget
-    from shared.schemas.jobs import PlanOptions
+def test_the_papers_baseline_is_a_job_planner_without_the_precheck():
+    from services.planner.jobs import _scorer, planner_config
 
-    options, budget = PlanOptions(), Budget()
-    assert (options.plan_seconds, options.plan_attempts) == (budget.seconds, budget.attempts)
+    request = JobRequest(problem_set="table-to-fridge", seed=1, planner="baseline-paper")
+    assert request.planner == PlannerName.BASELINE_PAPER
+    assert _scorer(request, {}).name == "baseline-paper"
+    assert planner_config(request, {"max_seconds": 60.0}).precheck is False
+    assert planner_config(request, {}).max_seconds is None
+    forced = request.model_copy(update={"options": PlanOptions(precheck=True)})
+    assert planner_config(forced, {}).precheck is True
+    assert planner_config(JobRequest(problem_set="table-to-fridge", seed=1), {}).precheck
+    with pytest.raises(ValueError, match="planner"):
+        JobRequest(problem_set="table-to-fridge", seed=1, planner="nope")

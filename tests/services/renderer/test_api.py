@@ -97,6 +97,7 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_real_server_on_loopback(scene_json):
     port = free_port()
     env = {**os.environ, "PIGI_RENDERER_CROP_SIZE": "48"}

@@ -1,4 +1,4 @@
-"""Shared fixtures: a tiny labelled dataset (stand-in labels, tests only) and a model."""
+"""Shared fixtures: a tiny labelled dataset (stand-in labels, tests only) and models."""
 
 from __future__ import annotations
 
@@ -18,20 +18,32 @@ def tiny_dataset(tmp_path_factory):
     return path
 
 
-@pytest.fixture(scope="session")
-def trained(tiny_dataset, tmp_path_factory):
+def _train(dataset, out, epochs: int) -> dict:
     from services.scorer.train import TrainConfig, train
 
-    out = tmp_path_factory.mktemp("models") / "tiny.pt"
     cfg = TrainConfig(
-        datasets=[str(tiny_dataset)],
+        datasets=[str(dataset)],
         out=str(out),
-        epochs=6,
+        epochs=epochs,
         batch_problems=3,
         lr=2e-3,
         progress=False,
         device="cpu",
         model={"d_model": 32, "d_ff": 64, "cnn_channels": (8, 16, 16, 16), "dropout": 0.0},
     )
-    progress = train(cfg)
-    return out, progress
+    return train(cfg)
+
+
+@pytest.fixture(scope="session")
+def trained(tiny_dataset, tmp_path_factory):
+    """Six epochs, enough for the loss to fall: for the slow training tests."""
+    out = tmp_path_factory.mktemp("models") / "tiny.pt"
+    return out, _train(tiny_dataset, out, epochs=6)
+
+
+@pytest.fixture(scope="session")
+def loadable(tiny_dataset, tmp_path_factory):
+    """One epoch of the same model: a checkpoint that loads and scores, which is all the
+    service and round-trip tests need (seconds, where `trained` takes most of a minute)."""
+    out = tmp_path_factory.mktemp("models") / "tiny.pt"
+    return out, _train(tiny_dataset, out, epochs=1)

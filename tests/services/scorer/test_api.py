@@ -19,8 +19,8 @@ PLANS = [
 
 
 @pytest.fixture(scope="module")
-def app(trained):
-    path, _ = trained
+def app(loadable):
+    path, _ = loadable
     return create_app(Settings(model_path=path, device="cpu", max_plans=4))
 
 
@@ -71,8 +71,8 @@ def test_bad_input_is_422_naming_it(client, plans, needle):
     assert needle in str(r.json()["detail"])
 
 
-def test_too_many_objects(trained):
-    path, _ = trained
+def test_too_many_objects(loadable):
+    path, _ = loadable
     c = TestClient(create_app(Settings(model_path=path, device="cpu", max_objects=2)))
     r = c.post("/v1/score", json=_body())
     assert r.status_code == 422 and "max_objects" in r.json()["detail"]

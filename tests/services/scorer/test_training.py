@@ -31,6 +31,7 @@ def test_crops_are_cached(tiny_dataset):
     assert (tiny_dataset / "cache" / "scorer-crops-64.npz").exists()
 
 
+@pytest.mark.slow
 def test_training_loss_falls(trained):
     _, progress = trained
     losses = [row["train_loss"] for row in progress["history"]]
@@ -41,8 +42,8 @@ def test_training_loss_falls(trained):
     assert progress["pos_weight"] > 1.0
 
 
-def test_checkpoint_round_trip_identical_scores(trained, tiny_dataset):
-    path, _ = trained
+def test_checkpoint_round_trip_identical_scores(loadable, tiny_dataset):
+    path, _ = loadable
     blob = read_checkpoint(path)
     assert {"config", "model", "vocabulary", "normalisation", "progress"} <= set(blob)
     record = read_records(tiny_dataset)[0]

@@ -1,0 +1,38 @@
+"""`PlannerConfig.from_options`: the one factory from user options to a planner config."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.planner.batch_sorted import PlannerConfig
+from shared.schemas.jobs import PlanOptions
+from shared.schemas.outcome import PlannerName
+
+
+@pytest.mark.parametrize("planner", list(PlannerName))
+def test_precheck_is_off_only_for_the_papers_baseline(planner):
+    config = PlannerConfig.from_options(planner=planner)
+    assert config.precheck is (planner != PlannerName.BASELINE_PAPER)
+    assert PlannerConfig.from_options(planner=planner.value).precheck is config.precheck
+
+
+def test_an_explicit_precheck_overrides_the_planners_default():
+    assert PlannerConfig.from_options(planner="baseline-paper", precheck=True).precheck
+    assert not PlannerConfig.from_options(planner="baseline", precheck=False).precheck
+
+
+def test_unset_budgets_take_the_refiners_defaults():
+    default, config = PlannerConfig(), PlannerConfig.from_options(plan_attempts=7)
+    assert config.budget.attempts == 7 and config.budget.seconds == default.budget.seconds
+    assert PlannerConfig.from_options() == default
+
+
+def test_job_options_default_to_the_refiner_budget():
+    """A job with no options plans as `pigi plan` does: with the refiner's budget."""
+    options, budget = PlanOptions(), PlannerConfig.from_options().budget
+    assert (options.plan_seconds, options.plan_attempts) == (budget.seconds, budget.attempts)
+
+
+def test_an_unknown_planner_is_refused():
+    with pytest.raises(ValueError, match="nope"):
+        PlannerConfig.from_options(planner="nope")
