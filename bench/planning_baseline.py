@@ -66,6 +66,8 @@ def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
         "plans_refined": len(s.attempts),
         "infeasible_refined": s.infeasible_refined if s.success else None,
         "success_refinement_seconds": success_seconds[0] if success_seconds else None,
+        # refined plans the planner's own validation refused (each then counted a failure)
+        "invalid_refinements": sum(a.status == AttemptStatus.INVALID for a in s.attempts),
         "samplers_out": dict(Counter(_sampler(a) for a in s.attempts if not a.success)),
     }
 
@@ -79,6 +81,7 @@ def summarise(rows: list[dict]) -> dict:
         "problems": len(rows),
         "success_rate": round(len(solved) / len(rows), 3),
         "valid_solutions": sum(r["valid"] is True for r in solved),
+        "invalid_refinements_refused": sum(r.get("invalid_refinements", 0) for r in rows),
         "median_total_seconds": round(statistics.median(r["total_seconds"] for r in rows), 2),
         "median_seconds_per_successful_refinement": round(
             statistics.median(r["success_refinement_seconds"] for r in solved), 3
@@ -102,6 +105,9 @@ def main() -> None:
         "--workers", type=int, default=1, help="problems run at once, each in its own process"
     )
     parser.add_argument(
+        "--configs", default=",".join(CONFIGS), help=f"comma-separated, of {', '.join(CONFIGS)}"
+    )
+    parser.add_argument(
         "--summarise-only", action="store_true", help="write the JSON from the rows so far"
     )
     args = parser.parse_args()
@@ -117,7 +123,10 @@ def main() -> None:
         parser.error(
             f"--sets: unknown problem set {unknown[0]!r}; known: {', '.join(PROBLEM_SETS)}"
         )
-    jobs = [(ps, seed, name) for ps in sets for seed in range(args.seeds) for name in CONFIGS]
+    configs = [c for c in args.configs.split(",") if c]
+    if any(c not in CONFIGS for c in configs):
+        parser.error(f"--configs: known configurations are {', '.join(CONFIGS)}")
+    jobs = [(ps, seed, name) for ps in sets for seed in range(args.seeds) for name in configs]
     todo = [] if args.summarise_only else [j for j in jobs if j not in done]
     with (
         rows_path.open("a") as sink,
@@ -143,7 +152,7 @@ def main() -> None:
             (ps, seed, name) in done
             for ps in PROBLEM_SETS
             for seed in range(args.seeds)
-            for name in CONFIGS
+            for name in configs
         ),
         "workers": args.workers,
         "max_seconds_per_problem": MAX_SECONDS,
@@ -154,7 +163,7 @@ def main() -> None:
             name: summarise(
                 [r for (p, s, n), r in done.items() if p == ps and n == name and s < args.seeds]
             )
-            for name in CONFIGS
+            for name in configs
         }
     text = json.dumps(results, indent=2)
     print(text)

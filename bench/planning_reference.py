@@ -1,0 +1,136 @@
+"""The Baseline of another version of the code on the planning bench's problems, for a
+same-run comparison with `bench/planning_baseline.py` (run both at once, one worker each,
+so machine noise hits both alike).
+
+The version is a git ref, checked out as a worktree under build/reference/<ref>; its
+planner runs in a subprocess with that checkout first on the path. Only interfaces that
+every version has are used: `generate_problem`, `plan`, `BaselineScorer`,
+`PlannerConfig(max_seconds=...)` and `verdict`. Rows go to a JSON-lines file as they
+finish (a rerun resumes); the summary has the bench's fields.
+
+    python bench/planning_reference.py --ref f88b262 --seeds 50 --out bench/results/planning_reference.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+ROOT = Path(__file__).resolve().parents[1]
+SETS = ("table-to-fridge", "fridge-to-fridge")
+MAX_SECONDS = 120.0
+
+_RUN = """
+import json, sys
+from services.planner.batch_sorted import PlannerConfig, plan
+from services.planner.problems import generate_problem
+from services.planner.scoring import BaselineScorer
+from services.planner.validator import verdict
+
+problem = generate_problem(sys.argv[1], int(sys.argv[2]))
+solution = plan(problem, BaselineScorer(), PlannerConfig(max_seconds=float(sys.argv[3])))
+s = solution.statistics
+ok = [a.seconds for a in s.attempts if getattr(a, "outcome", getattr(a, "status", "")) == "success"]
+print(json.dumps({
+    "success": s.success,
+    "valid": verdict(solution),
+    "total_seconds": s.total_seconds,
+    "plans_refined": len(s.attempts),
+    "infeasible_refined": s.infeasible_refined if s.success else None,
+    "success_refinement_seconds": ok[0] if ok else None,
+}))
+"""
+
+
+def checkout(ref: str) -> Path:
+    path = ROOT / "build" / "reference" / ref
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        subprocess.run(
+            ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), ref],
+            check=True,
+            capture_output=True,
+        )
+    return path
+
+
+def run_one(tree: Path, problem_set: str, seed: int) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    done = subprocess.run(
+        [sys.executable, "-c", _RUN, problem_set, str(seed), str(MAX_SECONDS)],
+        cwd=tree,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def summarise(rows: list[dict]) -> dict:
+    solved = [r for r in rows if r["success"]]
+    return {
+        "problems": len(rows),
+        "success_rate": round(len(solved) / len(rows), 3) if rows else None,
+        "valid_solutions": sum(r["valid"] is True for r in solved),
+        "median_seconds_per_successful_refinement": round(
+            statistics.median(r["success_refinement_seconds"] for r in solved), 3
+        )
+        if solved
+        else None,
+        "median_total_seconds": round(statistics.median(r["total_seconds"] for r in rows), 2)
+        if rows
+        else None,
+        "unsolved": [r["seed"] for r in rows if not r["success"]],
+        "invalid": [r["seed"] for r in solved if r["valid"] is not True],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ref", required=True, help="git ref of the version to run")
+    parser.add_argument("--seeds", type=int, default=50)
+    parser.add_argument("--sets", default=",".join(SETS))
+    parser.add_argument("--out", type=Path, default=Path("bench/results/planning_reference.json"))
+    args = parser.parse_args()
+    sets = [s for s in args.sets.split(",") if s]
+    if any(s not in SETS for s in sets):
+        parser.error(f"--sets: known sets are {', '.join(SETS)}")
+    tree = checkout(args.ref)
+    rows_path = args.out.with_suffix(".rows.jsonl")
+    done = {}
+    if rows_path.exists():
+        for line in rows_path.read_text().splitlines():
+            row = json.loads(line)
+            done[(row["problem_set"], row["seed"])] = row
+    todo = [(ps, s) for s in range(args.seeds) for ps in sets if (ps, s) not in done]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with rows_path.open("a") as sink:
+        for ps, seed in tqdm(todo, desc=f"problems ({args.ref})"):
+            row = {"problem_set": ps, "seed": seed, "ref": args.ref, **run_one(tree, ps, seed)}
+            sink.write(json.dumps(row) + "\n")
+            sink.flush()
+            done[(ps, seed)] = row
+    results = {
+        "ref": args.ref,
+        "seeds": args.seeds,
+        "max_seconds_per_problem": MAX_SECONDS,
+        "sets": {
+            ps: summarise([r for (p, s), r in sorted(done.items()) if p == ps and s < args.seeds])
+            for ps in sets
+        },
+    }
+    text = json.dumps(results, indent=2)
+    print(text)
+    args.out.write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
