@@ -39,6 +39,10 @@ MOUNT_LINKS = frozenset({-1, 0, 1})  # links that rest on (and may touch) the pl
 TUCKED_ARM = (0.27, 0.0, -1.2, 0.0, -2.6, 0.0, 1.5, 0.785)  # mount 0.62 m up, arm folded
 FINGER_OPEN = 0.04
 HAND_HALF_WIDTH = 0.11  # the Panda hand's half span across its fingers, with clearance
+# The palm's face in the grasp frame (from the hand's collision mesh): PALM_DEPTH behind
+# the grasp centre along the approach, PALM_HALF_THICKNESS either side across the fingers.
+PALM_DEPTH = 0.038
+PALM_HALF_THICKNESS = 0.032
 
 
 @functools.cache

@@ -43,6 +43,14 @@ LIFT = 0.001  # objects are placed this far above their support, so resting is n
 # a quarter of table-to-fridge problems needed no pull at all and only 35% refined two or
 # more infeasible plans first (issue 3 asks for half); at 0.45, 50% (bench/README).
 OPEN_FRACTION = 0.45
+# A level hand reaching into a fridge carries its wrist (panda_link5-6: from 16 cm behind
+# the grasp centre, 16.5 cm tall across the hand) into the compartment once the grasp is
+# that deep, and a compartment lower than LOW_COMPARTMENT has no room for it: items in one
+# stand at most SHALLOW_REACH behind the opening. Measured with the refiner: an apple in a
+# 14.3 cm retro-fridge compartment is picked up to 19 cm deep, in a 15.7 cm one to 22 cm,
+# in 22.5 cm ones at 25 cm (the deepest drawn).
+LOW_COMPARTMENT = 0.2
+SHALLOW_REACH = 0.17
 
 
 @dataclass(frozen=True)
@@ -190,7 +198,7 @@ def _settle(
         for i, (food, params, kind) in enumerate(zip(foods, food_params, start_kind, strict=True)):
             fridge = start_fridge if i == 0 else int(rng.integers(len(furniture.fridges)))
             poses[food.name] = (
-                _pose_in_fridge(furniture.fridges[fridge], food, params, rng)
+                _pose_in_fridge(furniture.fridges[fridge], food, params, rng, goal=i == 0)
                 if kind == "fridge"
                 else _pose_on_table(
                     furniture.tables[int(rng.integers(len(furniture.tables)))], food, params, rng
@@ -252,12 +260,12 @@ def _pose_on_table(table: tuple[Body, Region], food: Body, params: dict, rng) ->
 
 
 def _pose_in_fridge(
-    fridge: tuple[Body, FridgeAsset, Region], food: Body, params: dict, rng
+    fridge: tuple[Body, FridgeAsset, Region], food: Body, params: dict, rng, goal: bool = True
 ) -> Pose | None:
     body, asset, _ = fridge
     p = body.asset.params
     food_asset = FOODS[food.asset.id]
-    levels = [z for z, free in asset.levels(p) if free > food_asset.height(params) + 0.02]
+    levels = [(z, free) for z, free in asset.levels(p) if free > food_asset.height(params) + 0.02]
     if not levels:
         return None
     radius = food_asset.footprint_radius(params) + 0.01
@@ -268,12 +276,14 @@ def _pose_in_fridge(
     hy = p["width"] / 2 - WALL - max(radius, HAND_HALF_WIDTH)
     if x_lo >= x_hi or hy <= 0:
         return None
-    local = Pose(
-        x=uniform(rng, (x_lo, x_hi)),
-        y=uniform(rng, (-hy, hy)),
-        z=levels[int(rng.integers(len(levels)))] + LIFT,
-        yaw=uniform(rng, (-math.pi, math.pi)),
-    )
+    x, y = uniform(rng, (x_lo, x_hi)), uniform(rng, (-hy, hy))
+    z, free = levels[int(rng.integers(len(levels)))]
+    local = Pose(x=x, y=y, z=z + LIFT, yaw=uniform(rng, (-math.pi, math.pi)))
+    # The goal item out of reach, deep in a compartment too low for the wrist: the caller
+    # draws again (rejected after the draws, so that every other state stays as it was; a
+    # second item may stay deep, as nothing needs to take it out).
+    if goal and free < LOW_COMPARTMENT and p["depth"] / 2 - x > SHALLOW_REACH:
+        return None
     return _rounded(body.pose.compose(local))
 
 

@@ -14,6 +14,7 @@ from shared.assets.food import MAX_GRASP_WIDTH
 from shared.domain.relations import locate
 from shared.schemas import ActionName, RegionKind, Scene
 from shared.schemas.outcome import Sampler
+from shared.world.robot import PALM_DEPTH, PALM_HALF_THICKNESS
 
 SIDE_GRASP_CLEARANCE = 0.03  # grip at least this high on an item
 SIDE_GRASP_TILT = (0.0, 0.9)  # rad below horizontal
@@ -23,17 +24,33 @@ TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
 SPACE_GRASP_SPREAD = 0.25  # rad around a storage space's inward axis, for items inside
 SPACE_GRASP_TILT = (0.0, 0.35)  # rad below horizontal, under shelves and ceilings
 GRASP_DRAWS = 4
+# An item reaching further toward the hand than the palm's face (a long item taken
+# end-on, a box across its diagonal) is gripped nearer its near end instead of at its
+# middle, PALM_CLEARANCE off the palm, with at least MIN_FINGER_OVERLAP of it between the
+# fingers.
+PALM_CLEARANCE = 0.004
+MIN_FINGER_OVERLAP = 0.015
 
 
 @dataclass(frozen=True)
 class Grasp:
     """A grasp of an item standing where it is: the hand comes in along `approach` with the
-    fingers closing along `opening`, the grasp centre `height` above the item's origin."""
+    fingers closing along `opening`, the grasp centre `height` above the item's origin and
+    `back` from it horizontally toward the hand."""
 
     name: str
     approach: np.ndarray
     opening: np.ndarray
     height: float
+    back: float = 0.0
+
+    def centre(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        """The grasp centre for an item whose origin is at (x, y, z)."""
+        level = math.hypot(self.approach[0], self.approach[1])
+        if level < 1e-9:
+            return (x, y, z + self.height)
+        ux, uy = self.approach[0] / level, self.approach[1] / level
+        return (x - self.back * ux, y - self.back * uy, z + self.height)
 
 
 def inward_heading(scene: Scene, region_name: str) -> float:
@@ -108,9 +125,15 @@ def grasps(ctx: Context, body: str, index: int, into_space: bool = False) -> Ite
             [math.cos(theta) * math.cos(tilt), math.sin(theta) * math.cos(tilt), -math.sin(tilt)]
         )
         grip = max(rng.uniform(0.5, 1.0) * height - 0.01, SIDE_GRASP_CLEARANCE)
+        # Keep the palm's face (its nearest point: the upper edge, when tilted) clear of
+        # the item's near end.
+        reach = asset.width_across(params, theta - pose.yaw) / 2
+        palm = PALM_DEPTH * math.cos(tilt) - PALM_HALF_THICKNESS * math.sin(tilt)
+        back = min(max(0.0, reach - palm + PALM_CLEARANCE), max(0.0, reach - MIN_FINGER_OVERLAP))
         yield Grasp(
             f"side-{theta:.2f}-tilt-{tilt:.2f}",
             approach,
             np.array([-math.sin(theta), math.cos(theta), 0.0]),
             grip,
+            back,
         )

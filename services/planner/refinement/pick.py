@@ -26,7 +26,7 @@ def pick(ctx: Context, action: Action, index: int) -> Step | None:
     distance = arm.SPACE_APPROACH if inside else arm.APPROACH
     for grasp in grasps(ctx, obj, index, placed_into_space(ctx, obj, index)):
         world.set_pose(obj, pose)  # a failed candidate may have carried it off
-        grasp_pos = (pose.x, pose.y, pose.z + grasp.height)
+        grasp_pos = grasp.centre(pose.x, pose.y, pose.z)
         quat = gripper_orientation(grasp.approach, grasp.opening)
         at = base.base_for(ctx, grasp_pos, grasp.approach, index, None)
         if at is None:
