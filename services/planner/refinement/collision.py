@@ -11,12 +11,12 @@ from dataclasses import dataclass, field
 
 from shared.world import World
 from shared.world.robot import HAND_LINKS, MOUNT_LINKS
-from shared.world.world import COLLISION_TOLERANCE as VALIDATOR_TOLERANCE
+from shared.world.world import COLLISION_TOLERANCE as WORLD_TOLERANCE
 
-# Stricter than the validator's tolerance: Bullet's penetration depths move by fractions of
-# a millimetre with the order of a query and tiny pose differences, so a trajectory the
-# refiner accepts at the threshold could be refused on replay. Half of it keeps a margin.
-COLLISION_TOLERANCE = VALIDATOR_TOLERANCE / 2
+# Stricter than the world's (and the validator's) 1 mm: a trajectory the refiner accepts
+# right at the threshold could be refused on replay after tiny pose differences (the held
+# item's transform is recomputed there). Half of it keeps a margin.
+COLLISION_TOLERANCE = WORLD_TOLERANCE / 2
 
 # Arm link pairs that can meet within the joint limits (link indices, from shared.world.robot:
 # 1-7 panda_link1-7, 9 the hand, 10-11 the fingers). Found as
