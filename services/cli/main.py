@@ -171,6 +171,7 @@ def _validate(args: argparse.Namespace) -> None:
 def _generate(args: argparse.Namespace) -> None:
     from services.planner.batch_sorted import PlannerConfig
     from services.planner.dataset.generate import GenerateConfig, generate
+    from services.planner.dataset.labels import MARGIN
     from services.planner.dataset.seeds import SeedRangeError, parse_seeds
     from services.planner.problems import PROBLEM_SETS
 
@@ -192,7 +193,7 @@ def _generate(args: argparse.Namespace) -> None:
             plan_attempts=args.plan_attempts,
             max_seconds=args.problem_seconds,
         ),
-        refine_cap=args.refine_cap,
+        margin=MARGIN if args.margin is None else args.margin,
         workers=args.workers,
     )
     summary = generate(config, seeds, args.out)
@@ -322,10 +323,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="time cap per problem; over it the problem is recorded as timeout",
     )
     gen_data.add_argument(
-        "--refine-cap",
-        type=positive,
-        default=30,
-        help="--labels refined: plans refined on their own per problem",
+        "--margin",
+        type=non_negative,
+        help="--labels refined: candidates past the solution's rank refined on their own "
+        "(default 10)",
     )
     gen_data.set_defaults(run=_generate)
 

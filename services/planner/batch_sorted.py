@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from services.planner.refinement.outcome import Refinement
 from services.planner.refinement.refiner import Budget, Refiner
 from services.planner.remote_scorer import ScorerUnavailable
 from services.planner.scoring import Scorer
@@ -96,24 +97,9 @@ def plan(
             result = refiner.refine(task_plan)
             stats.refinement_seconds += result.seconds
             record = result.attempt(score)
-            solution = None
-            if result.success:
-                solution = Solution(
-                    problem=problem,
-                    planner=scorer.name,
-                    plan=task_plan,
-                    bindings=result.bindings,
-                    segments=result.segments,
-                    statistics=stats,
-                )
-                # No solution leaves unvalidated: a refused one is this plan's failure.
-                t = time.perf_counter()
-                try:
-                    validate(solution)
-                except Violation as violation:
-                    record.status, record.violation = AttemptStatus.INVALID, str(violation)
-                    solution = None
-                stats.validation_seconds += time.perf_counter() - t
+            t = time.perf_counter()
+            solution = validated(problem, scorer.name, result, record, stats)
+            stats.validation_seconds += time.perf_counter() - t
             stats.attempts.append(record)
             if on_attempt:
                 on_attempt(record)
@@ -174,6 +160,34 @@ def plan(
                     return _finish(solution, stats, start)
     stats.total_seconds = time.perf_counter() - start
     return Solution(problem=problem, planner=scorer.name, statistics=stats)
+
+
+def validated(
+    problem: Problem,
+    planner: str,
+    result: Refinement,
+    record: PlanAttempt,
+    stats: Statistics | None = None,
+) -> Solution | None:
+    """The solution a successful refinement gives, once the validator accepts it; None if
+    the refinement failed. No solution leaves unvalidated: a refused one is marked in
+    `record` as this plan's failure (status invalid, with the violation)."""
+    if not result.success:
+        return None
+    solution = Solution(
+        problem=problem,
+        planner=planner,
+        plan=result.plan,
+        bindings=result.bindings,
+        segments=result.segments,
+        statistics=stats or Statistics(),
+    )
+    try:
+        validate(solution)
+    except Violation as violation:
+        record.status, record.violation = AttemptStatus.INVALID, str(violation)
+        return None
+    return solution
 
 
 def _finish(solution: Solution, stats: Statistics, start: float) -> Solution:

@@ -23,9 +23,9 @@ from tqdm import tqdm
 
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset import store
-from services.planner.dataset.labels import label_problem
+from services.planner.dataset.labels import MARGIN, label_problem
 from services.planner.problems import generate_problem
-from shared.schemas.dataset import ProblemRecord, RecordStatus
+from shared.schemas.dataset import LabelSource, ProblemRecord, RecordStatus
 
 
 @dataclass(frozen=True)
@@ -35,14 +35,14 @@ class GenerateConfig:
     planner: PlannerConfig = field(
         default_factory=lambda: PlannerConfig.from_options(max_seconds=300.0)
     )
-    refine_cap: int = 30
+    margin: int = MARGIN  # --labels refined: candidates past the solution's rank
     workers: int = 2  # 0 runs every problem in this process (tests, debugging)
 
 
 def label_one(config: GenerateConfig, seed: int) -> ProblemRecord:
     try:
         problem = generate_problem(config.problem_set, seed)
-        record = label_problem(problem, config.labels, config.planner, config.refine_cap)
+        record = label_problem(problem, config.labels, config.planner, config.margin)
     except Exception as err:  # recorded, never dropped: the run goes on
         last = traceback.format_exception_only(err)[-1].strip()
         record = ProblemRecord(
@@ -139,7 +139,7 @@ def summarise(records: list[ProblemRecord]) -> dict:
     plans = [p for r in records for p in r.plans]
     labels = Counter(p.label for p in plans)
     paper_negative = [p for p in plans if p.paper_label == 0]
-    refined_negatives = [p for p in paper_negative if p.source == "refined"]
+    refined_negatives = [p for p in paper_negative if p.source == LabelSource.REFINED]
     seconds = [r.seconds for r in records if r.status != RecordStatus.CRASHED]
     return {
         "problems": len(records),
@@ -149,6 +149,9 @@ def summarise(records: list[ProblemRecord]) -> dict:
         "negatives": labels.get(0, 0),
         "unlabelled": labels.get(None, 0),
         "label_sources": dict(Counter(str(p.source) for p in plans)),
+        "refined_outcomes": dict(
+            Counter(str(p.outcome) for p in plans if p.source == LabelSource.REFINED)
+        ),
         "paper_negatives_refined_on_their_own": len(refined_negatives),
         "paper_negatives_that_refined": sum(p.label == 1 for p in refined_negatives),
         "label_noise": round(

@@ -1,18 +1,21 @@
-"""Labelling one problem: the paper's procedure, and a cleaner one that refines each plan.
+"""Labelling one problem: the paper's procedure, and a clean one that refines each plan.
 
 paper: run the batch-sorted planner with the baseline scorer; the solution is positive,
 every attempted-and-failed plan negative, plans touching task-irrelevant objects negative,
 the rest unlabelled.
-refined: additionally refine every distinct candidate (up to a cap) on its own, with the
-same budget and a fresh seed, and label it by its own outcome. Where the paper's label
-says negative but a plan refines, the paper's label was noise.
+refined: then refine, on its own and with fresh samples, every candidate the length-order
+baseline ranks up to the solution's rank plus a margin (the plans it tried, and the next
+ones it would have tried), and label each by that refinement: a plan is positive when any
+refinement of it succeeded and the validator accepted the trajectory, negative when every
+one failed. Where the paper's label says negative but a plan refines, the paper's label
+was noise. Candidates past the margin keep the paper's labels.
 """
 
 from __future__ import annotations
 
 import time
 
-from services.planner.batch_sorted import PlannerConfig, plan
+from services.planner.batch_sorted import PlannerConfig, plan, validated
 from services.planner.refinement.refiner import Refiner
 from services.planner.scoring import BaselineScorer
 from shared.domain.relations import locate
@@ -48,8 +51,11 @@ def touches_irrelevant(task_plan: TaskPlan, relevant: set[str]) -> bool:
     return any(arg not in relevant for action in task_plan.actions for arg in action.args[:1])
 
 
+MARGIN = 10  # candidates past the solution's rank refined on their own (--labels refined)
+
+
 def label_problem(
-    problem: Problem, labels: str, config: PlannerConfig, refine_cap: int = 30
+    problem: Problem, labels: str, config: PlannerConfig, margin: int = MARGIN
 ) -> ProblemRecord:
     start = time.perf_counter()
     solution = plan(problem, BaselineScorer(), config)
@@ -74,8 +80,9 @@ def label_problem(
             entry.reason = None if attempt.success else attempt.reason
         entry.paper_label = entry.label
         out.append(entry)
-    if labels == "refined":
-        _refine_each(problem, out, config, refine_cap)
+    if labels == "refined" and solution.plan is not None:
+        reach = candidates.index(solution.plan.skeleton) + 1 + margin
+        _refine_each(problem, out[:reach], config)
     status = RecordStatus.SOLVED if stats.success else RecordStatus.UNSOLVED
     if not stats.success and config.max_seconds and stats.total_seconds >= config.max_seconds:
         status = RecordStatus.TIMEOUT
@@ -93,7 +100,9 @@ def label_problem(
 
 
 def _candidates(stats, solution) -> list[str]:
-    """Every distinct candidate the task planner gave, in its order (attempts first seen)."""
+    """Every distinct candidate the task planner gave, in the length-order baseline's order:
+    the plans it tried first (in the order tried), then the rest in K*'s order, which is
+    already by length."""
     seen: dict[str, None] = {}
     for attempt in stats.attempts:
         seen.setdefault(attempt.plan, None)
@@ -104,23 +113,24 @@ def _candidates(stats, solution) -> list[str]:
     return list(seen)
 
 
-def _refine_each(
-    problem: Problem, plans: list[LabelledPlan], config: PlannerConfig, cap: int
-) -> None:
+def _refine_each(problem: Problem, plans: list[LabelledPlan], config: PlannerConfig) -> None:
+    """Refine each plan once more, on its own, with samples no planner round used."""
     with Refiner(
-        problem, budget=config.budget, seed=config.seed + 1, precheck=config.precheck
+        problem, budget=config.budget, seed=config.seed + config.rounds, precheck=config.precheck
     ) as refiner:
-        for entry in plans[:cap]:
+        for entry in plans:
+            if entry.source == LabelSource.SOLUTION:
+                continue  # refined and validated already
             result = refiner.refine(TaskPlan.parse(entry.plan))
-            own = 1 if result.success else 0
+            record = result.attempt(0.0)
+            own = validated(problem, "labels", result, record) is not None
             # Refinement only ever proves feasibility: one success anywhere makes it positive.
-            entry.label = 1 if own == 1 or entry.paper_label == 1 else 0
+            entry.label = 1 if own or entry.paper_label == 1 else 0
             entry.source = LabelSource.REFINED
-            if entry.outcome is None:
-                entry.outcome = result.status
+            if entry.outcome is None or own:
+                entry.outcome = record.status
             entry.refinement_seconds = (entry.refinement_seconds or 0.0) + result.seconds
-            if own == 0 and entry.reason is None and entry.label == 0:
-                entry.reason = result.reason()
-        for entry in plans[cap:]:
-            if entry.source == LabelSource.UNATTEMPTED:
-                entry.label = None
+            if own:
+                entry.reason = None
+            elif entry.reason is None:
+                entry.reason = record.reason

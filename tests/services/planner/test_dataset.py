@@ -11,11 +11,12 @@ from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset import generate as generation
 from services.planner.dataset import store
 from services.planner.dataset.generate import GenerateConfig, generate
-from services.planner.dataset.labels import relevant_objects, touches_irrelevant
+from services.planner.dataset.labels import label_problem, relevant_objects, touches_irrelevant
 from services.planner.dataset.seeds import TEST_SEED_START, SeedRangeError, parse_seeds
 from services.planner.problems import generate_problem
 from shared.schemas import TaskPlan
-from shared.schemas.dataset import ProblemRecord, RecordStatus
+from shared.schemas.dataset import LabelSource, ProblemRecord, RecordStatus
+from shared.schemas.outcome import AttemptStatus
 
 QUICK = PlannerConfig.from_options(k=20, max_seconds=60.0)
 
@@ -74,6 +75,24 @@ def test_labels_agree_with_a_fresh_refinement(tiny):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout.splitlines()[-1]) == [[p.plan, p.label] for p in record.plans]
+
+
+def test_clean_labels_refine_every_plan_up_to_the_solution_rank_plus_the_margin():
+    """Every candidate up to the solution's rank plus the margin is labelled by a
+    refinement of its own; the rest keep the paper's labels."""
+    record = label_problem(generate_problem("table-to-fridge", 3), "refined", QUICK, margin=2)
+    assert record.status == RecordStatus.SOLVED
+    ranked = [p.plan for p in record.plans]
+    reach = ranked.index(record.solution) + 1 + 2
+    for entry in record.plans[:reach]:
+        if entry.plan == record.solution:
+            assert entry.source == LabelSource.SOLUTION and entry.label == 1
+            continue
+        assert entry.source == LabelSource.REFINED
+        assert entry.label == (1 if entry.outcome == AttemptStatus.SUCCESS else 0)
+        assert entry.label == 1 or entry.reason
+    assert all(p.source != LabelSource.REFINED for p in record.plans[reach:])
+    assert all(p.label == p.paper_label for p in record.plans[reach:])
 
 
 def test_a_crash_is_recorded_and_the_rest_goes_on(tmp_path, monkeypatch):
