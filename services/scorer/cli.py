@@ -49,6 +49,8 @@ def _train(args: argparse.Namespace) -> None:
         augment=not args.no_augment,
         threads=args.threads,
         select=args.select,
+        loss=args.loss,
+        rank_weight=args.rank_weight,
         irrelevant_per_problem=args.irrelevant_per_problem,
         model=model,
     )
@@ -69,6 +71,7 @@ def _train(args: argparse.Namespace) -> None:
 
 def add_train_parser(subparsers) -> argparse.ArgumentParser:
     """Add `train` to `pigi`'s subparsers; sets `run=` to the handler."""
+    from services.scorer.losses import LOSSES
     from services.scorer.metrics import SELECTABLE
 
     p = subparsers.add_parser("train", help="train the PIGINet feasibility scorer")
@@ -85,9 +88,22 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--select",
-        choices=SELECTABLE,
-        default="balanced_accuracy",
-        help="validation metric that picks the kept checkpoint",
+        choices=list(SELECTABLE),
+        default="top1",
+        help="validation metric that picks the kept checkpoint (default top1: the first "
+        "plan the planner refines is feasible)",
+    )
+    p.add_argument(
+        "--loss",
+        choices=LOSSES,
+        default="bce",
+        help="bce per plan, a ranking loss over each problem's plans, or bce plus one",
+    )
+    p.add_argument(
+        "--rank-weight",
+        type=float,
+        default=1.0,
+        help="the ranking term's weight in bce+pairwise / bce+listwise",
     )
     p.add_argument(
         "--irrelevant-per-problem",

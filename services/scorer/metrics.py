@@ -1,11 +1,23 @@
-"""Binary classification metrics at threshold 0.5, and AUROC (rank statistic)."""
+"""Validation metrics: the planner's (how many infeasible plans it would refine before a
+feasible one, in the model's order), and binary classification at 0.5 with AUROC."""
 
 from __future__ import annotations
 
 import numpy as np
 
-# Validation metrics that can pick the kept checkpoint (pigi train --select).
-SELECTABLE = ("balanced_accuracy", "auroc", "top1", "accuracy", "f1")
+# Validation metrics that can pick the kept checkpoint (pigi train --select), and whether
+# higher is better. The planner's metrics come first: they are what a score is for.
+SELECTABLE = {
+    "top1": True,
+    "infeasible_before_mean": False,
+    "balanced_accuracy": True,
+    "auroc": True,
+    "accuracy": True,
+    "f1": True,
+}
+
+# One validation problem: its labelled plans' scores, labels and lengths (actions).
+Group = tuple[list[float], list[int], list[int]]
 
 
 def auroc(scores: np.ndarray, labels: np.ndarray) -> float:
@@ -52,12 +64,27 @@ def classification(scores, labels, threshold: float = 0.5) -> dict[str, float]:
     }
 
 
-def top1(groups: list[tuple[list[float], list[int]]]) -> float:
-    """Of the problems with a feasible plan among their labelled ones, the fraction where a
-    feasible plan scores highest: how often the planner's first refinement would succeed."""
-    hits = [
-        float(labels[int(np.argmax(scores))] == 1)
-        for scores, labels in groups
-        if any(labels) and scores
-    ]
-    return float(np.mean(hits)) if hits else float("nan")
+def infeasible_before(group: Group) -> int | None:
+    """The infeasible plans the planner refines before its first feasible one when it
+    follows the model's order (score descending, ties shorter first, as
+    `batch_sorted._ordered`); None when the problem has no feasible labelled plan."""
+    scores, labels, lengths = group
+    order = sorted(range(len(scores)), key=lambda i: (-scores[i], lengths[i], i))
+    for rank, i in enumerate(order):
+        if labels[i] == 1:
+            return rank
+    return None
+
+
+def planning(groups: list[Group]) -> dict[str, float]:
+    """Over the problems with a feasible labelled plan: top-1 (the first plan refined is
+    feasible), and the mean and median count of infeasible plans refined before one is."""
+    counts = [c for c in map(infeasible_before, groups) if c is not None]
+    if not counts:
+        nan = float("nan")
+        return {"top1": nan, "infeasible_before_mean": nan, "infeasible_before_median": nan}
+    return {
+        "top1": float(np.mean([c == 0 for c in counts])),
+        "infeasible_before_mean": float(np.mean(counts)),
+        "infeasible_before_median": float(np.median(counts)),
+    }

@@ -1,4 +1,5 @@
-"""Train PIGINet on labelled datasets: BCE with positive weight, best-by-validation kept.
+"""Train PIGINet on labelled datasets: BCE with positive weight and/or a ranking loss over
+each problem's plans; the checkpoint kept is the best by a validation planning metric.
 
 Batches are groups of problems with all their labelled plans, so each object image is
 encoded (and augmented) once per batch. The split is 9-to-1 by problem. Every random
@@ -28,7 +29,9 @@ from services.scorer.data import (
     summary,
 )
 from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
-from services.scorer.metrics import SELECTABLE, classification, top1
+from services.scorer.losses import check as check_loss
+from services.scorer.losses import total_loss
+from services.scorer.metrics import SELECTABLE, classification, planning
 from services.scorer.model import PigiConfig, PigiNet, shuffled_tags
 from services.scorer.vocab import sentence_embeddings
 
@@ -55,10 +58,13 @@ class TrainConfig:
     progress: bool = True
     max_minutes: float | None = None
     threads: int | None = None  # torch CPU threads; None keeps torch's default
-    # The validation metric that picks the kept checkpoint (ties: AUROC, then loss). Not
-    # plain accuracy: under paper labels validation is ~98% negative, and "all infeasible"
-    # scores high on accuracy while it is useless for ordering plans.
-    select: str = "balanced_accuracy"
+    # The validation metric that picks the kept checkpoint (ties: fewer infeasible plans
+    # before a feasible one, AUROC, then loss). A planning metric by default: a score is
+    # there to order a problem's plans, and a classifier that is accurate at 0.5 can still
+    # put an infeasible plan first.
+    select: str = "top1"
+    loss: str = "bce"  # or a ranking loss over each problem's plans (losses.LOSSES)
+    rank_weight: float = 1.0  # the ranking term's weight in "bce+<ranking>"
     # Keep at most this many "irrelevant object" negatives per training problem (None: all,
     # as the paper). Validation always keeps every label.
     irrelevant_per_problem: int | None = None
@@ -100,7 +106,7 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
     c = model.config
     g = torch.Generator().manual_seed(0)
     scores, labels, losses = [], [], []
-    per_problem = []
+    per_problem = []  # (scores, labels, plan lengths) of each problem
     for i in range(0, len(groups), batch_problems):
         chunk = groups[i : i + batch_problems]
         items = [it for grp in chunk for it in grp]
@@ -112,15 +118,28 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
         start = 0
         for grp in chunk:
             end = start + len(grp)
-            per_problem.append((chunk_scores[start:end], chunk_labels[start:end]))
+            lengths = [len(it.plan) for it in grp]
+            per_problem.append((chunk_scores[start:end], chunk_labels[start:end], lengths))
             start = end
         scores += chunk_scores
         labels += chunk_labels
         losses.append(float(loss) * len(items))
     out = classification(scores, labels) if labels else {}
-    out["top1"] = top1(per_problem)
+    out.update(planning(per_problem))
     out["loss"] = sum(losses) / max(len(labels), 1)
     return out
+
+
+def selection_key(val: dict, select: str) -> tuple:
+    """Larger is better: the selected metric (negated where lower is better), then fewer
+    infeasible plans before a feasible one, AUROC, and lower loss."""
+    sign = 1.0 if SELECTABLE[select] else -1.0
+    return (
+        float(np.nan_to_num(sign * val[select], nan=-np.inf)),
+        float(np.nan_to_num(-val["infeasible_before_mean"], nan=-np.inf)),
+        float(np.nan_to_num(val["auroc"], nan=-np.inf)),
+        -val["loss"],
+    )
 
 
 def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) -> dict:
@@ -144,6 +163,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         raise ValueError(
             f"select: unknown metric {cfg.select!r}; choose one of {', '.join(SELECTABLE)}"
         )
+    check_loss(cfg.loss)
     start = time.perf_counter()
     torch.manual_seed(cfg.seed)
     if cfg.threads:
@@ -204,7 +224,8 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         order = torch.randperm(len(train_groups), generator=gen).tolist()
         losses = []
         for i in range(0, len(order), cfg.batch_problems):
-            items = [it for j in order[i : i + cfg.batch_problems] for it in train_groups[j]]
+            chosen = order[i : i + cfg.batch_problems]
+            items = [it for j in chosen for it in train_groups[j]]
             batch = collate(items, model_cfg.max_len, model_cfg.use_init, model_cfg.use_values, gen)
             if model_cfg.object_ids:
                 batch["slots"] = shuffled_tags(batch["slots"], model_cfg.max_objects, gen)
@@ -214,7 +235,9 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
                 o, n_cam = crops_t.shape[:2]
                 flat = augment(crops_t.reshape(o * n_cam, *crops_t.shape[2:]), gen)
                 batch["crops"] = flat.reshape(crops_t.shape)
-            _, loss = model(batch, batch["labels"], pos_weight)
+            logits, bce = model(batch, batch["labels"], pos_weight)
+            sizes = [len(train_groups[j]) for j in chosen]
+            loss = total_loss(cfg.loss, logits, batch["labels"], sizes, bce, cfg.rank_weight)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
@@ -225,7 +248,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         if val_groups:
             row["val"] = evaluate(model, val_groups, device)
             val = row["val"]
-            key = (np.nan_to_num(val[cfg.select]), np.nan_to_num(val["auroc"]), -val["loss"])
+            key = selection_key(val, cfg.select)
         else:
             key = (-row["train_loss"],)
         row["seconds"] = time.perf_counter() - start

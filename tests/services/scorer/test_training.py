@@ -98,6 +98,7 @@ def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path):
         progress=False,
         device="cpu",
         select="top1",
+        loss="bce+listwise",  # the ranking term's batching runs too
         irrelevant_per_problem=2,
         model={
             "d_model": 16,
@@ -114,6 +115,9 @@ def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path):
     by = progress["metrics_by_dataset"]
     assert set(by) == {str(tiny_dataset), str(second)}
     assert sum(m.get("n", 0) for m in by.values()) == progress["metrics"]["n"]
-    assert "top1" in progress["metrics"] and "balanced_accuracy" in progress["metrics"]
+    for name in ("top1", "infeasible_before_mean", "balanced_accuracy", "auroc"):
+        assert name in progress["metrics"]
     with pytest.raises(ValueError, match="select"):
         train(TrainConfig(datasets=cfg.datasets, out=cfg.out, select="luck"))
+    with pytest.raises(ValueError, match="loss"):
+        train(TrainConfig(datasets=cfg.datasets, out=cfg.out, loss="luck"))

@@ -1,0 +1,86 @@
+"""The planner's validation metrics and the ranking losses."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from services.scorer.losses import LOSSES, check, ranking_loss, total_loss
+from services.scorer.metrics import infeasible_before, planning
+from services.scorer.train import selection_key
+
+
+def test_infeasible_before_follows_the_planners_order():
+    # scores tie at 0.9: the shorter plan (length 2, infeasible) is refined first
+    group = ([0.9, 0.9, 0.2], [1, 0, 0], [3, 2, 1])
+    assert infeasible_before(group) == 1
+    assert infeasible_before(([0.1, 0.8], [1, 0], [2, 2])) == 1
+    assert infeasible_before(([0.9, 0.8], [1, 0], [2, 2])) == 0
+    assert infeasible_before(([0.9, 0.8], [0, 0], [2, 2])) is None
+
+
+def test_planning_metrics_skip_problems_without_a_feasible_plan():
+    groups = [
+        ([0.9, 0.1], [1, 0], [2, 2]),  # 0 before
+        ([0.9, 0.8, 0.7, 0.1], [0, 0, 0, 1], [2, 2, 2, 2]),  # 3 before
+        ([0.5], [0], [1]),  # no feasible plan: left out
+    ]
+    m = planning(groups)
+    assert m["top1"] == 0.5
+    assert m["infeasible_before_mean"] == 1.5
+    assert m["infeasible_before_median"] == 1.5
+    assert all(math.isnan(v) for v in planning([([0.5], [0], [1])]).values())
+
+
+@pytest.mark.parametrize("kind", ["pairwise", "listwise"])
+def test_ranking_losses_fall_when_feasible_plans_rank_first(kind):
+    labels = torch.tensor([1.0, 0.0, 0.0, 0.0, 1.0])
+    sizes = [3, 2]
+    right = torch.tensor([2.0, -1.0, -2.0, -1.0, 1.0])
+    wrong = torch.tensor([-2.0, 1.0, 2.0, 1.0, -1.0])
+    assert ranking_loss(kind, right, labels, sizes) < ranking_loss(kind, wrong, labels, sizes)
+    logits = wrong.clone().requires_grad_(True)
+    ranking_loss(kind, logits, labels, sizes).backward()
+    assert logits.grad[0] < 0 and logits.grad[4] < 0  # descent raises the feasible plans
+    assert logits.grad[1] > 0 and logits.grad[3] > 0
+
+
+def test_problems_with_one_class_add_nothing_to_a_ranking_loss():
+    labels = torch.tensor([1.0, 1.0, 0.0, 0.0])
+    logits = torch.tensor([0.3, -0.2, 0.5, 0.1], requires_grad=True)
+    loss = ranking_loss("listwise", logits, labels, [2, 2])
+    assert loss.item() == 0.0
+    loss.backward()  # still part of the graph
+    # listwise is -log of the softmax mass on the feasible plans
+    one = ranking_loss("listwise", torch.tensor([0.0, 0.0]), torch.tensor([1.0, 0.0]), [2])
+    assert one.item() == pytest.approx(math.log(2))
+
+
+def test_total_loss_combines_bce_and_a_ranking_term():
+    logits = torch.tensor([1.0, -1.0])
+    labels = torch.tensor([0.0, 1.0])
+    bce = torch.tensor(0.7)
+    assert total_loss("bce", logits, labels, [2], bce) is bce
+    both = total_loss("bce+pairwise", logits, labels, [2], bce, rank_weight=2.0)
+    rank = ranking_loss("pairwise", logits, labels, [2])
+    assert both.item() == pytest.approx(0.7 + 2.0 * rank.item())
+    assert total_loss("pairwise", logits, labels, [2], bce).item() == pytest.approx(rank.item())
+    assert "bce+listwise" in LOSSES
+    with pytest.raises(ValueError, match="loss"):
+        check("hinge")
+
+
+def test_selection_prefers_the_planners_metric_then_fewer_infeasible_plans():
+    base = {"top1": 0.8, "infeasible_before_mean": 0.5, "auroc": 0.9, "loss": 0.3}
+    worse_top1 = {**base, "top1": 0.7, "auroc": 0.99}
+    fewer = {**base, "infeasible_before_mean": 0.3}
+    assert selection_key(base, "top1") > selection_key(worse_top1, "top1")
+    assert selection_key(fewer, "top1") > selection_key(base, "top1")
+    # lower is better for the count
+    assert selection_key(fewer, "infeasible_before_mean") > selection_key(
+        base, "infeasible_before_mean"
+    )
+    nan = {**base, "top1": float("nan")}
+    assert selection_key(base, "top1") > selection_key(nan, "top1")
