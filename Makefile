@@ -39,12 +39,14 @@ bench: $(STAMP)
 	$(PY) bench/scoring.py --model models/fridges.pt
 	$(PY) bench/planner_service.py --seeds 0:24 --max-seconds 60
 
-# The evaluation of docs/results/ (issue 8; about 80 minutes here): Baseline vs PIGI vs
-# Oracle on 30 held-out problems per set, then the ablations and leave-one-asset-out.
+# The evaluation of docs/results/ (issue 8; roughly two hours here, estimated):
+# baseline-paper (the paper's baseline), baseline (ours, with the opening check), PIGI and
+# Oracle on 50 held-out problems per set (seeds 100000-100049, 120 s cap per problem and
+# planner), then the ablations and leave-one-asset-out.
 DATASETS := --dataset data/table-to-fridge --dataset data/fridge-to-fridge
 results: $(STAMP)
-	$(PIGI) evaluate --problem-set table-to-fridge --n 30 --model models/fridges.pt --workers 2 --out docs/results/table-to-fridge
-	$(PIGI) evaluate --problem-set fridge-to-fridge --n 30 --model models/fridges.pt --workers 2 --out docs/results/fridge-to-fridge
+	$(PIGI) evaluate --problem-set table-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/table-to-fridge
+	$(PIGI) evaluate --problem-set fridge-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/fridge-to-fridge
 	$(PIGI) evaluate-ablations $(DATASETS) --out docs/results --epochs 6 --max-minutes 6 --threads 2
 	$(PIGI) evaluate-generalisation $(DATASETS) --out docs/results --epochs 4 --max-minutes 4 --threads 2
 

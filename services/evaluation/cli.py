@@ -72,14 +72,16 @@ def _command(args: argparse.Namespace) -> str:
 
 def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
-        "evaluate", help="Baseline vs PIGI vs Oracle on held-out problems (resumable)"
+        "evaluate",
+        help="baseline-paper, baseline, PIGI and Oracle on held-out problems (resumable)",
     )
     p.add_argument("--problem-set", required=True)
     p.add_argument("--n", type=positive, default=50, help="problems, from the test seed range")
     p.add_argument(
         "--planners",
-        default="baseline,pigi,oracle",  # services.evaluation.run.PLANNERS
-        help="comma list of baseline, baseline-paper (no opening precheck), pigi, oracle",
+        default="baseline-paper,baseline,pigi,oracle",  # services.evaluation.run.PLANNERS
+        help="comma list of baseline-paper (the paper's: no opening precheck), baseline "
+        "(with it), pigi, oracle (default: %(default)s)",
     )
     p.add_argument("--out", required=True, help="results directory, e.g. docs/results/<set>/")
     p.add_argument("--model", help="pigi in-process: the checkpoint")

@@ -1,5 +1,6 @@
 """Why an evaluation misses a target, read off its rows: which problems went unsolved and
-how, where each planner's time went, and what PIGI's misses cost.
+how, which solutions the validator refused, where each planner's time went, and what
+PIGI's misses cost against each baseline.
 
 `diagnose` returns facts (for results.json); `explain` turns them into the sentences of
 summary.md, each naming the cause (budget, refinement, model) and what would close it.
@@ -8,10 +9,11 @@ summary.md, each naming the cause (budget, refinement, model) and what would clo
 from __future__ import annotations
 
 THRESHOLD = 0.5  # the batch-sorted planner's cut: plans scored below it are refined last
+BASELINES = ("baseline-paper", "baseline")  # the length orders PIGI is measured against
 
 
 def diagnose(by_seed: dict[int, dict[str, dict]], seeds: list[int], planners: list[str]) -> dict:
-    out: dict = {"unsolved": [], "wasted_share": {}}
+    out: dict = {"unsolved": [], "not_valid": [], "wasted_share": {}}
     for seed in seeds:
         for p in planners:
             r = by_seed[seed][p]
@@ -24,6 +26,9 @@ def diagnose(by_seed: dict[int, dict[str, dict]], seeds: list[int], planners: li
                         "total_seconds": round(r["total_seconds"], 1),
                     }
                 )
+            elif r.get("valid") is not True:
+                # the violation, or none: the row carries no verdict (nothing replayed it)
+                out["not_valid"].append({"seed": seed, "planner": p, "violation": r.get("valid")})
     for p in planners:
         rows = [by_seed[s][p] for s in seeds]
         refinement = sum(r["refinement_seconds"] for r in rows)
@@ -48,13 +53,19 @@ def _pigi(by_seed, seeds, planners) -> dict:
         "deferred_time_share": sum(pigi[s]["total_seconds"] for s in deferred) / total,
         "worst_seeds": worst,
         "worst_time_share": sum(pigi[s]["total_seconds"] for s in worst) / total,
+        "slower_than": {},
     }
-    if "baseline" in planners:
-        base = {s: by_seed[s]["baseline"] for s in seeds}
+    for name in BASELINES:
+        if name not in planners:
+            continue
+        base = {s: by_seed[s][name] for s in seeds}
         slower = [s for s in seeds if pigi[s]["total_seconds"] > base[s]["total_seconds"]]
-        # more failed plans than the Baseline: the order; else a longer or luckless plan
-        facts["slower_by_order"] = [s for s in slower if _failed(pigi[s]) > _failed(base[s])]
-        facts["slower_otherwise"] = [s for s in slower if s not in facts["slower_by_order"]]
+        # more failed plans than the baseline: the order; else a longer or luckless plan
+        by_order = [s for s in slower if _failed(pigi[s]) > _failed(base[s])]
+        facts["slower_than"][name] = {
+            "by_order": by_order,
+            "otherwise": [s for s in slower if s not in by_order],
+        }
     return facts
 
 
@@ -66,15 +77,25 @@ def explain(summary: dict) -> list[str]:
     """Sentences for summary.md: the cause of each missed target and what would close it."""
     d, targets = summary["diagnosis"], summary["targets"]
     lines = []
-    if not targets.get("all_planners_solve_every_problem", True):
+    if d["unsolved"]:
         cases = ", ".join(
             f"{u['planner']} on {u['seed']} ({u['plans_refined']} plans, {u['total_seconds']} s)"
             for u in d["unsolved"]
         )
         lines.append(
-            f"- Unsolved: {cases}. A Baseline or Oracle miss is refinement's (the time cap, or "
+            f"- Unsolved: {cases}. A baseline or Oracle miss is refinement's (the time cap, or "
             "a feasible plan whose samplers ran out), not the model's: more refinement success "
             "(issue 3) or a larger cap closes it. A PIGI-only miss is the model's ordering."
+        )
+    if d.get("not_valid"):
+        cases = ", ".join(
+            f"{v['planner']} on {v['seed']} ({v['violation'] or 'no verdict in the row'})"
+            for v in d["not_valid"]
+        )
+        lines.append(
+            f"- Not valid: {cases}. The validator's replay refused what the refiner accepted "
+            "(a refinement check looser than the validator's), or the row was never replayed "
+            "(rows from older code: rerun them); not the model's."
         )
     share = {p: v for p, v in d["wasted_share"].items() if v is not None}
     if share:
@@ -86,7 +107,7 @@ def explain(summary: dict) -> list[str]:
     pigi = d.get("pigi")
     if pigi is None:
         return lines
-    missed = [k for k, v in targets.items() if k.startswith("pigi") and not v]
+    missed = [k for k, v in targets.items() if k.startswith("pigi") and v["met"] is False]
     if pigi["deferred_seeds"]:
         lines.append(
             f"- On {len(pigi['deferred_seeds'])} problems ({_seeds(pigi['deferred_seeds'])}) "
@@ -99,23 +120,24 @@ def explain(summary: dict) -> list[str]:
         f"- PIGI's three slowest problems ({_seeds(pigi['worst_seeds'])}) take "
         f"{100 * pigi['worst_time_share']:.0f}% of its total time."
     )
-    if pigi.get("slower_by_order"):
-        lines.append(
-            f"- PIGI is slower than Baseline and refined more failing plans on "
-            f"{len(pigi['slower_by_order'])} problems ({_seeds(pigi['slower_by_order'])}): "
-            "there it ranked infeasible plans above the feasible one the Baseline reached."
-        )
-    if pigi.get("slower_otherwise"):
-        lines.append(
-            f"- PIGI is slower than Baseline without refining more failing plans on "
-            f"{len(pigi['slower_otherwise'])} problems ({_seeds(pigi['slower_otherwise'])}): "
-            "it chose a different feasible plan that took longer to refine (e.g. one more "
-            "door pulled), or its samples were less lucky."
-        )
+    for name, slower in pigi["slower_than"].items():
+        if slower["by_order"]:
+            lines.append(
+                f"- PIGI is slower than {name} and refined more failing plans on "
+                f"{len(slower['by_order'])} problems ({_seeds(slower['by_order'])}): there it "
+                f"ranked infeasible plans above the feasible one {name} reached."
+            )
+        if slower["otherwise"]:
+            lines.append(
+                f"- PIGI is slower than {name} without refining more failing plans on "
+                f"{len(slower['otherwise'])} problems ({_seeds(slower['otherwise'])}): it "
+                "chose a different feasible plan that took longer to refine (e.g. one more "
+                "door pulled), or its samples were less lucky."
+            )
     if missed:
         lines.append(
             "- Missed: " + ", ".join(m.replace("_", " ") for m in missed) + ". The causes "
-            "above are the model's ordering unless a Baseline or Oracle miss is listed."
+            "above are the model's ordering unless a baseline or Oracle miss is listed."
         )
     return lines
 

@@ -1,5 +1,7 @@
-"""What an evaluation shows: per-planner statistics, the headline cuts, the targets, and
-the figures (stacked time bars as the paper's Figure 4a, false positives as Figure 4b)."""
+"""What an evaluation shows: per-planner statistics, the headline cuts in the paper's terms
+(against its baseline, `baseline-paper`) and ours (against `baseline`, with the opening
+check), the targets, and the figures (stacked time bars as the paper's Figure 4a, false
+positives as Figure 4b)."""
 
 from __future__ import annotations
 
@@ -7,13 +9,18 @@ import json
 import statistics
 from pathlib import Path
 
-from services.evaluation.diagnosis import diagnose, explain
+from services.evaluation.diagnosis import BASELINES, diagnose, explain
 
 PARTS = ("task_planning_seconds", "scoring_seconds", "refinement_seconds")
 PART_NAMES = {"task_planning_seconds": "task planning", "scoring_seconds": "scoring",
               "refinement_seconds": "refinement"}  # fmt: skip
-TARGET_CUT = 0.80  # PIGI's cut in mean total time against Baseline
-TARGET_ORACLE_RATIO = 1.5  # PIGI's mean within this factor of the Oracle's
+PART_HATCHES = {"task_planning_seconds": "//", "scoring_seconds": "..", "refinement_seconds": ""}
+# one colour per planner, the same in every figure and problem set
+COLOURS = {"baseline-paper": "tab:gray", "baseline": "tab:blue", "pigi": "tab:orange",
+           "oracle": "tab:green"}  # fmt: skip
+TARGET_ORACLE_RATIO = 1.2  # PIGI's mean at most this factor of the Oracle's
+TARGET_CUT_VS_PAPER = 0.80  # PIGI's cut in mean total time against baseline-paper
+TARGET_SAVING_SHARE = 0.70  # share of the Oracle's possible saving against baseline
 TARGET_MEDIAN_FP = 1  # median infeasible plans PIGI refines before success
 
 
@@ -25,6 +32,13 @@ def _stats(values: list[float]) -> dict:
         "median": statistics.median(values),
         "std": statistics.stdev(values) if len(values) > 1 else 0.0,
     }
+
+
+def _validity(solved: list[dict]) -> dict:
+    """The validator's verdict on every solution: True, a violation, or none recorded."""
+    valid = sum(r.get("valid") is True for r in solved)
+    unchecked = sum(r.get("valid") is None for r in solved)
+    return {"valid": valid, "invalid": len(solved) - valid - unchecked, "unchecked": unchecked}
 
 
 def summarise(rows: list[dict], planners: list[str]) -> dict:
@@ -39,8 +53,9 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
         solved = [r for r in mine if r["success"]]
         fps = [r["infeasible_refined"] for r in solved]
         out["planners"][p] = {
+            "solved": len(solved),
             "success_rate": len(solved) / len(mine) if mine else None,
-            "valid": sum(r["valid"] is True for r in solved),
+            "validity": _validity(solved),
             "total_seconds": _stats([r["total_seconds"] for r in mine]),
             **{part: _stats([r[part] for r in mine]) for part in PARTS},
             "infeasible_refined": {**_stats(fps), "max": max(fps) if fps else None},
@@ -64,41 +79,99 @@ def _solved_by_all(by_seed: dict, seeds: list[int], planners: list[str]) -> dict
             "cuts": _cuts({p: {"total_seconds": t} for p, t in times.items()})}  # fmt: skip
 
 
+def _slug(planner: str) -> str:
+    return planner.replace("-", "_")
+
+
 def _cut(a: float | None, b: float | None) -> float | None:
     """How much smaller a is than b, as a fraction of b."""
     return None if a is None or not b else 1.0 - a / b
 
 
+def _ratio(a: float | None, b: float | None) -> float | None:
+    return None if a is None or not b else a / b
+
+
+def _saving_share(b: float | None, p: float | None, o: float | None) -> float | None:
+    """(B - P) / (B - O): the share of the Oracle's possible saving over a baseline that PIGI
+    achieves; none when the Oracle saves nothing (B == O)."""
+    if b is None or p is None or o is None or b == o:
+        return None
+    return (b - p) / (b - o)
+
+
 def _cuts(p: dict) -> dict:
-    cuts = {}
-    if "pigi" in p and "baseline" in p:
-        pigi, base = p["pigi"]["total_seconds"], p["baseline"]["total_seconds"]
-        cuts["pigi_vs_baseline_mean"] = _cut(pigi["mean"], base["mean"])
-        cuts["pigi_vs_baseline_median"] = _cut(pigi["median"], base["median"])
-    if "pigi" in p and "oracle" in p:
-        pigi, oracle = p["pigi"]["total_seconds"], p["oracle"]["total_seconds"]
-        cuts["pigi_over_oracle_mean"] = pigi["mean"] / oracle["mean"] if oracle["mean"] else None
-        cuts["pigi_over_oracle_median"] = (
-            pigi["median"] / oracle["median"] if oracle["median"] else None
-        )
+    """Each metric only when every planner it needs was evaluated."""
+    cuts: dict = {}
+    if "pigi" not in p:
+        return cuts
+    pigi = p["pigi"]["total_seconds"]
+    oracle = p["oracle"]["total_seconds"] if "oracle" in p else None
+    for name in BASELINES:
+        if name not in p:
+            continue
+        base = p[name]["total_seconds"]
+        cuts[f"pigi_vs_{_slug(name)}_mean"] = _cut(pigi["mean"], base["mean"])
+        cuts[f"pigi_vs_{_slug(name)}_median"] = _cut(pigi["median"], base["median"])
+        if oracle is not None:
+            cuts[f"pigi_share_of_oracle_saving_vs_{_slug(name)}"] = _saving_share(
+                base["mean"], pigi["mean"], oracle["mean"]
+            )
+    if oracle is not None:
+        cuts["pigi_over_oracle_mean"] = _ratio(pigi["mean"], oracle["mean"])
+        cuts["pigi_over_oracle_median"] = _ratio(pigi["median"], oracle["median"])
     return cuts
 
 
+def _judge(
+    value: float | None, *, at_most: float | None = None, at_least: float | None = None
+) -> dict:
+    """A target as a value: met (none when there is nothing to judge), the value, the bound."""
+    if at_most is not None:
+        met = None if value is None else value <= at_most
+        return {"met": met, "value": value, "at_most": at_most}
+    met = None if value is None else value >= at_least
+    return {"met": met, "value": value, "at_least": at_least}
+
+
 def _targets(summary: dict) -> dict:
+    """The targets whose planners were evaluated, each met, missed, or not judged (null)."""
     p, cuts = summary["planners"], summary["cuts"]
-    targets = {"all_planners_solve_every_problem": all(
-        v["success_rate"] == 1.0 for v in p.values())}  # fmt: skip
-    if "pigi_vs_baseline_mean" in cuts and cuts["pigi_vs_baseline_mean"] is not None:
-        targets["pigi_cuts_mean_by_80_percent"] = cuts["pigi_vs_baseline_mean"] >= TARGET_CUT
-    if cuts.get("pigi_over_oracle_mean") is not None:
-        targets["pigi_mean_within_1.5x_oracle"] = (
-            cuts["pigi_over_oracle_mean"] <= TARGET_ORACLE_RATIO
+    targets = {}
+    if "pigi_over_oracle_mean" in cuts:
+        targets["pigi_mean_within_1.2x_oracle"] = _judge(
+            cuts["pigi_over_oracle_mean"], at_most=TARGET_ORACLE_RATIO
         )
-    if "pigi" in p and p["pigi"]["infeasible_refined"]["median"] is not None:
-        targets["pigi_median_false_positives_at_most_1"] = (
-            p["pigi"]["infeasible_refined"]["median"] <= TARGET_MEDIAN_FP
+    if "pigi_vs_baseline_paper_mean" in cuts:
+        targets["pigi_cuts_mean_vs_baseline_paper_by_80_percent"] = _judge(
+            cuts["pigi_vs_baseline_paper_mean"], at_least=TARGET_CUT_VS_PAPER
         )
+    if "pigi_share_of_oracle_saving_vs_baseline" in cuts:
+        targets["pigi_achieves_70_percent_of_oracle_saving_vs_baseline"] = _judge(
+            cuts["pigi_share_of_oracle_saving_vs_baseline"], at_least=TARGET_SAVING_SHARE
+        )
+    if "pigi" in p:
+        targets["pigi_median_infeasible_refined_at_most_1"] = _judge(
+            p["pigi"]["infeasible_refined"]["median"], at_most=TARGET_MEDIAN_FP
+        )
+    solutions = sum(v["solved"] for v in p.values())
+    faulty = sum(v["validity"]["invalid"] + v["validity"]["unchecked"] for v in p.values())
+    targets["every_solution_valid"] = {
+        **_judge(faulty if solutions else None, at_most=0),
+        "solutions": solutions,
+    }
     return targets
+
+
+TARGET_TEXT = {
+    "pigi_mean_within_1.2x_oracle": "PIGI's mean at most 1.2x the Oracle's",
+    "pigi_cuts_mean_vs_baseline_paper_by_80_percent": "PIGI's mean cut against "
+    "baseline-paper at least 80%",
+    "pigi_achieves_70_percent_of_oracle_saving_vs_baseline": "PIGI achieves at least 70% of "
+    "the Oracle's possible saving against baseline",
+    "pigi_median_infeasible_refined_at_most_1": "median infeasible plans refined by PIGI at most 1",
+    "every_solution_valid": "every solution valid (replayed by the validator)",
+}
 
 
 def fmt(x, digits: int = 2) -> str:
@@ -110,61 +183,65 @@ def _pct(x) -> str:
     return "-" if x is None else f"{100 * x:.0f}%"
 
 
+def _times(x) -> str:
+    return "-" if x is None else f"{x:.2f}x"
+
+
+def _target_value(name: str, target: dict) -> str:
+    v = target["value"]
+    if name == "every_solution_valid":
+        return "no solutions" if v is None else f"{v} of {target['solutions']} not valid"
+    if name.startswith("pigi_mean_within"):
+        return _times(v)
+    if name.startswith("pigi_median"):
+        return fmt(v, 1)
+    return _pct(v)
+
+
+def _verdict(met: bool | None) -> str:
+    return {True: "met", False: "MISSED", None: "not judged"}[met]
+
+
 def markdown(problem_set: str, summary: dict, command: str) -> str:
     lines = [
         f"# Evaluation: {problem_set}",
         "",
         f"{summary['problems']} held-out problems (test seeds {_seed_range(summary['seeds'])}), "
-        "every planner on every problem, interleaved per problem.",
+        "every planner on every problem, interleaved per problem. `baseline-paper` is the "
+        "paper's baseline (length order, sampling only); `baseline` is ours (length order "
+        "with the opening check).",
         "",
         f"Reproduce: `{command}`",
         "",
-        "| planner | success | mean s | median s | std s | task planning | scoring | "
-        "refinement | infeasible refined (median / mean / max) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| planner | success | valid / invalid / unchecked | mean s | median s | std s | "
+        "task planning | scoring | refinement | infeasible refined (median / mean / max) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, p in summary["planners"].items():
-        t, fp = p["total_seconds"], p["infeasible_refined"]
+        t, fp, v = p["total_seconds"], p["infeasible_refined"], p["validity"]
         lines.append(
-            f"| {name} | {_pct(p['success_rate'])} | {fmt(t['mean'])} | {fmt(t['median'])} | "
-            f"{fmt(t['std'])} | {fmt(p['task_planning_seconds']['mean'])} | "
+            f"| {name} | {_pct(p['success_rate'])} ({p['solved']}) | "
+            f"{v['valid']} / {v['invalid']} / {v['unchecked']} | {fmt(t['mean'])} | "
+            f"{fmt(t['median'])} | {fmt(t['std'])} | "
+            f"{fmt(p['task_planning_seconds']['mean'])} | "
             f"{fmt(p['scoring_seconds']['mean'])} | {fmt(p['refinement_seconds']['mean'])} | "
             f"{fmt(fp['median'], 1)} / {fmt(fp['mean'], 1)} / {fp['max'] if fp['max'] is not None else '-'} |"
         )
-    c = summary["cuts"]
-    lines += ["", "## Headline", ""]
-    if "pigi_vs_baseline_mean" in c:
-        lines.append(
-            f"- PIGI against Baseline: mean total time cut by {_pct(c['pigi_vs_baseline_mean'])}, "
-            f"median by {_pct(c['pigi_vs_baseline_median'])} (paper: 80% and 78%)."
-        )
-    if "pigi_over_oracle_mean" in c:
-        lines.append(
-            f"- PIGI against Oracle: mean {fmt(c['pigi_over_oracle_mean'])}x, median "
-            f"{fmt(c['pigi_over_oracle_median'])}x the Oracle's."
-        )
-    both = summary.get("solved_by_all", {})
-    if both.get("problems") and "pigi_vs_baseline_mean" in both["cuts"]:
-        bc = both["cuts"]
-        lines.append(
-            f"- On the {both['problems']} problems every planner solved: PIGI's mean cut by "
-            f"{_pct(bc['pigi_vs_baseline_mean'])}, median by "
-            f"{_pct(bc['pigi_vs_baseline_median'])} against Baseline"
-            + (
-                f"; {fmt(bc['pigi_over_oracle_mean'])}x the Oracle's mean"
-                if bc.get("pigi_over_oracle_mean") is not None
-                else ""
-            )
-            + "."
-        )
+    headline = _headline(summary["cuts"])
     if "pigi" in summary["planners"]:
         d = summary["planners"]["pigi"]["deferred_solutions"]
-        lines.append(
+        headline.append(
             f"- PIGI scored the plan that refined below 0.5 (so refined it late) on {d} problems."
         )
+    if headline:  # none without PIGI: every headline compares PIGI
+        lines += ["", "## Headline", "", *headline]
+    lines += _solved_by_all_section(summary.get("solved_by_all", {}))
     lines += ["", "## Targets", ""]
-    for name, met in summary["targets"].items():
-        lines.append(f"- {name.replace('_', ' ')}: {'met' if met else 'MISSED'}")
+    for name, target in summary["targets"].items():
+        lines.append(
+            f"- {TARGET_TEXT.get(name, name.replace('_', ' '))}: "
+            f"{_target_value(name, target)}: {_verdict(target['met'])}"
+        )
     why = explain(summary)
     if why:
         lines += ["", "## Why (read off the rows)", "", *why]
@@ -175,8 +252,60 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _headline(c: dict, paper_note: bool = True) -> list[str]:
+    lines = []
+    names = {"baseline-paper": "the paper's baseline (baseline-paper)",
+             "baseline": "our baseline (baseline, with the opening check)"}  # fmt: skip
+    for name in BASELINES:
+        key = _slug(name)
+        if f"pigi_vs_{key}_mean" not in c:
+            continue
+        paper = " (paper: 80% and 78%)" if paper_note and name == "baseline-paper" else ""
+        lines.append(
+            f"- PIGI against {names[name]}: mean total time cut by "
+            f"{_pct(c[f'pigi_vs_{key}_mean'])}, median by {_pct(c[f'pigi_vs_{key}_median'])}"
+            f"{paper}."
+        )
+    if "pigi_over_oracle_mean" in c:
+        lines.append(
+            f"- PIGI against Oracle: mean {_times(c['pigi_over_oracle_mean'])}, median "
+            f"{_times(c['pigi_over_oracle_median'])} the Oracle's."
+        )
+    shares = [
+        f"{_pct(c[f'pigi_share_of_oracle_saving_vs_{_slug(name)}'])} against {name}"
+        for name in BASELINES
+        if f"pigi_share_of_oracle_saving_vs_{_slug(name)}" in c
+    ]
+    if shares:
+        lines.append(
+            "- Share of the Oracle's possible saving that PIGI achieves ((B - P) / (B - O) on "
+            "means; '-' where the Oracle saves nothing): " + ", ".join(shares) + "."
+        )
+    return lines
+
+
+def _solved_by_all_section(both: dict) -> list[str]:
+    if not both.get("problems"):
+        return []
+    lines = [
+        "",
+        f"## On the {both['problems']} problems every planner solved",
+        "",
+        "| planner | mean s | median s |",
+        "| --- | --- | --- |",
+    ]
+    for name, t in both["total_seconds"].items():
+        lines.append(f"| {name} | {fmt(t['mean'])} | {fmt(t['median'])} |")
+    headline = _headline(both["cuts"], paper_note=False)
+    return lines + (["", *headline] if headline else [])
+
+
 def _seed_range(seeds: list[int]) -> str:
     return f"{seeds[0]}-{seeds[-1]}" if seeds else "none"
+
+
+def _colour(planner: str) -> str:
+    return COLOURS.get(planner, "tab:purple")
 
 
 def figures(problem_set: str, summary: dict, out: Path, per_problem: dict) -> None:
@@ -185,52 +314,77 @@ def figures(problem_set: str, summary: dict, out: Path, per_problem: dict) -> No
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
     names = list(summary["planners"])
+    colours = [_colour(name) for name in names]
+    planner_handles = [Patch(facecolor=c, label=n) for n, c in zip(names, colours, strict=True)]
     p = summary["planners"]
     n = summary["problems"]
-    fig, (ax, dots) = plt.subplots(1, 2, figsize=(9, 3.8))
+    fig, (ax, dots) = plt.subplots(1, 2, figsize=(10, 4.2))
     bottom = [0.0] * len(names)
     for part in PARTS:
         heights = [p[name][part]["mean"] or 0.0 for name in names]
-        ax.bar(names, heights, bottom=bottom, label=PART_NAMES[part])
+        ax.bar(names, heights, bottom=bottom, color=colours, edgecolor="black",
+               linewidth=0.5, hatch=PART_HATCHES[part])  # fmt: skip
         bottom = [b + h for b, h in zip(bottom, heights, strict=True)]
     # whiskers: the standard error of the mean (a std reaches below zero on these tails)
     sem = [(p[name]["total_seconds"]["std"] or 0.0) / max(n, 1) ** 0.5 for name in names]
     ax.errorbar(names, bottom, yerr=sem, fmt="none", ecolor="black", capsize=4)
     ax.set_ylabel("mean planning time (s), whiskers: s.e.m.")
     ax.set_title(f"time per problem ({n} problems)")
-    ax.legend(frameon=False, fontsize=8, loc="upper right")
+    part_handles = [
+        Patch(
+            facecolor="white", edgecolor="black", hatch=PART_HATCHES[part], label=PART_NAMES[part]
+        )
+        for part in PARTS
+    ]
+    ax.legend(handles=planner_handles + part_handles, frameon=False, fontsize=7, loc="upper right")
+    ax.tick_params(axis="x", labelsize=8)
     # every problem's total, so the tail that drives the means is visible
     seeds = [str(seed) for seed in summary["seeds"]]
     jitter = np.random.default_rng(0).uniform(-0.15, 0.15, len(seeds))
     for i, name in enumerate(names):
-        totals = [per_problem[seed][name]["total_seconds"] for seed in seeds]
-        solved = [per_problem[seed][name]["success"] for seed in seeds]
-        colours = ["tab:blue" if ok else "tab:red" for ok in solved]
-        dots.scatter(i + jitter, totals, s=12, c=colours, alpha=0.7)
-        if totals:
+        totals = np.array([per_problem[seed][name]["total_seconds"] for seed in seeds])
+        solved = np.array([bool(per_problem[seed][name]["success"]) for seed in seeds], bool)
+        x = i + jitter
+        dots.scatter(x[solved], totals[solved], s=12, color=colours[i], alpha=0.7)
+        dots.scatter(x[~solved], totals[~solved], s=18, color="black", marker="x")
+        if len(totals):
             dots.hlines(np.median(totals), i - 0.3, i + 0.3, colors="black")
-    dots.set_xticks(range(len(names)), names)
+    dots.set_xticks(range(len(names)), names, fontsize=8)
     dots.set_yscale("log")
     dots.set_ylabel("total seconds per problem (log)")
-    dots.set_title("each problem (red: unsolved; bar: median)")
+    dots.set_title("each problem (bar: median)")
+    unsolved = Line2D([], [], color="black", marker="x", linestyle="none", label="unsolved")
+    dots.legend(handles=[*planner_handles, unsolved], frameon=False, fontsize=7)
     fig.suptitle(problem_set)
     fig.tight_layout()
     fig.savefig(out / "runtime.png", dpi=120)
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
     counts = [
         [per_problem[seed][name]["infeasible_refined"] for seed in seeds
          if per_problem[seed][name]["success"]]
         for name in names
     ]  # fmt: skip
-    ax.boxplot(counts, showmeans=True, meanprops={"marker": "D", "markerfacecolor": "tab:red"})
-    ax.set_xticks(range(1, len(names) + 1), names)
+    boxes = ax.boxplot(
+        counts,
+        patch_artist=True,
+        showmeans=True,
+        medianprops={"color": "black"},
+        meanprops={"marker": "D", "markerfacecolor": "white", "markeredgecolor": "black"},
+    )
+    for box, colour in zip(boxes["boxes"], colours, strict=True):
+        box.set_facecolor(colour)
+        box.set_alpha(0.8)
+    ax.set_xticks(range(1, len(names) + 1), names, fontsize=8)
     ax.set_ylabel("infeasible plans refined before success")
     ax.set_title(f"{problem_set}: false positives", fontsize=11)
     ax.set_xlabel("solved problems; box: quartiles and median, diamond: mean", fontsize=8)
+    ax.legend(handles=planner_handles, frameon=False, fontsize=7, loc="upper right")
     fig.tight_layout()
     fig.savefig(out / "false_positives.png", dpi=120)
     plt.close(fig)

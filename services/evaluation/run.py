@@ -1,6 +1,8 @@
 """Running the planners on held-out problems: one row per (problem, planner), resumable.
 
-Problems come only from the reserved test seed range. For each problem the planners run
+Problems come only from the reserved test seed range. By default four planners run: the
+paper's baseline (`baseline-paper`: length order, no opening precheck), ours (`baseline`:
+length order with the opening check), `pigi` and `oracle`. For each problem the planners run
 back to back (interleaved per problem, so machine noise hits all alike), with the same
 k and budgets. The Oracle refines only what a labelling run found feasible for that very
 problem: the Baseline's run is that labelling run (it refines plans in length order
@@ -27,7 +29,8 @@ from shared.schemas import Problem
 from shared.schemas.outcome import PlannerName
 from shared.schemas.solution import Solution
 
-PLANNERS = ("baseline", "pigi", "oracle")  # the default set; any PlannerName may be asked for
+# the default set, in report order; any PlannerName may be asked for
+PLANNERS = ("baseline-paper", "baseline", "pigi", "oracle")
 MAX_SECONDS = 120.0  # per problem and planner, as the planning bench
 
 

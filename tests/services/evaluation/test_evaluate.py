@@ -4,6 +4,7 @@ resumption, the summary's arithmetic, and the files a reader looks at."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -30,44 +31,247 @@ def _row(seed: int, planner: str, total: float, fps: int, success: bool = True) 
     }
 
 
+PLANNERS = ["baseline-paper", "baseline", "pigi", "oracle"]
+
+
+def _rows(times: dict[str, tuple[float, ...]], fps: int = 0) -> list[dict]:
+    """One row per seed (1, 2, ...) and planner, all solved, from each planner's totals."""
+    return [
+        _row(seed, planner, total, fps)
+        for planner, totals in times.items()
+        for seed, total in enumerate(totals, start=1)
+    ]
+
+
 def test_summary_cuts_and_targets():
     rows = [
+        _row(1, "baseline-paper", 40.0, 7),
         _row(1, "baseline", 10.0, 5),
         _row(1, "pigi", 2.0, 1),
         _row(1, "oracle", 1.0, 0),
+        _row(2, "baseline-paper", 60.0, 12),
         _row(2, "baseline", 30.0, 9),
-        _row(2, "pigi", 4.0, 0),
+        _row(2, "pigi", 2.6, 0),
         _row(2, "oracle", 3.0, 0),
-        _row(3, "baseline", 99.0, 9),  # pigi and oracle missing: left out of the comparison
+        _row(3, "baseline", 99.0, 9),  # the others missing: left out of the comparison
     ]
-    s = summarise(rows, ["baseline", "pigi", "oracle"])
+    s = summarise(rows, PLANNERS)
     assert s["problems"] == 2 and s["seeds"] == [1, 2]
     assert s["planners"]["baseline"]["total_seconds"]["mean"] == pytest.approx(20.0)
-    assert s["cuts"]["pigi_vs_baseline_mean"] == pytest.approx(1 - 3.0 / 20.0)
-    assert s["cuts"]["pigi_over_oracle_mean"] == pytest.approx(1.5)
-    assert s["targets"] == {
-        "all_planners_solve_every_problem": True,
-        "pigi_cuts_mean_by_80_percent": True,
-        "pigi_mean_within_1.5x_oracle": True,
-        "pigi_median_false_positives_at_most_1": True,
+    c = s["cuts"]
+    assert c["pigi_vs_baseline_paper_mean"] == pytest.approx(1 - 2.3 / 50.0)
+    assert c["pigi_vs_baseline_paper_median"] == pytest.approx(1 - 2.3 / 50.0)
+    assert c["pigi_vs_baseline_mean"] == pytest.approx(1 - 2.3 / 20.0)
+    assert c["pigi_vs_baseline_median"] == pytest.approx(1 - 2.3 / 20.0)
+    assert c["pigi_over_oracle_mean"] == pytest.approx(2.3 / 2.0)
+    assert c["pigi_over_oracle_median"] == pytest.approx(2.3 / 2.0)
+    # (B - P) / (B - O) on means
+    assert c["pigi_share_of_oracle_saving_vs_baseline"] == pytest.approx((20 - 2.3) / (20 - 2))
+    assert c["pigi_share_of_oracle_saving_vs_baseline_paper"] == pytest.approx(
+        (50 - 2.3) / (50 - 2)
+    )
+    for p, median_fp in {"baseline-paper": 9.5, "baseline": 7.0, "pigi": 0.5, "oracle": 0}.items():
+        assert s["planners"][p]["infeasible_refined"]["median"] == median_fp
+        assert s["planners"][p]["success_rate"] == 1.0 and s["planners"][p]["solved"] == 2
+        assert s["planners"][p]["validity"] == {"valid": 2, "invalid": 0, "unchecked": 0}
+    assert {name: t["met"] for name, t in s["targets"].items()} == {
+        "pigi_mean_within_1.2x_oracle": True,
+        "pigi_cuts_mean_vs_baseline_paper_by_80_percent": True,
+        "pigi_achieves_70_percent_of_oracle_saving_vs_baseline": True,
+        "pigi_median_infeasible_refined_at_most_1": True,
+        "every_solution_valid": True,
     }
-    rows[1] = _row(1, "pigi", 9.0, 4, success=False)
-    rows[4] = {**_row(2, "pigi", 25.0, 3), "solution_score": 0.2}  # refined late
-    s = summarise(rows, ["baseline", "pigi", "oracle"])
-    assert not s["targets"]["all_planners_solve_every_problem"]
-    assert not s["targets"]["pigi_cuts_mean_by_80_percent"]
+    assert s["targets"]["pigi_mean_within_1.2x_oracle"]["at_most"] == 1.2
+    assert s["targets"]["every_solution_valid"]["solutions"] == 8
+
+    rows[2] = _row(1, "pigi", 9.0, 4, success=False)
+    rows[6] = {**_row(2, "pigi", 25.0, 3), "solution_score": 0.2}  # refined late
+    s = summarise(rows, PLANNERS)
+    assert s["planners"]["pigi"]["success_rate"] == 0.5
+    assert {name: t["met"] for name, t in s["targets"].items()} == {
+        "pigi_mean_within_1.2x_oracle": False,  # 17 / 2
+        "pigi_cuts_mean_vs_baseline_paper_by_80_percent": False,  # 1 - 17 / 50
+        "pigi_achieves_70_percent_of_oracle_saving_vs_baseline": False,  # 3 / 18
+        "pigi_median_infeasible_refined_at_most_1": False,  # 3, of the solved problem
+        "every_solution_valid": True,  # the unsolved problem has no solution to check
+    }
+    assert s["targets"]["pigi_achieves_70_percent_of_oracle_saving_vs_baseline"][
+        "value"
+    ] == pytest.approx(3 / 18)
     d = s["diagnosis"]
     assert d["unsolved"] == [{"seed": 1, "planner": "pigi", "plans_refined": None,
                               "total_seconds": 9.0}]  # fmt: skip
     assert d["pigi"]["deferred_seeds"] == [2]
     assert d["pigi"]["deferred_time_share"] == pytest.approx(25.0 / 34.0)
     assert s["solved_by_all"]["problems"] == 1  # seed 1: pigi failed
-    assert s["solved_by_all"]["cuts"]["pigi_vs_baseline_mean"] == pytest.approx(1 - 25.0 / 30.0)
-    assert d["pigi"]["slower_by_order"] == [] and d["pigi"]["slower_otherwise"] == []
+    both = s["solved_by_all"]["cuts"]
+    assert both["pigi_vs_baseline_mean"] == pytest.approx(1 - 25.0 / 30.0)
+    assert both["pigi_vs_baseline_paper_mean"] == pytest.approx(1 - 25.0 / 60.0)
+    assert both["pigi_over_oracle_mean"] == pytest.approx(25.0 / 3.0)
+    assert both["pigi_share_of_oracle_saving_vs_baseline"] == pytest.approx(5.0 / 27.0)
+    assert d["pigi"]["slower_than"] == {
+        "baseline-paper": {"by_order": [], "otherwise": []},
+        "baseline": {"by_order": [], "otherwise": []},
+    }
     why = "\n".join(explain(s))
     assert "pigi on 1" in why and "On 1 problems (2)" in why and "Missed:" in why
+    assert "every solution valid" not in why.split("Missed:")[1]
 
 
+def test_the_summary_and_figures_show_four_planners(tmp_path):
+    rows = _rows({"baseline-paper": (40.0, 60.0), "baseline": (10.0, 30.0),
+                  "pigi": (2.0, 2.6), "oracle": (1.0, 3.0)})  # fmt: skip
+    rows[0] = _row(1, "baseline-paper", 120.0, 0, success=False)
+    summary = write("table-to-fridge", rows, PLANNERS, tmp_path, "pigi evaluate ...")
+    text = (tmp_path / "summary.md").read_text()
+    for p in PLANNERS:
+        assert f"| {p} | " in text
+    assert "| baseline-paper | 50% (1) | 1 / 0 / 0 |" in text
+    assert "the paper's baseline (baseline-paper): mean total time cut by" in text
+    assert "our baseline (baseline, with the opening check): mean total time cut by" in text
+    assert "Share of the Oracle's possible saving that PIGI achieves" in text
+    assert "## On the 1 problems every planner solved" in text
+    assert "PIGI's mean cut against baseline-paper at least 80%: 97%: met" in text
+    assert "every solution valid (replayed by the validator): 0 of 7 not valid: met" in text
+    assert "Unsolved: baseline-paper on 1" in text
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["summary"]["targets"] == json.loads(json.dumps(summary["targets"]))
+    assert set(results["summary"]["targets"]) == {
+        "pigi_mean_within_1.2x_oracle",
+        "pigi_cuts_mean_vs_baseline_paper_by_80_percent",
+        "pigi_achieves_70_percent_of_oracle_saving_vs_baseline",
+        "pigi_median_infeasible_refined_at_most_1",
+        "every_solution_valid",
+    }
+    for png in ("runtime.png", "false_positives.png"):
+        assert (tmp_path / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_one_colour_per_planner():
+    from services.evaluation.report import COLOURS
+
+    assert set(COLOURS) == set(PLANNERS) and len(set(COLOURS.values())) == len(PLANNERS)
+
+
+@pytest.mark.parametrize(
+    ("planners", "cuts", "targets"),
+    [
+        (
+            ["baseline", "pigi"],
+            {"pigi_vs_baseline_mean", "pigi_vs_baseline_median"},
+            {"pigi_median_infeasible_refined_at_most_1", "every_solution_valid"},
+        ),
+        (
+            ["pigi", "oracle"],
+            {"pigi_over_oracle_mean", "pigi_over_oracle_median"},
+            {
+                "pigi_mean_within_1.2x_oracle",
+                "pigi_median_infeasible_refined_at_most_1",
+                "every_solution_valid",
+            },
+        ),
+        (
+            ["baseline-paper", "pigi", "oracle"],
+            {
+                "pigi_vs_baseline_paper_mean",
+                "pigi_vs_baseline_paper_median",
+                "pigi_share_of_oracle_saving_vs_baseline_paper",
+                "pigi_over_oracle_mean",
+                "pigi_over_oracle_median",
+            },
+            {
+                "pigi_mean_within_1.2x_oracle",
+                "pigi_cuts_mean_vs_baseline_paper_by_80_percent",
+                "pigi_median_infeasible_refined_at_most_1",
+                "every_solution_valid",
+            },
+        ),
+        (["baseline", "oracle"], set(), {"every_solution_valid"}),
+    ],
+)
+def test_metrics_that_need_absent_planners_are_absent(tmp_path, planners, cuts, targets):
+    rows = _rows({"baseline-paper": (40.0, 60.0), "baseline": (10.0, 30.0),
+                  "pigi": (2.0, 2.6), "oracle": (1.0, 3.0)})  # fmt: skip
+    summary = write("table-to-fridge", rows, planners, tmp_path, "pigi evaluate ...")
+    assert set(summary["planners"]) == set(planners)
+    assert set(summary["cuts"]) == cuts
+    assert set(summary["targets"]) == targets
+    assert set(summary["solved_by_all"]["cuts"]) == cuts
+    text = (tmp_path / "summary.md").read_text()
+    for absent in set(PLANNERS) - set(planners):
+        assert f"| {absent} |" not in text
+    assert ("Oracle's possible saving" in text) == any("share" in k for k in cuts)
+    assert ("## Headline" in text) == ("pigi" in planners)
+    assert (tmp_path / "runtime.png").exists() and (tmp_path / "false_positives.png").exists()
+
+
+def test_no_oracle_saving_to_share_is_null_not_a_crash(tmp_path):
+    # B == O: the Oracle saves nothing against either baseline
+    rows = _rows({"baseline-paper": (5.0, 7.0), "baseline": (5.0, 7.0),
+                  "pigi": (6.0, 6.0), "oracle": (5.0, 7.0)})  # fmt: skip
+    summary = write("table-to-fridge", rows, PLANNERS, tmp_path, "pigi evaluate ...")
+    assert summary["cuts"]["pigi_share_of_oracle_saving_vs_baseline"] is None
+    assert summary["cuts"]["pigi_share_of_oracle_saving_vs_baseline_paper"] is None
+    target = summary["targets"]["pigi_achieves_70_percent_of_oracle_saving_vs_baseline"]
+    assert target == {"met": None, "value": None, "at_least": 0.7}
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["summary"]["cuts"]["pigi_share_of_oracle_saving_vs_baseline"] is None
+    text = (tmp_path / "summary.md").read_text()
+    assert "against baseline: -: not judged" in text
+    assert "70 percent" not in text.split("Missed:")[1]  # not judged is not missed
+
+
+def test_zero_problems_report_without_metrics(tmp_path):
+    rows = [_row(1, "baseline", 3.0, 0)]  # no problem has every planner
+    summary = write("table-to-fridge", rows, PLANNERS, tmp_path, "pigi evaluate ...")
+    assert summary["problems"] == 0
+    assert all(v is None for v in summary["cuts"].values())
+    assert summary["targets"]["every_solution_valid"]["met"] is None  # nothing to check
+    assert "not judged" in (tmp_path / "summary.md").read_text()
+    assert not (tmp_path / "runtime.png").exists()
+
+
+def test_a_planner_that_solves_nothing_is_not_judged_on_its_solutions(tmp_path):
+    rows = [
+        _row(seed, p, 120.0 if p == "pigi" else 5.0, 0, success=p != "pigi")
+        for seed in (1, 2)
+        for p in PLANNERS
+    ]
+    summary = write("table-to-fridge", rows, PLANNERS, tmp_path, "pigi evaluate ...")
+    assert summary["planners"]["pigi"]["success_rate"] == 0.0
+    assert summary["targets"]["pigi_median_infeasible_refined_at_most_1"]["met"] is None
+    assert summary["targets"]["pigi_mean_within_1.2x_oracle"]["met"] is False
+    assert summary["solved_by_all"]["problems"] == 0
+    assert (tmp_path / "false_positives.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_every_solution_must_carry_a_valid_verdict(tmp_path):
+    rows = _rows({"baseline-paper": (4.0, 6.0), "baseline": (3.0, 5.0),
+                  "pigi": (1.0, 1.0), "oracle": (1.0, 1.0)})  # fmt: skip
+    refused = "segment 18 (arm of action 3), waypoint 99: collision: fridge2::door3 with can1"
+    rows[2] = {**rows[2], "valid": refused}  # baseline, seed 1
+    rows[5] = {k: v for k, v in rows[5].items() if k != "valid"}  # pigi, seed 2: never replayed
+    rows[7] = {**rows[7], "valid": None}  # oracle, seed 2: solved, but no verdict
+    summary = write("table-to-fridge", rows, PLANNERS, tmp_path, "pigi evaluate ...")
+    p = summary["planners"]
+    assert p["baseline-paper"]["validity"] == {"valid": 2, "invalid": 0, "unchecked": 0}
+    assert p["baseline"]["validity"] == {"valid": 1, "invalid": 1, "unchecked": 0}
+    assert p["pigi"]["validity"] == {"valid": 1, "invalid": 0, "unchecked": 1}
+    assert p["oracle"]["validity"] == {"valid": 1, "invalid": 0, "unchecked": 1}
+    assert summary["targets"]["every_solution_valid"] == {
+        "met": False, "value": 3, "at_most": 0, "solutions": 8}  # fmt: skip
+    assert summary["diagnosis"]["not_valid"] == [
+        {"seed": 1, "planner": "baseline", "violation": refused},
+        {"seed": 2, "planner": "pigi", "violation": None},
+        {"seed": 2, "planner": "oracle", "violation": None},
+    ]
+    text = (tmp_path / "summary.md").read_text()
+    assert "| baseline | 100% (2) | 1 / 1 / 0 |" in text
+    assert "3 of 8 not valid: MISSED" in text
+    assert f"baseline on 1 ({refused})" in text and "pigi on 2 (no verdict in the row)" in text
+
+
+@pytest.mark.slow  # it plans
 def test_a_small_evaluation_writes_its_files_and_resumes(tmp_path):
     config = EvaluateConfig(
         problem_set="table-to-fridge",
@@ -132,16 +336,42 @@ def test_each_planner_runs_with_its_own_precheck_and_the_shared_budgets(tmp_path
     assert paper.budget == base.budget == config.planner.budget and paper.k == 10
 
 
-def test_slower_problems_are_told_apart_by_failed_plans():
+def test_slower_problems_are_told_apart_by_failed_plans_per_baseline():
     from services.evaluation.diagnosis import diagnose
 
     def row(planner, total, refined):
         return {**_row(0, planner, total, refined - 1), "plans_refined": refined}
 
     by_seed = {
-        1: {"baseline": row("baseline", 2.0, 1), "pigi": row("pigi", 5.0, 3)},  # the order
-        2: {"baseline": row("baseline", 2.0, 2), "pigi": row("pigi", 4.0, 1)},  # a longer plan
-        3: {"baseline": row("baseline", 9.0, 4), "pigi": row("pigi", 1.0, 1)},  # faster
+        1: {"baseline-paper": row("baseline-paper", 9.0, 6), "baseline": row("baseline", 2.0, 1),
+            "pigi": row("pigi", 5.0, 3)},  # the order, against baseline only
+        2: {"baseline-paper": row("baseline-paper", 3.0, 2), "baseline": row("baseline", 2.0, 2),
+            "pigi": row("pigi", 4.0, 1)},  # a longer plan, against both
+        3: {"baseline-paper": row("baseline-paper", 0.5, 1), "baseline": row("baseline", 9.0, 4),
+            "pigi": row("pigi", 1.0, 1)},  # faster than baseline, slower than baseline-paper
+    }  # fmt: skip
+    pigi = diagnose(by_seed, [1, 2, 3], ["baseline-paper", "baseline", "pigi"])["pigi"]
+    assert pigi["slower_than"] == {
+        "baseline-paper": {"by_order": [], "otherwise": [2, 3]},
+        "baseline": {"by_order": [1], "otherwise": [2]},
     }
-    pigi = diagnose(by_seed, [1, 2, 3], ["baseline", "pigi"])["pigi"]
-    assert pigi["slower_by_order"] == [1] and pigi["slower_otherwise"] == [2]
+    only_ours = diagnose(by_seed, [1, 2, 3], ["baseline", "pigi"])["pigi"]
+    assert set(only_ours["slower_than"]) == {"baseline"}
+
+
+def test_the_default_is_four_planners_with_the_baseline_first(capsys):
+    from services.cli.main import main
+    from services.evaluation.run import PLANNERS as DEFAULT
+
+    assert list(DEFAULT) == PLANNERS
+    config = EvaluateConfig(problem_set="table-to-fridge", n=50, out=Path("unused"))
+    assert config.planners == DEFAULT
+    # the Baseline's run labels the problem for the Oracle, so it goes first
+    assert config.order() == ["baseline", "baseline-paper", "pigi", "oracle"]
+    assert config.seeds()[::49] == [TEST_SEED_START, TEST_SEED_START + 49]
+    assert config.planner.max_seconds == 120.0
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--help"])
+    assert "default: baseline-paper,baseline,pigi,oracle" in " ".join(
+        capsys.readouterr().out.split()
+    )
