@@ -21,6 +21,7 @@ class Item:
     feats: ProblemFeatures
     plan: list[list[Element]]
     label: float | None = None
+    prechecked: bool = False  # validation: the opening check refused it (costs nothing)
 
 
 def _keep_init(n_init: int, budget: int, generator: torch.Generator | None) -> list[int]:
@@ -103,3 +104,75 @@ def collate(
     if all(item.label is not None for item in items):
         out["labels"] = torch.tensor([float(item.label) for item in items])
     return out
+
+
+def _rows(tokens: list[list[Element]], use_values: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(N, M) kinds and indices of tokens, elements packed left as `collate` packs them."""
+    kept = [[(k, i) for k, i in tok if use_values or k != VALUE] for tok in tokens]
+    width = max((len(els) for els in kept), default=0)
+    kinds = np.zeros((len(kept), width), dtype=np.int64)
+    index = np.zeros((len(kept), width), dtype=np.int64)
+    for j, els in enumerate(kept):
+        if els:
+            kinds[j, : len(els)], index[j, : len(els)] = zip(*els, strict=True)
+    return kinds, index
+
+
+def collate_plans(
+    feats: ProblemFeatures,
+    plans: list[list[list[Element]]],
+    max_len: int = 32,
+    use_init: bool = True,
+    use_values: bool = True,
+    seed: int = 0,
+) -> dict[str, torch.Tensor]:
+    """The tensors `collate` gives for one problem's plans (with `seed`, without images),
+    built with the problem's goal and init rows laid out once rather than per plan: scoring
+    a hundred plans of a problem spends its time on the model, not on Python loops. Every
+    plan of one length keeps the same init literals (each plan's draw is seeded anew)."""
+    goal_k, goal_i = _rows(feats.goal, use_values)
+    init = feats.init if use_init else []
+    init_k, init_i = _rows(init, use_values)
+    init_width = (init_k > 0).sum(1) if len(init) else np.zeros(0, dtype=np.int64)
+    plan_rows = [_rows(plan, use_values) for plan in plans]
+    kept: dict[int, list[int]] = {}
+    for plan in plans:
+        budget = max_len - len(plan) - len(feats.goal)
+        if budget not in kept:
+            draw = torch.Generator().manual_seed(seed)
+            kept[budget] = _keep_init(len(init), budget, draw)
+    chosen = [kept[max_len - len(plan) - len(feats.goal)] for plan in plans]
+    t = max(
+        len(plan) + len(feats.goal) + len(keep) for plan, keep in zip(plans, chosen, strict=True)
+    )
+    m = max(
+        [k.shape[1] for k, _ in plan_rows if len(k)]
+        + ([goal_k.shape[1]] if len(feats.goal) else [])
+        + [int(init_width[keep].max()) for keep in chosen if keep]
+    )
+    b, n_goal = len(plans), len(feats.goal)
+    kinds = np.zeros((b, t, m), dtype=np.int64)
+    index = np.zeros((b, t, m), dtype=np.int64)
+    ttype = np.zeros((b, t), dtype=np.int64)
+    steps = np.zeros((b, t), dtype=np.int64)
+    for i, ((pk, pi), keep) in enumerate(zip(plan_rows, chosen, strict=True)):
+        n = len(pk)
+        kinds[i, :n, : pk.shape[1]], index[i, :n, : pk.shape[1]] = pk, pi
+        ttype[i, :n], steps[i, :n] = PLAN, np.arange(n)
+        g = slice(n, n + n_goal)
+        kinds[i, g, : goal_k.shape[1]], index[i, g, : goal_k.shape[1]] = goal_k, goal_i
+        ttype[i, g] = GOAL
+        if keep:
+            j = slice(n + n_goal, n + n_goal + len(keep))
+            w = min(init_k.shape[1], m)
+            kinds[i, j, :w], index[i, j, :w] = init_k[keep, :w], init_i[keep, :w]
+            ttype[i, j] = INIT
+    return {
+        "kinds": torch.from_numpy(kinds),
+        "index": torch.from_numpy(index),
+        "ttype": torch.from_numpy(ttype),
+        "steps": torch.from_numpy(steps),
+        "slots": torch.arange(len(feats.objects)),
+        "has_image": torch.from_numpy(feats.has_image),
+        "values": torch.from_numpy(feats.values),
+    }

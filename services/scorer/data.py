@@ -17,6 +17,7 @@ import torch
 
 from shared.schemas import Problem, TaskPlan
 from shared.schemas.dataset import LabelSource, ProblemRecord
+from shared.schemas.outcome import AttemptStatus
 
 
 @dataclass
@@ -26,6 +27,8 @@ class Example:
     plans: list[TaskPlan]
     labels: list[int]
     sources: list[str] = field(default_factory=list)  # LabelSource per plan, when known
+    # Per plan: stopped by the opening check before any sampling (costs the planner nothing)
+    prechecked: list[bool] = field(default_factory=list)
 
     def thinned(self, irrelevant: int, rng: np.random.Generator) -> Example:
         """At most `irrelevant` of the plans labelled negative only for touching an object
@@ -41,6 +44,7 @@ class Example:
             plans=[self.plans[i] for i in keep],
             labels=[self.labels[i] for i in keep],
             sources=[self.sources[i] for i in keep],
+            prechecked=[self.prechecked[i] for i in keep] if self.prechecked else [],
         )
 
 
@@ -58,16 +62,17 @@ def examples_from_records(records: list[ProblemRecord], tag: str = "") -> list[E
     for rec in records:
         if rec.problem is None:
             continue
-        labelled = [(p.plan, p.label, p.source) for p in rec.plans if p.label is not None]
+        labelled = [p for p in rec.plans if p.label is not None]
         if not labelled:
             continue
         out.append(
             Example(
                 problem=rec.problem,
                 key=f"{tag}:{rec.problem.problem_set}:{rec.problem.seed}",
-                plans=[TaskPlan.parse(text) for text, _, _ in labelled],
-                labels=[int(label) for _, label, _ in labelled],
-                sources=[str(source) for _, _, source in labelled],
+                plans=[TaskPlan.parse(p.plan) for p in labelled],
+                labels=[int(p.label) for p in labelled],
+                sources=[str(p.source) for p in labelled],
+                prechecked=[p.outcome == AttemptStatus.PRECHECK for p in labelled],
             )
         )
     return out

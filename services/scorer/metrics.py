@@ -3,6 +3,8 @@ feasible one, in the model's order), and binary classification at 0.5 with AUROC
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 # Validation metrics that can pick the kept checkpoint (pigi train --select), and whether
@@ -10,14 +12,30 @@ import numpy as np
 SELECTABLE = {
     "top1": True,
     "infeasible_before_mean": False,
+    "sampled_top1": True,
+    "sampled_infeasible_before_mean": False,
     "balanced_accuracy": True,
     "auroc": True,
     "accuracy": True,
     "f1": True,
 }
 
-# One validation problem: its labelled plans' scores, labels and lengths (actions).
-Group = tuple[list[float], list[int], list[int]]
+
+@dataclass(frozen=True)
+class Ranked:
+    """One validation problem's labelled plans: scores, labels, lengths (actions), and
+    which plans the opening check refuses before sampling (the planner pays nothing for
+    those; empty when unknown)."""
+
+    scores: list[float]
+    labels: list[int]
+    lengths: list[int]
+    prechecked: list[bool] = field(default_factory=list)
+
+    def order(self) -> list[int]:
+        """The planner's order: score descending, ties shorter first (as
+        `batch_sorted._ordered`)."""
+        return sorted(range(len(self.scores)), key=lambda i: (-self.scores[i], self.lengths[i], i))
 
 
 def auroc(scores: np.ndarray, labels: np.ndarray) -> float:
@@ -64,27 +82,29 @@ def classification(scores, labels, threshold: float = 0.5) -> dict[str, float]:
     }
 
 
-def infeasible_before(group: Group) -> int | None:
+def infeasible_before(group: Ranked, sampled_only: bool = False) -> int | None:
     """The infeasible plans the planner refines before its first feasible one when it
-    follows the model's order (score descending, ties shorter first, as
-    `batch_sorted._ordered`); None when the problem has no feasible labelled plan."""
-    scores, labels, lengths = group
-    order = sorted(range(len(scores)), key=lambda i: (-scores[i], lengths[i], i))
-    for rank, i in enumerate(order):
-        if labels[i] == 1:
-            return rank
+    follows the model's order; with `sampled_only`, only those the opening check lets
+    through to sampling (what costs time). None when no labelled plan is feasible."""
+    count = 0
+    for i in group.order():
+        if group.labels[i] == 1:
+            return count
+        if not (sampled_only and group.prechecked and group.prechecked[i]):
+            count += 1
     return None
 
 
-def planning(groups: list[Group]) -> dict[str, float]:
+def planning(groups: list[Ranked]) -> dict[str, float]:
     """Over the problems with a feasible labelled plan: top-1 (the first plan refined is
-    feasible), and the mean and median count of infeasible plans refined before one is."""
-    counts = [c for c in map(infeasible_before, groups) if c is not None]
-    if not counts:
-        nan = float("nan")
-        return {"top1": nan, "infeasible_before_mean": nan, "infeasible_before_median": nan}
-    return {
-        "top1": float(np.mean([c == 0 for c in counts])),
-        "infeasible_before_mean": float(np.mean(counts)),
-        "infeasible_before_median": float(np.median(counts)),
-    }
+    feasible), the mean and median count of infeasible plans refined before one is, and
+    the same for the plans that reach sampling (`sampled_*`: the planner's real cost, as
+    the opening check refuses the others in milliseconds)."""
+    out: dict[str, float] = {}
+    nan = float("nan")
+    for prefix, sampled in (("", False), ("sampled_", True)):
+        counts = [c for g in groups if (c := infeasible_before(g, sampled)) is not None]
+        out[f"{prefix}top1"] = float(np.mean([c == 0 for c in counts])) if counts else nan
+        out[f"{prefix}infeasible_before_mean"] = float(np.mean(counts)) if counts else nan
+        out[f"{prefix}infeasible_before_median"] = float(np.median(counts)) if counts else nan
+    return out

@@ -31,7 +31,7 @@ from services.scorer.data import (
 from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
 from services.scorer.losses import check as check_loss
 from services.scorer.losses import total_loss
-from services.scorer.metrics import SELECTABLE, classification, planning
+from services.scorer.metrics import SELECTABLE, Ranked, classification, planning
 from services.scorer.model import PigiConfig, PigiNet, shuffled_tags
 from services.scorer.vocab import sentence_embeddings
 
@@ -83,9 +83,10 @@ def load_examples(
 
 
 def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]:
+    prechecked = ex.prechecked or [False] * len(ex.plans)
     return [
-        Item(feats, plan_tokens(p, vocab, feats), float(lab))
-        for p, lab in zip(ex.plans, ex.labels, strict=True)
+        Item(feats, plan_tokens(p, vocab, feats), float(lab), pre)
+        for p, lab, pre in zip(ex.plans, ex.labels, prechecked, strict=True)
     ]
 
 
@@ -106,7 +107,7 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
     c = model.config
     g = torch.Generator().manual_seed(0)
     scores, labels, losses = [], [], []
-    per_problem = []  # (scores, labels, plan lengths) of each problem
+    per_problem: list[Ranked] = []
     for i in range(0, len(groups), batch_problems):
         chunk = groups[i : i + batch_problems]
         items = [it for grp in chunk for it in grp]
@@ -118,8 +119,14 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
         start = 0
         for grp in chunk:
             end = start + len(grp)
-            lengths = [len(it.plan) for it in grp]
-            per_problem.append((chunk_scores[start:end], chunk_labels[start:end], lengths))
+            per_problem.append(
+                Ranked(
+                    scores=chunk_scores[start:end],
+                    labels=chunk_labels[start:end],
+                    lengths=[len(it.plan) for it in grp],
+                    prechecked=[it.prechecked for it in grp],
+                )
+            )
             start = end
         scores += chunk_scores
         labels += chunk_labels

@@ -8,30 +8,37 @@ import pytest
 import torch
 
 from services.scorer.losses import LOSSES, check, ranking_loss, total_loss
-from services.scorer.metrics import infeasible_before, planning
+from services.scorer.metrics import Ranked, infeasible_before, planning
 from services.scorer.train import selection_key
 
 
 def test_infeasible_before_follows_the_planners_order():
     # scores tie at 0.9: the shorter plan (length 2, infeasible) is refined first
-    group = ([0.9, 0.9, 0.2], [1, 0, 0], [3, 2, 1])
-    assert infeasible_before(group) == 1
-    assert infeasible_before(([0.1, 0.8], [1, 0], [2, 2])) == 1
-    assert infeasible_before(([0.9, 0.8], [1, 0], [2, 2])) == 0
-    assert infeasible_before(([0.9, 0.8], [0, 0], [2, 2])) is None
+    assert infeasible_before(Ranked([0.9, 0.9, 0.2], [1, 0, 0], [3, 2, 1])) == 1
+    assert infeasible_before(Ranked([0.1, 0.8], [1, 0], [2, 2])) == 1
+    assert infeasible_before(Ranked([0.9, 0.8], [1, 0], [2, 2])) == 0
+    assert infeasible_before(Ranked([0.9, 0.8], [0, 0], [2, 2])) is None
+
+
+def test_plans_the_opening_check_refuses_cost_nothing():
+    group = Ranked([0.9, 0.8, 0.7, 0.1], [0, 0, 0, 1], [2, 2, 2, 2], [True, False, True, False])
+    assert infeasible_before(group) == 3
+    assert infeasible_before(group, sampled_only=True) == 1
+    assert infeasible_before(Ranked([0.9, 0.1], [0, 1], [2, 2]), sampled_only=True) == 1
 
 
 def test_planning_metrics_skip_problems_without_a_feasible_plan():
     groups = [
-        ([0.9, 0.1], [1, 0], [2, 2]),  # 0 before
-        ([0.9, 0.8, 0.7, 0.1], [0, 0, 0, 1], [2, 2, 2, 2]),  # 3 before
-        ([0.5], [0], [1]),  # no feasible plan: left out
+        Ranked([0.9, 0.1], [1, 0], [2, 2]),  # 0 before
+        Ranked([0.9, 0.8, 0.7, 0.1], [0, 0, 0, 1], [2, 2, 2, 2], [True, True, False, False]),
+        Ranked([0.5], [0], [1]),  # no feasible plan: left out
     ]
     m = planning(groups)
     assert m["top1"] == 0.5
     assert m["infeasible_before_mean"] == 1.5
     assert m["infeasible_before_median"] == 1.5
-    assert all(math.isnan(v) for v in planning([([0.5], [0], [1])]).values())
+    assert m["sampled_top1"] == 0.5 and m["sampled_infeasible_before_mean"] == 0.5
+    assert all(math.isnan(v) for v in planning([Ranked([0.5], [0], [1])]).values())
 
 
 @pytest.mark.parametrize("kind", ["pairwise", "listwise"])
