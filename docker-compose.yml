@@ -3,6 +3,10 @@
 #   docker compose up --build                      # planner API on http://localhost:8002
 #   docker compose up --scale planner-worker=8     # more workers on the same queue
 # The scorer needs a checkpoint at ./models/fridges.pt (mounted read-only).
+# Only the planner API's port is published; the others talk on the compose network.
+# PIGI_API_TOKEN (optional): when set, every service requires it as a bearer token on all
+# but /healthz and /readyz, and passes it on (workers -> scorer -> renderer):
+#   PIGI_API_TOKEN=$(openssl rand -hex 32) docker compose up
 # Commands are written as JSON arrays, one line each, so the test can read them without YAML.
 
 x-pigi: &pigi
@@ -12,6 +16,7 @@ x-pigi: &pigi
   environment: &env
     PIGI_REDIS_URL: redis://redis:6379/0
     PIGI_PLANNER_SCORER_URL: http://scorer:8004
+    PIGI_API_TOKEN: ${PIGI_API_TOKEN:-}  # unset: "" (no token required)
     OMP_NUM_THREADS: "1"
 
 services:

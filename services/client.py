@@ -6,6 +6,8 @@
     status.result.solution  # a Solution
 
 Errors from the service come back as `ServiceError` with the service's one-line detail.
+With `token` (default `$PIGI_API_TOKEN`; "" sends none) every request carries it as a
+bearer token (services/auth.py).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from collections.abc import Callable
 
 import httpx
 
+from services.auth import bearer_headers, resolve_token
 from shared.schemas import Problem
 from shared.schemas.jobs import JobAccepted, JobList, JobRequest, JobStatus, QueueInfo
 from shared.schemas.scoring import ScoreRequest, ScoreResponse
@@ -44,10 +47,19 @@ def _detail(response: httpx.Response) -> str:
 
 class _Http:
     def __init__(
-        self, url: str, timeout: float = 30.0, transport: httpx.BaseTransport | None = None
+        self,
+        url: str,
+        timeout: float = 30.0,
+        transport: httpx.BaseTransport | None = None,
+        token: str | None = None,
     ):
         self.url = url.rstrip("/")
-        self.http = httpx.Client(base_url=self.url, timeout=timeout, transport=transport)
+        self.http = httpx.Client(
+            base_url=self.url,
+            timeout=timeout,
+            transport=transport,
+            headers=bearer_headers(resolve_token(token)),
+        )
 
     def _call(self, method: str, path: str, **kwargs) -> httpx.Response:
         try:

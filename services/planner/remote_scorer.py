@@ -4,6 +4,8 @@ HttpScorer("http://127.0.0.1:8004").score(problem, plans) posts one `ScoreReques
 returns its scores. Connection failures, timeouts and 5xx answers are retried with
 exponential backoff; when retries run out, `ScorerUnavailable` is raised. A 4xx answer
 (a bad request: unknown object, too many plans) raises `ScorerRejected` at once.
+With `token` (default `$PIGI_API_TOKEN`, as the workers have it) requests carry it as a
+bearer token.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import time
 
 import httpx
 
+from services.auth import bearer_headers, resolve_token
 from shared.schemas import Problem, TaskPlan
 from shared.schemas.scoring import ScoreRequest, ScoreResponse
 
@@ -34,11 +37,17 @@ class HttpScorer:
         retries: int = 3,
         backoff: float = 0.25,
         transport: httpx.BaseTransport | None = None,
+        token: str | None = None,
     ) -> None:
         self.url = url.rstrip("/")
         self.retries = retries
         self.backoff = backoff
-        self.client = httpx.Client(base_url=self.url, timeout=timeout, transport=transport)
+        self.client = httpx.Client(
+            base_url=self.url,
+            timeout=timeout,
+            transport=transport,
+            headers=bearer_headers(resolve_token(token)),
+        )
         self.last: ScoreResponse | None = None
 
     def score(self, problem: Problem, plans: list[TaskPlan]) -> list[float]:

@@ -3,7 +3,9 @@
 POST /v1/render takes a scene (or a problem) and a camera preset or explicit cameras and
 returns each planning object's crops (PNG base64, or one base64 npz), the object-to-segment
 map and which renderer ran. Limits from Settings are checked before rendering and refused
-with a 422 that names the limit. Metrics go to a registry of the app's own.
+with a 422 that names the limit (`max_objects` and `max_shapes` are the scorer's too).
+services.api_guard adds the optional bearer token, the body limit and JSON error bodies.
+Metrics go to a registry of the app's own.
 """
 
 from __future__ import annotations
@@ -23,12 +25,13 @@ from prometheus_client import (
 )
 from pydantic import BaseModel, Field, model_validator
 
+from services.api_guard import guard
 from services.renderer.camera import CameraSpec
 from services.renderer.encode import b64, npz_bytes, png_bytes
-from services.renderer.pipeline import Renderer, RenderResult, expected_ids
+from services.renderer.pipeline import Renderer, RenderResult
 from services.renderer.presets import PRESETS, cameras_for, preset_for_problem_set
-from services.renderer.segments import plan_segments
 from services.renderer.settings import Settings
+from shared.schemas.limits import MAX_NAME, scene_over_limit
 from shared.schemas.problem import Problem
 from shared.schemas.scene import Scene
 
@@ -38,9 +41,9 @@ class RenderRequest(BaseModel):
 
     scene: Scene | None = None
     problem: Problem | None = None
-    preset: str | None = None
-    cameras: list[CameraSpec] | None = Field(None, min_length=1)
-    crop_size: int | None = Field(None, ge=8)
+    preset: str | None = Field(None, max_length=MAX_NAME)
+    cameras: list[CameraSpec] | None = Field(None, min_length=1, max_length=64)
+    crop_size: int | None = Field(None, ge=8, le=4096)
     format: Literal["png", "npz"] = "png"
     include_views: bool = False
 
@@ -100,9 +103,14 @@ def _limit(name: str, value: int, limit: int, what: str) -> None:
         raise HTTPException(422, f"{what} {value} exceeds the limit {name}={limit}")
 
 
-def _check_limits(settings: Settings, cameras: list[CameraSpec], n_objects: int, crop: int):
+def _check_scene(settings: Settings, scene: Scene) -> None:
+    over = scene_over_limit(scene, settings.max_objects, settings.max_shapes)
+    if over is not None:
+        raise HTTPException(422, f"scene: {over}")
+
+
+def _check_limits(settings: Settings, cameras: list[CameraSpec], crop: int) -> None:
     _limit("max_cameras", len(cameras), settings.max_cameras, "number of cameras")
-    _limit("max_objects", n_objects, settings.max_objects, "number of planning objects")
     _limit("max_crop_size", crop, settings.max_crop_size, "crop size")
     for cam in cameras:
         _limit("max_width", cam.width, settings.max_width, f"camera {cam.name!r} width")
@@ -149,6 +157,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     metrics = Metrics()
     app = FastAPI(title="pigi renderer", version="1", description=__doc__)
     app.state.settings, app.state.renderer, app.state.metrics = settings, renderer, metrics
+    guard(app, settings)
 
     @app.get("/healthz")
     def healthz() -> dict:
@@ -165,15 +174,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @app.post("/v1/render", response_model=RenderResponse, response_model_exclude_none=True)
     def render(request: RenderRequest) -> RenderResponse:
         scene = request.the_scene()
+        crop = request.crop_size or settings.crop_size
         try:
+            _check_scene(settings, scene)  # first: placing cameras walks every shape
             cameras = request.cameras or cameras_for(request.the_preset(), scene)
+            _check_limits(settings, cameras, crop)
         except KeyError as err:
             metrics.requests.labels("refused").inc()
             raise HTTPException(422, f"preset: {err.args[0]}") from None
-        crop = request.crop_size or settings.crop_size
-        n_objects = len(plan_segments(scene, *expected_ids(scene)))
-        try:
-            _check_limits(settings, cameras, n_objects, crop)
         except HTTPException:
             metrics.requests.labels("refused").inc()
             raise

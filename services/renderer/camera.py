@@ -12,7 +12,8 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from shared.schemas.geometry import Frozen, Vec3
+from shared.schemas.geometry import Frozen, Position
+from shared.schemas.limits import MAX_COORDINATE, MAX_NAME
 from shared.world.bullet import pb
 
 Pixels = Annotated[int, Field(ge=8, le=4096)]
@@ -21,15 +22,15 @@ Pixels = Annotated[int, Field(ge=8, le=4096)]
 class CameraSpec(Frozen):
     """Where a camera is, what it looks at, and the image it makes."""
 
-    name: str = "camera"
-    position: Vec3
-    target: Vec3
-    up: Vec3 = (0.0, 0.0, 1.0)
+    name: str = Field("camera", max_length=MAX_NAME)
+    position: Position
+    target: Position
+    up: Position = (0.0, 0.0, 1.0)
     fov: Annotated[float, Field(gt=1.0, lt=170.0)] = 60.0
     width: Pixels = 320
     height: Pixels = 240
-    near: Annotated[float, Field(gt=0.0)] = 0.05
-    far: Annotated[float, Field(gt=0.0)] = 10.0
+    near: Annotated[float, Field(gt=0.0, le=MAX_COORDINATE)] = 0.05
+    far: Annotated[float, Field(gt=0.0, le=MAX_COORDINATE)] = 10.0
 
     @model_validator(mode="after")
     def _check(self) -> CameraSpec:
@@ -37,6 +38,8 @@ class CameraSpec(Frozen):
             raise ValueError(f"far ({self.far}) must be beyond near ({self.near})")
         if math.dist(self.position, self.target) < 1e-6:
             raise ValueError("position and target must differ")
+        if max(abs(v) for v in self.up) < 1e-6:
+            raise ValueError("up must not be zero")
         return self
 
     @property

@@ -6,11 +6,15 @@ from pathlib import Path
 from typing import Literal
 
 from pydantic import Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings import SettingsConfigDict
+
+from services.api_guard import GuardSettings
+from shared.schemas.limits import DEFAULT_MAX_OBJECTS, DEFAULT_MAX_SHAPES
 
 
-class Settings(BaseSettings):
-    """Everything the service is configured by; limits refuse requests with a 422."""
+class Settings(GuardSettings):
+    """Everything the service is configured by; limits refuse requests with a 422 (also
+    `api_token`, from `PIGI_API_TOKEN`, and `max_body_bytes`: a larger body is a 413)."""
 
     model_config = SettingsConfigDict(env_prefix="PIGI_RENDERER_")
 
@@ -24,5 +28,7 @@ class Settings(BaseSettings):
     max_width: int = Field(1280, ge=8)
     max_height: int = Field(1024, ge=8)
     max_cameras: int = Field(8, ge=1)
-    max_objects: int = Field(64, ge=1)
+    # The scorer's limits, shared: objects are bodies, regions and doors.
+    max_objects: int = Field(DEFAULT_MAX_OBJECTS, ge=1)
+    max_shapes: int = Field(DEFAULT_MAX_SHAPES, ge=1)
     max_crop_size: int = Field(256, ge=8)

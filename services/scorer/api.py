@@ -2,8 +2,10 @@
 
 POST /v1/score takes a problem and task plan skeletons and returns one feasibility score
 per plan, the model id and timings; GET /v1/model describes the loaded checkpoint.
-Requests beyond the limits, plans that do not parse, name an unknown action or an object
-not in the problem are refused with a 422 that names the culprit.
+Requests beyond the limits (`max_plans`; `max_objects` and `max_shapes`, the renderer's
+too), plans that do not parse, name an unknown action or an object not in the problem are
+refused with a 422 that names the culprit. services.api_guard adds the optional bearer
+token (sent on to the renderer as well), the body limit and JSON error bodies.
 """
 
 from __future__ import annotations
@@ -22,9 +24,12 @@ from prometheus_client import (
     generate_latest,
 )
 
+from services.api_guard import guard
+from services.auth import bearer_headers
 from services.scorer.features import UnknownName
 from services.scorer.settings import Settings
 from shared.schemas import TaskPlan
+from shared.schemas.limits import scene_over_limit
 from shared.schemas.scoring import ModelInfo, ScoreRequest, ScoreResponse, ScoreTimings
 
 
@@ -45,12 +50,6 @@ def _model_id(path: Path) -> str:
     return f"{path.stem}@{digest}"
 
 
-def _objects(problem) -> set[str]:
-    scene = problem.scene
-    names = {b.name for b in scene.bodies} | {r.name for r in scene.regions}
-    return names | set(scene.door_names())
-
-
 def create_app(settings: Settings | None = None) -> FastAPI:
     """A scorer app with its own model (loaded from settings.model_path) and metrics."""
     from services.scorer.checkpoint import load_model
@@ -62,6 +61,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(title="pigi scorer", version="1", description=__doc__)
     app.state.settings, app.state.metrics = settings, metrics
     app.state.scorer = app.state.blob = app.state.model_id = None
+    guard(app, settings)
     if settings.model_path is not None:
         device = pick_device(settings.device)
         model, blob = load_model(settings.model_path, device)
@@ -70,6 +70,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             images = HttpImages(
                 settings.renderer_url, model.config.crop_size, settings.renderer_timeout
             )
+            images.client.headers.update(bearer_headers(settings.token()))
         app.state.scorer = Scorer(model=model, images=images, device=device)
         app.state.blob = blob
         app.state.model_id = _model_id(Path(settings.model_path))
@@ -114,9 +115,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         s = scorer()
         if len(request.plans) > settings.max_plans:
             refuse(f"number of plans {len(request.plans)} exceeds max_plans={settings.max_plans}")
-        known = _objects(request.problem)
-        if len(known) > settings.max_objects:
-            refuse(f"number of objects {len(known)} exceeds max_objects={settings.max_objects}")
+        scene = request.problem.scene
+        over = scene_over_limit(scene, settings.max_objects, settings.max_shapes)
+        if over is not None:
+            refuse(f"problem.scene: {over}")
+        known = scene.object_names()
         plans = []
         for i, text in enumerate(request.plans):
             try:

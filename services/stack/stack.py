@@ -10,6 +10,8 @@ directory is `$PIGI_STACK_DIR`, else `build/stack`.
 * The scorer is started only if the model file exists (`PIGI_SCORER_MODEL`, default
   `models/fridges.pt`); without it `pigi` jobs fall back to baseline order and
   their results say so (`scorer_unavailable`).
+* The bearer token (`PIGI_API_TOKEN`, or `StackConfig.api_token`) goes to every process,
+  so each service requires it and each sends it to the next.
 
 Processes are recorded with their start time (from /proc) so `down` never signals a
 process that merely reused a recorded pid.
@@ -29,6 +31,7 @@ from pathlib import Path
 
 import httpx
 
+from services.auth import TOKEN_ENV, bearer_headers, token_from_env
 from services.stack import commands
 from services.stack.redis_server import redis_command, wait_for_redis
 
@@ -63,6 +66,7 @@ class StackConfig:
     renderer: bool = True
     ports: dict[str, int] = field(default_factory=dict)
     timeout: float = 120.0  # seconds for every service to become healthy
+    api_token: str | None = field(default_factory=token_from_env)
     env: dict[str, str] = field(default_factory=dict)  # extra environment for every process
 
     def port(self, service: str) -> int:
@@ -164,7 +168,9 @@ def _wait_http(proc: Proc, path: str, deadline: float) -> None:
     raise StackError(f"{proc.name} not healthy at {url} in time ({error}); see {proc.log}")
 
 
-def _wait_workers(planner_url: str, procs: list[Proc], deadline: float) -> None:
+def _wait_workers(
+    planner_url: str, procs: list[Proc], deadline: float, token: str | None = None
+) -> None:
     want = len(procs)
     seen = 0
     while time.monotonic() < deadline:
@@ -173,7 +179,8 @@ def _wait_workers(planner_url: str, procs: list[Proc], deadline: float) -> None:
                 _reap(p.pid)
                 raise StackError(f"{p.name} exited while starting; {p.log}:\n{_tail(p.log)}")
         try:
-            seen = httpx.get(f"{planner_url}/v1/queue", timeout=2.0).json()["workers"]
+            reply = httpx.get(f"{planner_url}/v1/queue", timeout=2.0, headers=bearer_headers(token))
+            seen = reply.json()["workers"]
         except (httpx.HTTPError, ValueError, KeyError):
             seen = 0
         if seen >= want:
@@ -212,6 +219,10 @@ def up(config: StackConfig | None = None) -> StackState:
     if running(directory) is not None:
         raise StackError(f"a stack is already up ({state_file(directory)}); take it down first")
     env = {**os.environ, "PYTHONUNBUFFERED": "1", **config.env}
+    if config.api_token:
+        env[TOKEN_ENV] = config.api_token
+    else:
+        env.pop(TOKEN_ENV, None)
     procs: list[Proc] = []
     deadline = time.monotonic() + config.timeout
 
@@ -276,7 +287,7 @@ def up(config: StackConfig | None = None) -> StackState:
             elif proc.name == "scorer":
                 _wait_http(proc, "/readyz", deadline)
         _wait_http(planner, "/readyz", deadline)
-        _wait_workers(planner.url, workers, deadline)
+        _wait_workers(planner.url, workers, deadline, config.api_token)
     except BaseException:
         _stop(procs, grace=5.0)
         state_file(directory).unlink(missing_ok=True)

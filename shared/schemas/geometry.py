@@ -1,29 +1,39 @@
-"""Geometry value types shared by every schema: poses and primitive shapes."""
+"""Geometry value types shared by every schema: poses and primitive shapes.
+
+Every number is finite and bounded (shared/schemas/limits.py): coordinates, sizes,
+angles, and a shape's offset from the frame it is given in.
+"""
 
 from __future__ import annotations
 
 import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+
+from shared.schemas.limits import MAX_ANGLE, MAX_COORDINATE, MAX_SIZE
 
 Vec3 = tuple[float, float, float]
-PositiveFloat = Annotated[float, Field(gt=0)]
+Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE)]
+Position = tuple[Coordinate, Coordinate, Coordinate]
+Angle = Annotated[float, Field(ge=-MAX_ANGLE, le=MAX_ANGLE)]
+Size = Annotated[float, Field(gt=0, le=MAX_SIZE)]
+Unit = Annotated[float, Field(ge=0.0, le=1.0)]
 
 
 class Frozen(BaseModel):
-    """Base for immutable, strict schema objects (unknown fields are errors)."""
+    """Base for immutable, strict schema objects (unknown fields are errors, floats finite)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class Pose(Frozen):
     """A rigid pose: position plus yaw about +z (everything in our scenes stands upright)."""
 
-    x: float = 0.0
-    y: float = 0.0
-    z: float = 0.0
-    yaw: float = 0.0
+    x: Coordinate = 0.0
+    y: Coordinate = 0.0
+    z: Coordinate = 0.0
+    yaw: Angle = 0.0
 
     @property
     def position(self) -> Vec3:
@@ -48,34 +58,46 @@ def wrap_angle(angle: float) -> float:
     return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
+def _near_its_frame(pose: Pose) -> Pose:
+    if max(abs(pose.x), abs(pose.y), abs(pose.z)) > MAX_SIZE:
+        raise ValueError(
+            f"offset {pose.position} is more than MAX_SIZE={MAX_SIZE} m from its body's frame"
+        )
+    return pose
+
+
+# A pose given in a body's (or link's) frame: a part of the body, within MAX_SIZE of it.
+LocalPose = Annotated[Pose, AfterValidator(_near_its_frame)]
+
+
 class Box(Frozen):
     kind: Literal["box"] = "box"
-    half_extents: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
-    pose: Pose = Pose()
+    half_extents: tuple[Size, Size, Size]
+    pose: LocalPose = Pose()
 
 
 class Cylinder(Frozen):
     """Axis along the local z of its pose."""
 
     kind: Literal["cylinder"] = "cylinder"
-    radius: PositiveFloat
-    length: PositiveFloat
-    pose: Pose = Pose()
+    radius: Size
+    length: Size
+    pose: LocalPose = Pose()
 
 
 class Sphere(Frozen):
     kind: Literal["sphere"] = "sphere"
-    radius: PositiveFloat
-    pose: Pose = Pose()
+    radius: Size
+    pose: LocalPose = Pose()
 
 
 class Capsule(Frozen):
     """Axis along the local z of its pose; `length` excludes the two hemispherical caps."""
 
     kind: Literal["capsule"] = "capsule"
-    radius: PositiveFloat
-    length: PositiveFloat
-    pose: Pose = Pose()
+    radius: Size
+    length: Size
+    pose: LocalPose = Pose()
 
 
 Shape = Annotated[Box | Cylinder | Sphere | Capsule, Field(discriminator="kind")]
@@ -84,8 +106,14 @@ Shape = Annotated[Box | Cylinder | Sphere | Capsule, Field(discriminator="kind")
 class AABB(Frozen):
     """Axis-aligned box given by its lower and upper corners."""
 
-    lower: Vec3
-    upper: Vec3
+    lower: Position
+    upper: Position
+
+    @model_validator(mode="after")
+    def _check_order(self) -> AABB:
+        if not all(lo < hi for lo, hi in zip(self.lower, self.upper, strict=True)):
+            raise ValueError(f"lower {self.lower} must be below upper {self.upper} on every axis")
+        return self
 
     def contains(self, point: Vec3, margin: float = 0.0) -> bool:
         return all(

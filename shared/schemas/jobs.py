@@ -9,39 +9,57 @@ rq lifecycle state, live progress, and once finished the Solution.
 from __future__ import annotations
 
 from enum import StrEnum
+from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from shared.schemas.limits import (
+    MAX_ATTEMPTS,
+    MAX_JOB_SECONDS,
+    MAX_K,
+    MAX_NAME,
+    MAX_PLAN_TEXT,
+    MAX_PLANS,
+    MAX_SEED,
+)
 from shared.schemas.outcome import PlannerName
 from shared.schemas.problem import Problem
 from shared.schemas.solution import PlanAttempt, Solution
 
 
 class PlanOptions(BaseModel):
-    """The planner's knobs a request may set; defaults match `pigi plan`."""
+    """The planner's knobs a request may set; defaults match `pigi plan`. Every number is
+    bounded here (the API's settings bound `k`, `max_seconds` and `plan_seconds` lower)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
-    k: int = Field(100, ge=1)
-    plan_seconds: float = Field(20.0, gt=0)  # refinement time cap per task plan
-    plan_attempts: int = Field(30, ge=1)  # refinement sample budget per task plan
-    max_seconds: float | None = Field(None, gt=0)  # overall cap for the job
+    k: int = Field(100, ge=1, le=MAX_K)
+    # refinement time cap per task plan
+    plan_seconds: float = Field(20.0, gt=0, le=MAX_JOB_SECONDS)
+    # refinement sample budget per task plan
+    plan_attempts: int = Field(30, ge=1, le=MAX_ATTEMPTS)
+    max_seconds: float | None = Field(None, gt=0, le=MAX_JOB_SECONDS)  # overall cap for the job
     threshold: float = Field(0.5, ge=0.0, le=1.0)
-    refine_seed: int = Field(0, ge=0)
+    refine_seed: int = Field(0, ge=0, le=MAX_SEED)
     precheck: bool | None = None  # the opening precheck; None: the planner's default
+
+
+Label = Annotated[float, Field(ge=0.0, le=1.0)]
 
 
 class JobRequest(BaseModel):
     """Exactly one of `problem` and (`problem_set`, `seed`)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     problem: Problem | None = None
-    problem_set: str | None = None
-    seed: int | None = Field(None, ge=0)
+    problem_set: str | None = Field(None, max_length=MAX_NAME)
+    seed: int | None = Field(None, ge=0, le=MAX_SEED)
     planner: PlannerName = PlannerName.BASELINE
     # oracle: the feasibility labels of this problem's plans, {skeleton: 1 or 0}
-    labels: dict[str, float] | None = None
+    labels: dict[Annotated[str, Field(max_length=MAX_PLAN_TEXT)], Label] | None = Field(
+        None, max_length=MAX_PLANS
+    )
     options: PlanOptions = Field(default_factory=PlanOptions)
 
     @model_validator(mode="after")

@@ -8,10 +8,12 @@ p0 = (x, y, z, yaw), `AtPosition(fridge1::door1, a0)`, `IsJointTo(fridge1::door1
 from __future__ import annotations
 
 from enum import StrEnum
+from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from shared.schemas.geometry import Frozen
+from shared.schemas.geometry import Coordinate, Frozen
+from shared.schemas.limits import MAX_ARGS, MAX_NAME, MAX_REF
 
 
 class ValueKind(StrEnum):
@@ -26,9 +28,9 @@ VALUE_LENGTH = {ValueKind.POSE: 4, ValueKind.ANGLE: 1, ValueKind.BCONF: 3}
 class Value(Frozen):
     """A typed continuous value, named like the paper (p0, a0, q0)."""
 
-    id: str = Field(pattern=r"^[a-z][0-9]+$")
+    id: str = Field(pattern=r"^[a-z][0-9]+$", max_length=MAX_NAME)
     kind: ValueKind
-    values: tuple[float, ...]
+    values: tuple[Coordinate, ...] = Field(max_length=max(VALUE_LENGTH.values()))
 
     @model_validator(mode="after")
     def _check_length(self) -> Value:
@@ -38,12 +40,12 @@ class Value(Frozen):
         return self
 
 
-Arg = str | Value
+Arg = Annotated[str, Field(max_length=MAX_REF)] | Value
 
 
 class Literal(Frozen):
-    predicate: str = Field(pattern=r"^[A-Z][A-Za-z]*$")
-    args: tuple[Arg, ...] = ()
+    predicate: str = Field(pattern=r"^[A-Z][A-Za-z]*$", max_length=MAX_NAME)
+    args: tuple[Arg, ...] = Field((), max_length=MAX_ARGS)
 
     def __str__(self) -> str:
         parts = [a.id if isinstance(a, Value) else a for a in self.args]

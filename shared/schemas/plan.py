@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import re
 from enum import StrEnum
+from typing import Annotated
+
+from pydantic import Field
 
 from shared.schemas.geometry import Frozen
+from shared.schemas.limits import MAX_PLAN_ACTIONS, MAX_REF
 
 
 class ActionName(StrEnum):
@@ -20,7 +24,9 @@ _ACTION_TEXT = re.compile(r"^\s*([a-z]+)\(([^()]*)\)\s*$")
 
 class Action(Frozen):
     name: ActionName
-    args: tuple[str, ...]
+    args: tuple[Annotated[str, Field(max_length=MAX_REF)], ...] = Field(
+        max_length=max(ARITY.values())
+    )
 
     def __str__(self) -> str:
         return f"{self.name}({', '.join(self.args)})"
@@ -39,7 +45,7 @@ class Action(Frozen):
 
 
 class TaskPlan(Frozen):
-    actions: tuple[Action, ...]
+    actions: tuple[Action, ...] = Field(max_length=MAX_PLAN_ACTIONS)
 
     def __str__(self) -> str:
         return " ".join(str(a) for a in self.actions)

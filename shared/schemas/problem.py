@@ -5,6 +5,7 @@ from __future__ import annotations
 from pydantic import Field, model_validator
 
 from shared.schemas.geometry import Frozen
+from shared.schemas.limits import MAX_GOAL, MAX_NAME, MAX_SEED
 from shared.schemas.literals import Literal
 from shared.schemas.scene import RegionKind, Scene
 from shared.schemas.version import SCHEMA_VERSION
@@ -14,10 +15,10 @@ GOAL_REGION_KIND = {"In": RegionKind.SPACE, "On": RegionKind.SURFACE}
 
 class Problem(Frozen):
     schema_version: int = SCHEMA_VERSION
-    problem_set: str
-    seed: int = Field(ge=0)
+    problem_set: str = Field(max_length=MAX_NAME)
+    seed: int = Field(ge=0, le=MAX_SEED)
     scene: Scene
-    goal: list[Literal] = Field(min_length=1)
+    goal: list[Literal] = Field(min_length=1, max_length=MAX_GOAL)
 
     @model_validator(mode="after")
     def _check_goal(self) -> Problem:

@@ -9,15 +9,36 @@ from __future__ import annotations
 
 import math
 from enum import StrEnum
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
-from shared.schemas.geometry import AABB, Frozen, Pose, Shape
+from shared.schemas.geometry import AABB, Angle, Coordinate, Frozen, LocalPose, Pose, Shape, Unit
+from shared.schemas.limits import (
+    MAX_ARM_JOINTS,
+    MAX_BODIES,
+    MAX_LINKS,
+    MAX_NAME,
+    MAX_PARAM,
+    MAX_PARAMS,
+    MAX_PART_SHAPES,
+    MAX_REF,
+    MAX_REGIONS,
+    MAX_SCENE_SHAPES,
+    MAX_SIZE,
+)
 from shared.schemas.version import SCHEMA_VERSION
 
-Rgba = tuple[float, float, float, float]
-ParamValue = float | int | str | bool
+Rgba = tuple[Unit, Unit, Unit, Unit]
+Name = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$", max_length=MAX_NAME)]
+ParamValue = (
+    Annotated[float, Field(ge=-MAX_PARAM, le=MAX_PARAM)]
+    | Annotated[int, Field(ge=-MAX_PARAM, le=MAX_PARAM)]
+    | Annotated[str, Field(max_length=MAX_NAME)]
+    | bool
+)
+AxisComponent = Annotated[float, Field(ge=-1.0, le=1.0)]
+HalfExtent = Annotated[float, Field(ge=0.0, le=MAX_SIZE)]
 
 
 class Category(StrEnum):
@@ -29,23 +50,27 @@ class Category(StrEnum):
 class AssetRef(Frozen):
     """Which procedural asset a body was built from, and with what parameters."""
 
-    id: str = Field(pattern=r"^[a-z]+-[0-9]{2}$")
-    params: dict[str, ParamValue] = {}
+    id: str = Field(pattern=r"^[a-z]+-[0-9]{2}$", max_length=MAX_NAME)
+    params: dict[Annotated[str, Field(max_length=MAX_NAME)], ParamValue] = Field(
+        {}, max_length=MAX_PARAMS
+    )
 
 
 class Joint(Frozen):
     """How a link hangs off its parent. Revolute joints turn about `axis` through `origin`."""
 
     type: Literal["fixed", "revolute"]
-    origin: Pose = Pose()
-    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    lower: float = 0.0
-    upper: float = 0.0
-    position: float = 0.0
+    origin: LocalPose = Pose()
+    axis: tuple[AxisComponent, AxisComponent, AxisComponent] = (0.0, 0.0, 1.0)
+    lower: Angle = 0.0
+    upper: Angle = 0.0
+    position: Angle = 0.0
 
     @model_validator(mode="after")
     def _check_limits(self) -> Joint:
         if self.type == "revolute":
+            if max(abs(a) for a in self.axis) < 1e-6:
+                raise ValueError(f"joint axis {self.axis} must not be zero")
             if not (self.lower <= self.upper <= math.pi):
                 raise ValueError(
                     f"joint limits [{self.lower}, {self.upper}] must be ordered, <= pi"
@@ -60,23 +85,23 @@ class Joint(Frozen):
 class Link(Frozen):
     """A child link of a body; `parent` names another link of the same body or None (base)."""
 
-    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
-    parent: str | None = None
+    name: Name
+    parent: str | None = Field(None, max_length=MAX_NAME)
     joint: Joint
-    shapes: list[Shape]
+    shapes: list[Shape] = Field(max_length=MAX_PART_SHAPES)
     rgba: Rgba = (0.8, 0.8, 0.8, 1.0)
     is_door: bool = False
 
 
 class Body(Frozen):
-    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
+    name: Name
     category: Category
     asset: AssetRef
-    pose: Pose
+    pose: Pose  # in the world frame: within the scene's bounds
     movable: bool = False
-    shapes: list[Shape]
+    shapes: list[Shape] = Field(max_length=MAX_PART_SHAPES)
     rgba: Rgba = (0.8, 0.8, 0.8, 1.0)
-    links: list[Link] = []
+    links: list[Link] = Field([], max_length=MAX_LINKS)
 
     @model_validator(mode="after")
     def _check_links(self) -> Body:
@@ -96,6 +121,9 @@ class Body(Frozen):
     def doors(self) -> list[Link]:
         return [link for link in self.links if link.is_door]
 
+    def shape_count(self) -> int:
+        return len(self.shapes) + sum(len(link.shapes) for link in self.links)
+
 
 class RegionKind(StrEnum):
     SURFACE = "surface"
@@ -108,26 +136,54 @@ class Region(Frozen):
     `box` is given in the frame of `body`; for a surface, its top face is where objects rest.
     """
 
-    name: str = Field(pattern=r"^[a-z][a-z0-9_]*(::[a-z][a-z0-9_]*)?$")
+    name: str = Field(pattern=r"^[a-z][a-z0-9_]*(::[a-z][a-z0-9_]*)?$", max_length=MAX_REF)
     kind: RegionKind
-    body: str
-    box_pose: Pose
-    half_extents: tuple[float, float, float]
+    body: str = Field(max_length=MAX_NAME)
+    box_pose: LocalPose
+    half_extents: tuple[HalfExtent, HalfExtent, HalfExtent]
 
 
 class RobotConfig(Frozen):
     """The robot's base configuration (x, y, yaw) and arm joint positions."""
 
-    base: tuple[float, float, float]
-    arm: list[float] = []
+    base: tuple[Coordinate, Coordinate, Angle]
+    arm: list[Angle] = Field([], max_length=MAX_ARM_JOINTS)
 
 
 class Scene(Frozen):
     schema_version: int = SCHEMA_VERSION
     bounds: AABB
-    bodies: list[Body]
-    regions: list[Region]
+    bodies: list[Body] = Field(max_length=MAX_BODIES)
+    regions: list[Region] = Field(max_length=MAX_REGIONS)
     robot: RobotConfig
+
+    @field_validator("bodies")
+    @classmethod
+    def _check_shape_total(cls, bodies: list[Body]) -> list[Body]:
+        total = sum(b.shape_count() for b in bodies)
+        if total > MAX_SCENE_SHAPES:
+            raise ValueError(f"{total} shapes in all, over MAX_SCENE_SHAPES={MAX_SCENE_SHAPES}")
+        return bodies
+
+    @model_validator(mode="after")
+    def _check_within_bounds(self) -> Scene:
+        """World-frame positions (bodies, the robot's base) lie within the scene's bounds."""
+        lower, upper = self.bounds.lower, self.bounds.upper
+        for i, body in enumerate(self.bodies):
+            for axis, value, lo, hi in zip("xyz", body.pose.position, lower, upper, strict=True):
+                if not lo <= value <= hi:
+                    raise ValueError(
+                        f"bodies.{i}.pose.{axis} ({body.name}): {value} is outside the "
+                        f"scene's bounds [{lo}, {hi}]"
+                    )
+        for axis, value, lo, hi in zip(
+            "xy", self.robot.base[:2], lower[:2], upper[:2], strict=True
+        ):
+            if not lo <= value <= hi:
+                raise ValueError(
+                    f"robot.base {axis}: {value} is outside the scene's bounds [{lo}, {hi}]"
+                )
+        return self
 
     @model_validator(mode="after")
     def _check_names(self) -> Scene:
@@ -151,6 +207,14 @@ class Scene(Frozen):
             if region.name == name:
                 return region
         raise KeyError(f"no region named {name!r}")
+
+    def object_names(self) -> set[str]:
+        """What a plan may name: bodies, regions and doors."""
+        names = {b.name for b in self.bodies} | {r.name for r in self.regions}
+        return names | set(self.door_names())
+
+    def shape_count(self) -> int:
+        return sum(body.shape_count() for body in self.bodies)
 
     def door_names(self) -> list[str]:
         """Planning names of every door, `body::link`."""

@@ -5,16 +5,23 @@ Shared so the planner can call the service without importing scorer internals.
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from pydantic import BaseModel, ConfigDict, Field
 
+from shared.schemas.limits import MAX_PLAN_TEXT, MAX_PLANS
 from shared.schemas.problem import Problem
+
+PlanText = Annotated[str, Field(max_length=MAX_PLAN_TEXT)]
 
 
 class ScoreRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     problem: Problem
-    plans: list[str]  # task plan skeletons, e.g. "pull(fridge1::door1) pick(tomato1) ..."
+    # task plan skeletons, e.g. "pull(fridge1::door1) pick(tomato1) ..."; the scorer's
+    # max_plans setting is lower
+    plans: list[PlanText] = Field(max_length=MAX_PLANS)
 
 
 class ScoreTimings(BaseModel):

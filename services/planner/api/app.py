@@ -7,11 +7,16 @@ GET  /v1/jobs/{id}/solution   the Solution alone (409 until the job has finished
 DELETE /v1/jobs/{id}     cancel: a queued job at once, a running one before its next plan
 GET  /v1/queue           counts per state and the number of workers
 GET  /healthz /readyz /metrics
+
+services.api_guard guards every route but the probes with the optional bearer token,
+refuses oversize bodies (413) and keeps every error body JSON.
 """
 
 from __future__ import annotations
 
-from fastapi import FastAPI, HTTPException, Response
+from typing import Annotated
+
+from fastapi import FastAPI, HTTPException, Query, Response
 from prometheus_client import (
     CONTENT_TYPE_LATEST,
     CollectorRegistry,
@@ -22,6 +27,7 @@ from prometheus_client import (
 from redis import Redis
 from redis.exceptions import RedisError
 
+from services.api_guard import guard
 from services.planner.api.settings import Settings
 from services.planner.api.store import JobConflict, JobNotFound, JobStore
 from shared.schemas.jobs import JobAccepted, JobList, JobRequest, JobState, JobStatus, QueueInfo
@@ -55,12 +61,13 @@ def _check_limits(request: JobRequest, settings: Settings) -> None:
     o = request.options
     if o.k > settings.max_k:
         raise HTTPException(422, f"options.k {o.k} exceeds the limit max_k={settings.max_k}")
-    if o.max_seconds is not None and o.max_seconds > settings.max_seconds:
-        raise HTTPException(
-            422,
-            f"options.max_seconds {o.max_seconds} exceeds the limit "
-            f"max_seconds={settings.max_seconds}",
-        )
+    for name in ("max_seconds", "plan_seconds"):  # the job's rq timeout is built of both
+        value = getattr(o, name)
+        if value is not None and value > settings.max_seconds:
+            raise HTTPException(
+                422,
+                f"options.{name} {value} exceeds the limit max_seconds={settings.max_seconds}",
+            )
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -70,6 +77,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     store = JobStore(Redis.from_url(settings.redis_url), settings)
     app = FastAPI(title="pigi planner", version="1", description=__doc__)
     app.state.settings, app.state.metrics, app.state.store = settings, metrics, store
+    guard(app, settings)
 
     def redis_down(err: RedisError) -> HTTPException:
         return HTTPException(503, f"job queue unavailable (Redis at {settings.redis_url}): {err}")
@@ -120,7 +128,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return JobAccepted(id=job.id, state=JobState.QUEUED, url=f"/v1/jobs/{job.id}")
 
     @app.get("/v1/jobs", response_model=JobList)
-    def list_jobs(limit: int | None = None, status: JobState | None = None) -> JobList:
+    def list_jobs(
+        limit: Annotated[int | None, Query(ge=1)] = None, status: JobState | None = None
+    ) -> JobList:
         try:
             jobs = store.recent(min(limit or settings.list_limit, settings.list_limit))
             return JobList(jobs=[j for j in jobs if status is None or j.state == status])

@@ -4,10 +4,14 @@
 from __future__ import annotations
 
 from pydantic import AliasChoices, Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings import SettingsConfigDict
+
+from services.api_guard import GuardSettings
 
 
-class Settings(BaseSettings):
+class Settings(GuardSettings):
+    """Also `api_token` (`PIGI_API_TOKEN`) and `max_body_bytes` (a larger body is a 413)."""
+
     model_config = SettingsConfigDict(env_prefix="PIGI_PLANNER_", populate_by_name=True)
 
     redis_url: str = Field(

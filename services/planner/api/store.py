@@ -9,6 +9,7 @@ rather than `started` forever.
 from __future__ import annotations
 
 import math
+import re
 from datetime import datetime
 
 from redis import Redis
@@ -22,6 +23,10 @@ from services.planner.api.settings import Settings
 from services.planner.cancel import cancel_is_requested, request_cancel, was_canceled
 from services.planner.jobs import JOB_FUNCTION
 from shared.schemas.jobs import JobProgress, JobRequest, JobResult, JobState, JobStatus, QueueInfo
+
+# What rq accepts as a job id (rq.job.JOB_ID_PATTERN, ':' being its execution separator);
+# anything else names no job, and rq would raise ValueError on it.
+JOB_ID = re.compile(r"[A-Za-z0-9_-]{1,128}")
 
 
 class JobNotFound(KeyError):
@@ -90,6 +95,8 @@ class JobStore:
         )
 
     def fetch(self, job_id: str) -> Job:
+        if not JOB_ID.fullmatch(job_id):
+            raise JobNotFound(job_id)
         try:
             return Job.fetch(job_id, connection=self.connection, serializer=JSONSerializer)
         except NoSuchJobError:
