@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from services.planner.refinement.outcome import Refinement
 from services.planner.refinement.refiner import Budget, Refiner
 from services.planner.remote_scorer import ScorerUnavailable
-from services.planner.scoring import Scorer
+from services.planner.scoring import Preparation, Scorer
 from services.planner.task_planning import plan_topk
 from services.planner.validator import Violation, validate
 from shared.schemas import Problem, TaskPlan
@@ -114,6 +114,8 @@ def plan(
                 time.perf_counter() - start > config.max_seconds
             )
 
+        # The scorer's per-problem work (PIGI: images, encoding) runs beside the first K*.
+        preparation = Preparation(scorer, problem)
         for batch in range(1, config.max_batches + 1):
             found = plan_topk(problem, k=config.k * batch)
             stats.task_planning_seconds += found.seconds
@@ -123,6 +125,8 @@ def plan(
             stats.plans_considered = len(seen)
             if fresh:
                 t = time.perf_counter()
+                preparation.wait()  # what K* did not hide counts as scoring
+                stats.scoring_preparation_seconds = preparation.seconds
                 try:
                     scores = scorer.score(problem, fresh)
                 except ScorerUnavailable:

@@ -6,6 +6,9 @@ exponential backoff; when retries run out, `ScorerUnavailable` is raised. A 4xx 
 (a bad request: unknown object, too many plans) raises `ScorerRejected` at once.
 With `token` (default `$PIGI_API_TOKEN`, as the workers have it) requests carry it as a
 bearer token.
+`prepare(problem)` (the planner calls it beside K*) asks the service to make the problem's
+images and encodings ahead, once and without retries: it only saves time, and `score`
+meets any trouble again.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import httpx
 
 from services.auth import bearer_headers, resolve_token
 from shared.schemas import Problem, TaskPlan
-from shared.schemas.scoring import ScoreRequest, ScoreResponse
+from shared.schemas.scoring import PrepareRequest, PrepareResponse, ScoreRequest, ScoreResponse
 
 
 class ScorerUnavailable(RuntimeError):
@@ -49,6 +52,18 @@ class HttpScorer:
             headers=bearer_headers(resolve_token(token)),
         )
         self.last: ScoreResponse | None = None
+
+    def prepare(self, problem: Problem) -> PrepareResponse | None:
+        """The service's answer, or None when it could not prepare (`score` then retries
+        and reports)."""
+        body = PrepareRequest(problem=problem).model_dump(mode="json")
+        try:
+            response = self.client.post("/v1/prepare", json=body)
+        except httpx.HTTPError:
+            return None
+        if response.status_code != 200:
+            return None
+        return PrepareResponse.model_validate(response.json())
 
     def score(self, problem: Problem, plans: list[TaskPlan]) -> list[float]:
         if not plans:

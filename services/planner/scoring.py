@@ -3,11 +3,18 @@
 A scorer maps a batch of task plans to feasibility scores in [0, 1]. `baseline` trusts
 every plan (the planner then refines in ascending length, as the paper's Baseline);
 `oracle` reads labels recorded offline. PIGINet plugs in through the same protocol.
+
+A scorer may also have `prepare(problem)`: the work it does per problem whatever the plans
+(PIGINet renders the scene and encodes its objects). The planner runs it in a background
+thread while K* looks for the first batch (`Preparation`), so it costs the planner only
+what K* does not hide; `score` must give the same scores whether or not it ran.
 """
 
 from __future__ import annotations
 
 import json
+import threading
+import time
 from pathlib import Path
 from typing import Protocol
 
@@ -18,6 +25,35 @@ class Scorer(Protocol):
     name: str
 
     def score(self, problem: Problem, plans: list[TaskPlan]) -> list[float]: ...
+
+
+class Preparation:
+    """A scorer's `prepare(problem)` in a background thread; nothing for scorers without
+    one. Its errors are dropped: `score` meets the same trouble and reports it where the
+    planner handles it (a scorer service down: `ScorerUnavailable`)."""
+
+    def __init__(self, scorer: Scorer, problem: Problem) -> None:
+        self.seconds = 0.0  # how long the preparation ran, wherever it overlapped
+        self._thread: threading.Thread | None = None
+        prepare = getattr(scorer, "prepare", None)
+        if prepare is not None:
+            self._thread = threading.Thread(
+                target=self._run, args=(prepare, problem), name="scorer-prepare", daemon=True
+            )
+            self._thread.start()
+
+    def _run(self, prepare, problem: Problem) -> None:
+        start = time.perf_counter()
+        try:
+            prepare(problem)
+        except Exception:  # score meets it again and reports it (see the class doc)
+            pass
+        finally:
+            self.seconds = time.perf_counter() - start
+
+    def wait(self) -> None:
+        if self._thread is not None:
+            self._thread.join()
 
 
 def problem_key(problem: Problem) -> str:

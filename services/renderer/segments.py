@@ -47,7 +47,12 @@ class Segment:
 
     def pixels(self, mask: np.ndarray) -> np.ndarray:
         """Boolean HxW image: where the mask shows this object."""
-        return np.isin(mask, self.mask_values())
+        # a few equality tests beat np.isin's sort at one to three values
+        values = self.mask_values()
+        out = mask == values[0]
+        for value in values[1:]:
+            out |= mask == value
+        return out
 
     def as_dict(self) -> dict:
         return {

@@ -1,7 +1,9 @@
 """The scorer as an HTTP service: `create_app(settings)` builds it, `serve` runs it.
 
 POST /v1/score takes a problem and task plan skeletons and returns one feasibility score
-per plan, the model id and timings; GET /v1/model describes the loaded checkpoint.
+per plan, the model id and timings; POST /v1/prepare makes a problem's images and object
+encodings ahead and keeps them (the planner sends it as K* starts, so the score request
+that follows is the plans alone); GET /v1/model describes the loaded checkpoint.
 Requests beyond the limits (`max_plans`; `max_objects` and `max_shapes`, the renderer's
 too), plans that do not parse, name an unknown action or an object not in the problem are
 refused with a 422 that names the culprit. services.api_guard adds the optional bearer
@@ -27,10 +29,18 @@ from prometheus_client import (
 from services.api_guard import guard
 from services.auth import bearer_headers
 from services.scorer.features import UnknownName
+from services.scorer.prepared import OnceCache
 from services.scorer.settings import Settings
 from shared.schemas import TaskPlan
 from shared.schemas.limits import scene_over_limit
-from shared.schemas.scoring import ModelInfo, ScoreRequest, ScoreResponse, ScoreTimings
+from shared.schemas.scoring import (
+    ModelInfo,
+    PrepareRequest,
+    PrepareResponse,
+    ScoreRequest,
+    ScoreResponse,
+    ScoreTimings,
+)
 
 
 class Metrics:
@@ -71,7 +81,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 settings.renderer_url, model.config.crop_size, settings.renderer_timeout
             )
             images.client.headers.update(bearer_headers(settings.token()))
-        app.state.scorer = Scorer(model=model, images=images, device=device)
+        app.state.scorer = Scorer(
+            model=model,
+            images=images,
+            device=device,
+            prepared=OnceCache(settings.prepared_entries),
+        )
         app.state.blob = blob
         app.state.model_id = _model_id(Path(settings.model_path))
 
@@ -110,16 +125,34 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         metrics.requests.labels("refused").inc()
         raise HTTPException(422, message)
 
+    def known_objects(problem) -> set[str]:
+        over = scene_over_limit(problem.scene, settings.max_objects, settings.max_shapes)
+        if over is not None:
+            refuse(f"problem.scene: {over}")
+        return problem.scene.object_names()
+
+    @app.post("/v1/prepare", response_model=PrepareResponse)
+    def prepare(request: PrepareRequest) -> PrepareResponse:
+        s = scorer()
+        known_objects(request.problem)
+        try:
+            prepared, made = s.prepared_for(request.problem)
+        except Exception as err:  # the renderer service failed or is unreachable
+            metrics.requests.labels("error").inc()
+            raise HTTPException(502, f"cannot obtain images: {err}") from None
+        return PrepareResponse(
+            model_id=app.state.model_id,
+            images_s=prepared.images_s,
+            encode_s=prepared.encode_s,
+            cached=not made,
+        )
+
     @app.post("/v1/score", response_model=ScoreResponse)
     def score(request: ScoreRequest) -> ScoreResponse:
         s = scorer()
         if len(request.plans) > settings.max_plans:
             refuse(f"number of plans {len(request.plans)} exceeds max_plans={settings.max_plans}")
-        scene = request.problem.scene
-        over = scene_over_limit(scene, settings.max_objects, settings.max_shapes)
-        if over is not None:
-            refuse(f"problem.scene: {over}")
-        known = scene.object_names()
+        known = known_objects(request.problem)
         plans = []
         for i, text in enumerate(request.plans):
             try:
@@ -135,7 +168,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             plans.append(plan)
         start = time.perf_counter()
         try:
-            scores = s.score(request.problem, plans)
+            scores, t = s.score_timed(request.problem, plans)
         except UnknownName as err:
             refuse(str(err))
         except Exception as err:  # the renderer service failed or is unreachable
@@ -144,13 +177,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         metrics.seconds.observe(time.perf_counter() - start)
         metrics.plans.inc(len(plans))
         metrics.requests.labels("ok").inc()
-        t = s.last
         return ScoreResponse(
             scores=scores,
             model_id=app.state.model_id,
             device=str(s.device),
             timings=ScoreTimings(
-                images_s=t.images_s, encode_s=t.encode_s, plans_s=t.plans_s, total_s=t.total_s
+                images_s=t.images_s,
+                encode_s=t.encode_s,
+                plans_s=t.plans_s,
+                total_s=t.total_s,
+                prepared=t.prepared,
             ),
         )
 

@@ -1,8 +1,11 @@
 """Scoring plans with a trained model: images encoded once per problem, plans in one batch.
 
-`Scorer(model)` implements the planner's scorer protocol (`name`, `score`). Crops come
-from an image source: the renderer library in-process (`LocalImages`) or the renderer
-service over HTTP (`HttpImages`).
+`Scorer(model)` implements the planner's scorer protocol (`name`, `score`, and the optional
+`prepare`). Crops come from an image source: the renderer library in-process
+(`LocalImages`) or the renderer service over HTTP (`HttpImages`). What a problem needs
+besides its plans (crops, features, object embeddings) is made once and kept
+(`prepared.py`): `prepare(problem)` makes it ahead, in the planner's background thread
+while K* runs, and `score` then scores the plans alone.
 """
 
 from __future__ import annotations
@@ -13,9 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from services.scorer.batch import Item, collate
+from services.scorer.batch import Item, collate, collate_plans
 from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
 from services.scorer.model import PigiNet
+from services.scorer.prepared import OnceCache, Prepared, problem_digest
 from services.scorer.train import pick_device
 from shared.schemas import Problem, TaskPlan
 
@@ -23,12 +27,13 @@ Crops = dict[str, list[np.ndarray]]
 
 
 class LocalImages:
-    """Renders in-process with the renderer library (its view cache is kept)."""
+    """Renders in-process with the renderer library. Its view cache is kept small: the
+    scorer keeps each problem's crops in its `Prepared`, and a 640x480 view is 2 MB."""
 
-    def __init__(self, crop_size: int = 64) -> None:
+    def __init__(self, crop_size: int = 64, cache_entries: int = 8) -> None:
         from services.renderer import Renderer
 
-        self.renderer = Renderer(crop_size=crop_size)
+        self.renderer = Renderer(crop_size=crop_size, cache_entries=cache_entries)
 
     def crops(self, problem: Problem) -> Crops:
         result = self.renderer.render_problem(problem)
@@ -59,28 +64,30 @@ class HttpImages:
 
 @dataclass
 class Timings:
-    images_s: float = 0.0  # obtaining crops (render or fetch)
+    images_s: float = 0.0  # obtaining crops (render or fetch) and featurising
     encode_s: float = 0.0  # image encoder + object MLP, once per problem
     plans_s: float = 0.0  # featurising and scoring every plan in one batch
-    total_s: float = 0.0
+    total_s: float = 0.0  # this call, waiting for a preparation in flight included
+    prepared: bool = False  # images and encoding were made before this call (times: theirs)
 
 
 @dataclass
 class Scorer:
     model: PigiNet
-    images: object = None  # LocalImages | HttpImages; built lazily when None
+    images: object = None  # LocalImages | HttpImages; LocalImages when None
     device: torch.device = field(default_factory=pick_device)
     name: str = "pigi"
     last: Timings = field(default_factory=Timings)
+    prepared: OnceCache[Prepared] = field(default_factory=OnceCache)
 
     def __post_init__(self) -> None:
         self.model.to(self.device).eval()
         self.vocab = Vocabulary(self.model.config.words)
+        if self.images is None:  # here, not on first use: two threads may score at once
+            self.images = LocalImages(self.model.config.crop_size)
 
     def features(self, problem: Problem, crops: Crops | None = None) -> ProblemFeatures:
         if crops is None:
-            if self.images is None:
-                self.images = LocalImages(self.model.config.crop_size)
             crops = self.images.crops(problem)
         return featurize(problem, crops, self.vocab, parents=self.model.config.part_parents)
 
@@ -99,27 +106,54 @@ class Scorer:
         c = self.model.config
         if objects is None:
             objects = self.object_embeddings(feats)
-        items = [Item(feats, plan_tokens(p, self.vocab, feats)) for p in plans]
+        tokens = [plan_tokens(p, self.vocab, feats) for p in plans]
         # the same draw for every plan, so a plan's score never depends on its batch-mates
-        batch = collate(items, c.max_len, c.use_init, c.use_values, with_images=False, seed=0)
+        batch = collate_plans(feats, tokens, c.max_len, c.use_init, c.use_values, seed=0)
         batch = {k: v.to(self.device) for k, v in batch.items()}
         logits, _ = self.model(batch, objects=objects)
         return torch.sigmoid(logits).cpu().tolist()
 
+    def make_prepared(self, problem: Problem, crops: Crops | None = None) -> Prepared:
+        """Features and object embeddings of `problem`, made now and not kept."""
+        t0 = time.perf_counter()
+        if crops is None and not self.model.config.use_images:
+            crops = _blank(problem)
+        feats = self.features(problem, crops)
+        t1 = time.perf_counter()
+        objects = self.object_embeddings(feats)
+        return Prepared(feats, objects, t1 - t0, time.perf_counter() - t1)
+
+    def prepared_for(self, problem: Problem) -> tuple[Prepared, bool]:
+        """The problem's features and object embeddings, made once and kept (see
+        `prepared.py`), and whether this call made them."""
+        return self.prepared.get(problem_digest(problem), lambda: self.make_prepared(problem))
+
+    def prepare(self, problem: Problem) -> Prepared:
+        """`prepared_for` for the planner, which calls it beside K*: `score` then finds the
+        problem ready."""
+        return self.prepared_for(problem)[0]
+
+    def score_timed(
+        self, problem: Problem, plans: list[TaskPlan], crops: Crops | None = None
+    ) -> tuple[list[float], Timings]:
+        """Scores and this call's timings. Given `crops`, they are used as they are and
+        nothing is kept."""
+        t0 = time.perf_counter()
+        if crops is not None:
+            prepared, made = self.make_prepared(problem, crops), True
+        else:
+            prepared, made = self.prepared_for(problem)
+        t1 = time.perf_counter()
+        scores = self.score_features(prepared.feats, plans, prepared.objects)
+        t2 = time.perf_counter()
+        return scores, Timings(
+            prepared.images_s, prepared.encode_s, t2 - t1, t2 - t0, prepared=not made
+        )
+
     def score(
         self, problem: Problem, plans: list[TaskPlan], crops: Crops | None = None
     ) -> list[float]:
-        t0 = time.perf_counter()
-        if crops is None and self.model.config.use_images:
-            feats = self.features(problem)
-        else:
-            feats = self.features(problem, crops if crops is not None else _blank(problem))
-        t1 = time.perf_counter()
-        objects = self.object_embeddings(feats)
-        t2 = time.perf_counter()
-        scores = self.score_features(feats, plans, objects)
-        t3 = time.perf_counter()
-        self.last = Timings(t1 - t0, t2 - t1, t3 - t2, t3 - t0)
+        scores, self.last = self.score_timed(problem, plans, crops)
         return scores
 
 

@@ -24,3 +24,4 @@ class Settings(GuardSettings):
     # The renderer's limits, shared: objects are bodies, regions and doors.
     max_objects: int = Field(DEFAULT_MAX_OBJECTS, ge=1)
     max_shapes: int = Field(DEFAULT_MAX_SHAPES, ge=1)
+    prepared_entries: int = Field(64, ge=0)  # problems whose images and encodings are kept

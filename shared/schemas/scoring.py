@@ -1,4 +1,4 @@
-"""Wire schemas of the scorer service (`POST /v1/score`, `GET /v1/model`).
+"""Wire schemas of the scorer service (`POST /v1/score`, `POST /v1/prepare`, `GET /v1/model`).
 
 Shared so the planner can call the service without importing scorer internals.
 """
@@ -29,6 +29,23 @@ class ScoreTimings(BaseModel):
     encode_s: float  # encoding each object's images once
     plans_s: float  # scoring every plan in one batch
     total_s: float
+    prepared: bool = False  # images and encoding were made before this request (times: theirs)
+
+
+class PrepareRequest(BaseModel):
+    """Make a problem's images and object encodings now and keep them, so that scoring
+    its plans later is the plans alone (the planner sends this as K* starts)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    problem: Problem
+
+
+class PrepareResponse(BaseModel):
+    model_id: str
+    images_s: float
+    encode_s: float
+    cached: bool  # already prepared: nothing was made
 
 
 class ScoreResponse(BaseModel):

@@ -101,7 +101,10 @@ class PlanAttempt(BaseModel):
 
 class Statistics(BaseModel):
     task_planning_seconds: float = 0.0
-    scoring_seconds: float = 0.0
+    scoring_seconds: float = 0.0  # the planner waiting for its scorer
+    # the scorer's preparation (images, encoding) run beside K*: only what the planner
+    # waited for of it is in scoring_seconds
+    scoring_preparation_seconds: float = 0.0
     refinement_seconds: float = 0.0
     total_seconds: float = 0.0
     plans_considered: int = 0

@@ -1,4 +1,5 @@
-"""The scorer service: round trip, 422s, model info, and HttpScorer against the app."""
+"""The scorer service: round trip, 422s, model info, preparing ahead, and HttpScorer
+against the app."""
 
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ def test_score_round_trip(client):
     data = r.json()
     assert len(data["scores"]) == 2 and all(0 <= s <= 1 for s in data["scores"])
     assert data["model_id"].startswith("tiny@")
-    assert set(data["timings"]) == {"images_s", "encode_s", "plans_s", "total_s"}
+    assert set(data["timings"]) == {"images_s", "encode_s", "plans_s", "total_s", "prepared"}
 
 
 def test_probes_model_and_metrics(client):
@@ -89,8 +90,42 @@ def test_http_scorer_against_app(app, client):
         scorer.score(problem, [TaskPlan.parse("pick(banana9) place(banana9, table1)")])
 
 
+def test_prepare_then_score_is_the_plans_alone(loadable):
+    path, _ = loadable
+    app = create_app(Settings(model_path=path, device="cpu"))
+    c = TestClient(app)
+    first = c.post("/v1/prepare", json={"problem": _body()["problem"]})
+    assert first.status_code == 200, first.text
+    assert not first.json()["cached"] and first.json()["model_id"].startswith("tiny@")
+    assert c.post("/v1/prepare", json={"problem": _body()["problem"]}).json()["cached"]
+    scored = c.post("/v1/score", json=_body()).json()
+    assert scored["timings"]["prepared"]
+    plain = TestClient(create_app(Settings(model_path=path, device="cpu")))
+    unprepared = plain.post("/v1/score", json=_body()).json()
+    assert not unprepared["timings"]["prepared"]
+    assert scored["scores"] == unprepared["scores"]
+
+
+def test_prepare_refuses_too_many_objects(loadable):
+    path, _ = loadable
+    c = TestClient(create_app(Settings(model_path=path, device="cpu", max_objects=2)))
+    r = c.post("/v1/prepare", json={"problem": _body()["problem"]})
+    assert r.status_code == 422 and "max_objects" in r.json()["detail"]
+
+
+def test_http_scorer_prepares_then_scores(app, client):
+    scorer = HttpScorer("http://scorer", transport=httpx.WSGITransport(app=_wsgi(app)))
+    problem = one_fridge_problem(0.0)
+    answer = scorer.prepare(problem)
+    assert answer is not None and answer.images_s >= 0
+    scores = scorer.score(problem, [TaskPlan.parse(p) for p in PLANS])
+    assert scorer.last.timings.prepared
+    assert scores == client.post("/v1/score", json=_body()).json()["scores"]
+
+
 def test_http_scorer_unavailable():
     scorer = HttpScorer("http://127.0.0.1:9", timeout=0.5, retries=1, backoff=0.01)
+    assert scorer.prepare(one_fridge_problem(0.0)) is None  # a hint only: no error
     with pytest.raises(ScorerUnavailable, match="unavailable"):
         scorer.score(one_fridge_problem(0.0), [TaskPlan.parse(PLANS[0])])
 
