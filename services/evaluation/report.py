@@ -59,6 +59,9 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
             "total_seconds": _stats([r["total_seconds"] for r in mine]),
             **{part: _stats([r[part] for r in mine]) for part in PARTS},
             "infeasible_refined": {**_stats(fps), "max": max(fps) if fps else None},
+            "infeasible_sampled": _stats(
+                [r["infeasible_sampled"] for r in solved if r.get("infeasible_sampled") is not None]
+            ),
             "deferred_solutions": sum(
                 r["solution_score"] is not None and r["solution_score"] < 0.5 for r in solved
             ),
@@ -214,18 +217,21 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
         f"Reproduce: `{command}`",
         "",
         "| planner | success | valid / invalid / unchecked | mean s | median s | std s | "
-        "task planning | scoring | refinement | infeasible refined (median / mean / max) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "task planning | scoring | refinement | infeasible refined (median / mean / max) | "
+        "of them sampled (median / mean) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, p in summary["planners"].items():
         t, fp, v = p["total_seconds"], p["infeasible_refined"], p["validity"]
+        sampled = p.get("infeasible_sampled") or {}
         lines.append(
             f"| {name} | {_pct(p['success_rate'])} ({p['solved']}) | "
             f"{v['valid']} / {v['invalid']} / {v['unchecked']} | {fmt(t['mean'])} | "
             f"{fmt(t['median'])} | {fmt(t['std'])} | "
             f"{fmt(p['task_planning_seconds']['mean'])} | "
             f"{fmt(p['scoring_seconds']['mean'])} | {fmt(p['refinement_seconds']['mean'])} | "
-            f"{fmt(fp['median'], 1)} / {fmt(fp['mean'], 1)} / {fp['max'] if fp['max'] is not None else '-'} |"
+            f"{fmt(fp['median'], 1)} / {fmt(fp['mean'], 1)} / {fp['max'] if fp['max'] is not None else '-'} | "
+            f"{fmt(sampled.get('median'), 1)} / {fmt(sampled.get('mean'), 1)} |"
         )
     headline = _headline(summary["cuts"])
     if "pigi" in summary["planners"]:

@@ -91,6 +91,8 @@ def row_of(problem: Problem, planner: str, solution: Solution, via: str) -> dict
         "refinement_seconds": s.refinement_seconds,
         "plans_refined": len(s.attempts),
         "infeasible_refined": s.infeasible_refined if s.success else None,
+        # of those, the ones that reached sampling (the opening check refuses the rest in ms)
+        "infeasible_sampled": s.infeasible_refined - s.prechecked if s.success else None,
         "scorer_unavailable": s.scorer_unavailable,
         "plan": solution.plan.skeleton if solution.plan is not None else None,
         # time spent refining plans that failed: what a better ordering would save

@@ -105,6 +105,7 @@ def plan(
                 on_attempt(record)
             if solution is None:
                 stats.infeasible_refined += 1
+                stats.prechecked += record.status == AttemptStatus.PRECHECK
                 return None
             stats.success = True
             return solution

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from services.evaluation.diagnosis import explain
-from services.evaluation.report import summarise, write
+from services.evaluation.report import markdown, summarise, write
 from services.evaluation.run import EvaluateConfig, evaluate, read_rows
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset.seeds import TEST_SEED_START
@@ -375,3 +375,18 @@ def test_the_default_is_four_planners_with_the_baseline_first(capsys):
     assert "default: baseline-paper,baseline,pigi,oracle" in " ".join(
         capsys.readouterr().out.split()
     )
+
+
+def test_infeasible_plans_that_reached_sampling_are_reported_beside_all_of_them():
+    rows = [
+        {**_row(1, "baseline", 10.0, 5), "infeasible_sampled": 1},
+        {**_row(2, "baseline", 10.0, 3), "infeasible_sampled": 3},
+        _row(1, "pigi", 2.0, 2),  # an older row without the field
+        {**_row(2, "pigi", 2.0, 2), "infeasible_sampled": 0},
+    ]
+    summary = summarise(rows, ["baseline", "pigi"])
+    base, pigi = summary["planners"]["baseline"], summary["planners"]["pigi"]
+    assert base["infeasible_refined"]["median"] == 4
+    assert base["infeasible_sampled"]["median"] == 2
+    assert pigi["infeasible_sampled"]["median"] == 0
+    assert "of them sampled" in markdown("table-to-fridge", summary, "pigi evaluate")

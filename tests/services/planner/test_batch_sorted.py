@@ -1,12 +1,15 @@
-"""`PlannerConfig.from_options`: the one factory from user options to a planner config."""
+"""`PlannerConfig.from_options` (the one factory from user options to a planner config),
+and the planner's statistics."""
 
 from __future__ import annotations
 
 import pytest
 
-from services.planner.batch_sorted import PlannerConfig
+from services.planner.batch_sorted import PlannerConfig, plan
+from services.planner.problems import generate_problem
+from services.planner.scoring import BaselineScorer
 from shared.schemas.jobs import PlanOptions
-from shared.schemas.outcome import PlannerName
+from shared.schemas.outcome import AttemptStatus, PlannerName
 
 
 @pytest.mark.parametrize("planner", list(PlannerName))
@@ -36,3 +39,13 @@ def test_job_options_default_to_the_refiner_budget():
 def test_an_unknown_planner_is_refused():
     with pytest.raises(ValueError, match="nope"):
         PlannerConfig.from_options(planner="nope")
+
+
+def test_plans_the_opening_check_refuses_are_counted_apart():
+    """Of the infeasible plans before the solution, those refused before sampling."""
+    problem = generate_problem("fridge-to-fridge", 3)
+    stats = plan(problem, BaselineScorer(), PlannerConfig.from_options(max_seconds=60.0)).statistics
+    assert stats.success
+    refused = [a for a in stats.attempts if a.status == AttemptStatus.PRECHECK]
+    assert refused, "this problem's shortest plans leave the goal's fridge shut"
+    assert stats.prechecked == len(refused) <= stats.infeasible_refined
