@@ -34,6 +34,8 @@ def _train(args: argparse.Namespace) -> None:
         model["part_parents"] = True
     if args.object_ids:
         model["object_ids"] = True
+    if args.door_poses:
+        model["door_poses"] = True
     if args.max_len:
         model["max_len"] = args.max_len
     cfg = TrainConfig(
@@ -126,6 +128,11 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         "--object-ids",
         action="store_true",
         help="objects carry an identity tag besides their images (docs/model.md)",
+    )
+    p.add_argument(
+        "--door-poses",
+        action="store_true",
+        help="init literals place each door's panel (docs/model.md)",
     )
     p.add_argument("--no-augment", action="store_true", help="no image augmentation")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -112,13 +112,16 @@ def featurize(
     vocab: Vocabulary,
     key: str = "",
     parents: bool = False,
+    door_poses: bool = False,
 ) -> ProblemFeatures:
     """The object, value and token tables of one problem; `crops` maps name -> per-camera;
-    `parents` as in `part_body` (the model's config says which it was trained with)."""
+    `parents` as in `part_body`, `door_poses` as in `init_literals` (the model's config
+    says which it was trained with)."""
     objects: dict[str, int] = {}  # first appearance in goal then init: crop-independent
     values: list[np.ndarray] = []
     goal = _literal_tokens(list(problem.goal), vocab, objects, values, problem, parents)
-    init = _literal_tokens(init_literals(problem), vocab, objects, values, problem, parents)
+    literals = init_literals(problem, door_poses)
+    init = _literal_tokens(literals, vocab, objects, values, problem, parents)
     for name in crops:
         objects.setdefault(name, len(objects))
     names = list(objects)

@@ -89,7 +89,13 @@ class Scorer:
     def features(self, problem: Problem, crops: Crops | None = None) -> ProblemFeatures:
         if crops is None:
             crops = self.images.crops(problem)
-        return featurize(problem, crops, self.vocab, parents=self.model.config.part_parents)
+        return featurize(
+            problem,
+            crops,
+            self.vocab,
+            parents=self.model.config.part_parents,
+            door_poses=self.model.config.door_poses,
+        )
 
     @torch.no_grad()
     def object_embeddings(self, feats: ProblemFeatures) -> torch.Tensor:

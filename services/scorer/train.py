@@ -156,9 +156,9 @@ def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) 
     device = pick_device()
     model, _ = load_model(path, device)
     vocab = Vocabulary(model.config.words)
-    parents = model.config.part_parents
+    parents, doors = model.config.part_parents, model.config.door_poses
     groups = [
-        _items(e, featurize(e.problem, crops[e.key], vocab, e.key, parents), vocab)
+        _items(e, featurize(e.problem, crops[e.key], vocab, e.key, parents, doors), vocab)
         for e in examples
     ]
     return evaluate(model, groups, device)
@@ -186,7 +186,9 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     model_cfg.crop_size = first[0].shape[0]
     vocab = Vocabulary(model_cfg.words)
     feats = {
-        e.key: featurize(e.problem, crops[e.key], vocab, e.key, model_cfg.part_parents)
+        e.key: featurize(
+            e.problem, crops[e.key], vocab, e.key, model_cfg.part_parents, model_cfg.door_poses
+        )
         for e in examples
     }
     train_ex, val_ex = split_by_problem(examples, cfg.val_fraction, cfg.seed)

@@ -10,7 +10,8 @@ from __future__ import annotations
 from collections import defaultdict
 
 from shared.domain.relations import holds, locate
-from shared.schemas import Category, Literal, Problem, RegionKind, Value, ValueKind
+from shared.schemas import Category, Literal, Pose, Problem, RegionKind, Value, ValueKind
+from shared.schemas.scene import Body, Link
 
 _PREFIX = {ValueKind.POSE: "p", ValueKind.ANGLE: "a", ValueKind.BCONF: "q"}
 
@@ -25,7 +26,11 @@ class _Values:
         return Value(id=f"{_PREFIX[kind]}{index}", kind=kind, values=values)
 
 
-def init_literals(problem: Problem) -> list[Literal]:
+def init_literals(problem: Problem, door_poses: bool = False) -> list[Literal]:
+    """The literals of the problem's initial state. With `door_poses`, each door also gets
+    `AtPose(door, p)`: where its panel's centre is when shut (see `door_frame`), so a
+    door can be told from its neighbours by where it covers the front (left or right,
+    lower or upper) without reading that off its image."""
     scene = problem.scene
     values = _Values()
     out: list[Literal] = [Literal(predicate="HandEmpty")]
@@ -53,6 +58,9 @@ def init_literals(problem: Problem) -> list[Literal]:
             out.append(Literal(predicate="IsJointTo", args=(name, body.name)))
             angle = values.new(ValueKind.ANGLE, (door.joint.position,))
             out.append(Literal(predicate="AtPosition", args=(name, angle)))
+            if door_poses:
+                panel = values.new(ValueKind.POSE, door_frame(body, door).as_tuple())
+                out.append(Literal(predicate="AtPose", args=(name, panel)))
     for region in scene.regions:
         if region.kind == RegionKind.SURFACE:
             out.append(Literal(predicate="Surface", args=(region.name,)))
@@ -60,6 +68,12 @@ def init_literals(problem: Problem) -> list[Literal]:
             out.append(Literal(predicate="Space", args=(region.name,)))
             out.append(Literal(predicate="IsPartOf", args=(region.name, region.body)))
     return out
+
+
+def door_frame(body: Body, door: Link) -> Pose:
+    """The world pose of a door panel's centre (its first shape) with the door shut."""
+    panel = door.shapes[0].pose if door.shapes else Pose()
+    return body.pose.compose(door.joint.origin).compose(panel)
 
 
 def locate_static(problem: Problem, body: str) -> str | None:

@@ -66,3 +66,27 @@ def test_init_literals_carry_values():
     assert "Supported(tomato1, table1, p2)" in literals
     angle = literals["AtPosition(fridge1::door1, a0)"].args[1]
     assert angle.values == (0.5,)
+
+
+def test_door_poses_place_each_shut_panel_where_it_covers_the_front():
+    """French doors side by side at one height; a triple layout's top door above the
+    two lower ones. Off by default."""
+    from services.planner.problems import generate_problem
+
+    plain = init_literals(one_fridge_problem(door_angle=0.5))
+    assert not any(lit.predicate == "AtPose" and "::door" in lit.args[0] for lit in plain)
+    problem = generate_problem("fridge-to-fridge", 4)  # fridge1 french, fridge2 triple
+    layouts = {b.name: b.asset.params["layout"] for b in problem.scene.bodies if b.doors}
+    assert layouts == {"fridge1": "french", "fridge2": "triple"}
+    panels = {
+        lit.args[0]: lit.args[1].values
+        for lit in init_literals(problem, door_poses=True)
+        if lit.predicate == "AtPose" and "::door" in lit.args[0]
+    }
+    assert set(panels) == set(problem.scene.door_names())
+    width = problem.scene.body("fridge1").asset.params["width"]
+    left, right = panels["fridge1::door1"], panels["fridge1::door2"]
+    assert left[2] == pytest.approx(right[2])
+    assert abs(left[1] - right[1]) == pytest.approx(width / 2, abs=0.01)
+    top = panels["fridge2::door3"][2]
+    assert top > panels["fridge2::door1"][2] and top > panels["fridge2::door2"][2]

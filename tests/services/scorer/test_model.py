@@ -105,6 +105,19 @@ def test_a_part_token_carries_its_body_only_when_asked():
     assert PigiConfig.from_dict(old).part_parents is False
 
 
+def test_door_poses_add_one_init_token_per_door_with_its_pose_value():
+    problem = one_fridge_problem(0.0)
+    vocab = Vocabulary(PigiConfig().words)
+    crops = _random_crops(problem)
+    plain = featurize(problem, crops, vocab)
+    placed = featurize(problem, crops, vocab, door_poses=True)
+    assert len(placed.init) == len(plain.init) + len(problem.scene.door_names())
+    assert len(placed.values) == len(plain.values) + len(problem.scene.door_names())
+    old = PigiConfig(door_poses=True).to_dict()
+    del old["door_poses"]
+    assert PigiConfig.from_dict(old).door_poses is False
+
+
 def test_identity_tags_tell_alike_objects_apart():
     """With `object_ids`, two objects with the same crops embed differently (without, the
     same); training tags are distinct within each problem and drawn from the generator."""
