@@ -174,6 +174,7 @@ def _generate(args: argparse.Namespace) -> None:
     from services.planner.dataset.labels import MARGIN
     from services.planner.dataset.seeds import SeedRangeError, parse_seeds
     from services.planner.problems import PROBLEM_SETS
+    from shared.schemas.dataset import RecordStatus
 
     if args.problem_set not in PROBLEM_SETS:
         raise CliError(
@@ -196,7 +197,8 @@ def _generate(args: argparse.Namespace) -> None:
         margin=MARGIN if args.margin is None else args.margin,
         workers=args.workers,
     )
-    summary = generate(config, seeds, args.out)
+    retry = frozenset(RecordStatus(status) for status in args.retry or ())
+    summary = generate(config, seeds, args.out, retry=retry)
     print(
         json.dumps(
             {
@@ -327,6 +329,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=non_negative,
         help="--labels refined: candidates past the solution's rank refined on their own "
         "(default 10)",
+    )
+    gen_data.add_argument(
+        "--retry",
+        action="append",
+        choices=["timeout", "crashed"],
+        help="label again the seeds recorded with this status (repeatable)",
     )
     gen_data.set_defaults(run=_generate)
 

@@ -69,8 +69,26 @@ def code_version() -> str:
         return "unknown"
 
 
-def generate(config: GenerateConfig, seeds: list[int], out: Path, progress: bool = True) -> dict:
+def generate(
+    config: GenerateConfig,
+    seeds: list[int],
+    out: Path,
+    progress: bool = True,
+    retry: frozenset[RecordStatus] = frozenset(),
+) -> dict:
+    """Label the seeds not yet in `out`. Seeds whose record has a status in `retry` (a
+    timeout under a loaded machine, a crash) are taken out of the file and labelled again."""
     out = Path(out)
+    if retry:
+        records = list(store.read(out))
+        again = set(seeds)
+        keep = [
+            r
+            for r in records
+            if not (r.problem_set == config.problem_set and r.seed in again and r.status in retry)
+        ]
+        if len(keep) < len(records):
+            store.rewrite(out, keep)
     done = {r.seed for r in store.read(out) if r.problem_set == config.problem_set}
     todo = [s for s in seeds if s not in done]
     start = time.perf_counter()

@@ -22,11 +22,26 @@ def records_path(directory: Path) -> Path:
 def append(directory: Path, record: ProblemRecord) -> None:
     path = records_path(directory)
     path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("ab") as sink:
+        sink.write(_member(record))
+
+
+def rewrite(directory: Path, records: list[ProblemRecord]) -> None:
+    """Replace the file by `records` (written beside it, then moved over it)."""
+    path = records_path(directory)
+    tmp = path.with_suffix(".tmp")
+    tmp.unlink(missing_ok=True)
+    with tmp.open("wb") as sink:
+        for record in records:
+            sink.write(_member(record))
+    tmp.replace(path)
+
+
+def _member(record: ProblemRecord) -> bytes:
     buffer = io.BytesIO()
     with gzip.GzipFile(fileobj=buffer, mode="wb", mtime=0) as member:
         member.write((record.model_dump_json() + "\n").encode())
-    with path.open("ab") as sink:
-        sink.write(buffer.getvalue())
+    return buffer.getvalue()
 
 
 def read(directory: Path) -> Iterator[ProblemRecord]:

@@ -113,6 +113,25 @@ def test_a_crash_is_recorded_and_the_rest_goes_on(tmp_path, monkeypatch):
     assert records[0].status != RecordStatus.CRASHED
 
 
+def test_retry_labels_timed_out_seeds_again_and_keeps_the_rest(tmp_path):
+    def record(seed, status):
+        return ProblemRecord(
+            problem_set="table-to-fridge", seed=seed, labels="paper", status=status
+        )
+
+    store.append(tmp_path, record(0, RecordStatus.SOLVED))
+    store.append(tmp_path, record(1, RecordStatus.TIMEOUT))
+    store.append(tmp_path, record(2, RecordStatus.UNSOLVED))
+    config = GenerateConfig(problem_set="table-to-fridge", planner=QUICK, workers=0)
+    generate(config, [0, 1, 2], tmp_path, progress=False)  # nothing to do
+    assert [r.status for r in store.read(tmp_path)][1] == RecordStatus.TIMEOUT
+    generate(config, [0, 1, 2], tmp_path, progress=False, retry=frozenset({RecordStatus.TIMEOUT}))
+    records = list(store.read(tmp_path))
+    assert [r.seed for r in records] == [0, 2, 1]  # one record per seed, the new one last
+    assert records[2].status != RecordStatus.TIMEOUT and records[2].problem is not None
+    assert records[1].status == RecordStatus.UNSOLVED and records[1].problem is None
+
+
 def test_a_cut_off_last_record_is_skipped(tmp_path):
     for seed in range(3):
         record = ProblemRecord(
