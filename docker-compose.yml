@@ -22,6 +22,7 @@ x-pigi: &pigi
 services:
   redis:
     image: redis:7-alpine
+    restart: unless-stopped
     # Persistence on: queued jobs, results and failures survive a Redis restart.
     command: ["redis-server", "--appendonly", "yes", "--appendfsync", "everysec", "--save", "60", "1"]
     volumes:

@@ -4,8 +4,12 @@ Jobs cross the queue as JSON (rq's JSONSerializer), so the payload is a plain di
 `{"request": JobRequest as JSON, "max_seconds": float (the cap when the request sets
 none), "scorer_url": str | None, "scorer_timeout": float, "scorer_retries": int}` and the
 return value is a `JobResult` as JSON. The API fills in the cap and the scorer URL from
-its settings so a job is self-contained: any worker can run it. Before each task plan the
-job checks whether it was asked to stop (services.planner.cancel).
+its settings so a job is self-contained: any worker can run it. As it starts, before each
+task plan and as it ends, the job checks whether it was asked to stop
+(services.planner.cancel).
+
+`record_failure` is the jobs' rq failure callback: every failed attempt (an exception, or
+a worker that died while running it) is recorded in the job's meta with its reason.
 
 Progress goes to the rq job's `meta["progress"]` (a `JobProgress`, with the last finished
 task plan's `PlanAttempt`), saved as each task plan starts and ends, so `GET /v1/jobs/{id}`
@@ -16,17 +20,23 @@ from __future__ import annotations
 
 import os
 import time
+import traceback
 from typing import TYPE_CHECKING, Any
 
 from shared.schemas import Problem, TaskPlan
-from shared.schemas.jobs import JobProgress, JobRequest, JobResult
+from shared.schemas.jobs import FailedAttempt, JobProgress, JobRequest, JobResult
 from shared.schemas.outcome import PlannerName
-from shared.schemas.solution import PlanAttempt
+from shared.schemas.solution import PlanAttempt, Solution
 
 if TYPE_CHECKING:
+    from redis import Redis
+    from rq.job import Job
+
     from services.planner.batch_sorted import PlannerConfig
 
 JOB_FUNCTION = "services.planner.jobs.run_plan"  # rq enqueues by import path
+FAILURE_CALLBACK = "services.planner.jobs.record_failure"
+FAILURES = "failures"  # the rq meta key: failed attempts, oldest first (FailedAttempt)
 
 
 class _NoScorer:
@@ -74,7 +84,8 @@ def _scorer(request: JobRequest, payload: dict[str, Any]):
 
 
 class _Reporter:
-    """Writes progress into the current rq job's meta; a no-op outside a worker."""
+    """Writes progress into the current rq job's meta and answers cancels; outside a worker
+    (no rq job) it only keeps the progress."""
 
     def __init__(self) -> None:
         from rq import get_current_job
@@ -84,6 +95,14 @@ class _Reporter:
             stage="problem",
             worker=self.job.worker_name if self.job is not None else None,
         )
+
+    def begin(self) -> None:
+        """The attempt starts: a job canceled while it was being taken stops here."""
+        from services.planner.cancel import reopen
+
+        if self.job is not None:
+            reopen(self.job.connection, self.job.id)
+        self.check_cancel()
         self.save()
 
     def save(self) -> None:
@@ -100,12 +119,28 @@ class _Reporter:
         self.save()
 
     def check_cancel(self) -> None:
-        from services.planner.cancel import JobCanceled, cancel_is_requested, mark_canceled
+        from services.planner.cancel import cancel_is_requested
 
         if self.job is not None and cancel_is_requested(self.job.connection, self.job.id):
-            mark_canceled(self.job)  # the API reads this mark, not the exception's text
-            done = self.progress.attempts_done
-            raise JobCanceled(f"canceled on request while running, after {done} task plans")
+            self.stop()
+
+    def close(self, error: Exception | None = None) -> None:
+        """The attempt ends (with its result, or raising `error`): from now on a cancel is
+        refused, unless one came first, and then the job stops as canceled instead."""
+        from services.planner.cancel import close
+
+        if self.job is None:
+            return
+        ttl = max(self.job.result_ttl or 0, self.job.failure_ttl or 0, 3600)
+        if not close(self.job.connection, self.job.id, ttl):
+            self.stop(error)
+
+    def stop(self, error: Exception | None = None) -> None:
+        from services.planner.cancel import JobCanceled, mark_canceled
+
+        mark_canceled(self.job)  # the API reads this mark, not the exception's text
+        done = self.progress.attempts_done
+        raise JobCanceled(f"canceled on request while running, after {done} task plans") from error
 
     def finished(self, record: PlanAttempt) -> None:
         p = self.progress
@@ -131,18 +166,10 @@ def planner_config(request: JobRequest, payload: dict[str, Any]) -> PlannerConfi
     )
 
 
-def run_plan(payload: dict[str, Any]) -> dict[str, Any]:
-    """Generate (or read) the problem, plan it, and return a `JobResult` as JSON.
-
-    Raises on a bad request (unknown problem set, sampling failure): rq records the
-    exception and the job ends `failed` with that message.
-    """
+def _plan(request: JobRequest, payload: dict[str, Any], reporter: _Reporter) -> Solution:
     from services.planner.batch_sorted import plan
     from services.planner.problems import generate_problem
 
-    start = time.perf_counter()
-    request = JobRequest.model_validate(payload["request"])
-    reporter = _Reporter()
     if request.problem is not None:
         problem = request.problem
     else:
@@ -161,6 +188,29 @@ def run_plan(payload: dict[str, Any]) -> dict[str, Any]:
     reporter.progress.stage = "done"
     reporter.progress.current_plan = None
     reporter.save()
+    return solution
+
+
+def run_plan(payload: dict[str, Any]) -> dict[str, Any]:
+    """Generate (or read) the problem, plan it, and return a `JobResult` as JSON.
+
+    Raises on a bad request (unknown problem set, sampling failure): rq records the
+    exception and the job ends `failed` with that message.
+    """
+    from services.planner.cancel import JobCanceled
+
+    start = time.perf_counter()
+    request = JobRequest.model_validate(payload["request"])
+    reporter = _Reporter()
+    reporter.begin()
+    try:
+        solution = _plan(request, payload, reporter)
+    except JobCanceled:
+        raise
+    except Exception as err:
+        reporter.close(err)  # canceled first: JobCanceled, from err
+        raise
+    reporter.close()
     s = solution.statistics
     result = JobResult(
         success=s.success,
@@ -174,3 +224,42 @@ def run_plan(payload: dict[str, Any]) -> dict[str, Any]:
         solution=solution,
     )
     return result.model_dump(mode="json")
+
+
+def died_reason(worker: str | None) -> str:
+    who = f"worker {worker}" if worker else "its worker"
+    return f"worker died: {who} stopped sending heartbeats while running the job"
+
+
+def record_failure(job: Job, connection: Redis, exc_type, exc_value, tb) -> None:
+    """rq's failure callback (FAILURE_CALLBACK): append the failed attempt to the job's meta.
+
+    rq calls it in the worker when the job raises, and in the StartedJobRegistry cleanup
+    (the API's or a worker's) for a job whose worker died (`AbandonedJobError`), before it
+    retries the job or records it failed. A job whose cancel was requested and whose
+    worker died is not run again: it ends `canceled`, as its DELETE answered.
+    """
+    from rq.exceptions import AbandonedJobError
+    from rq.utils import now
+
+    from services.planner.cancel import CANCELED, cancel_is_requested
+
+    died = isinstance(exc_type, type) and issubclass(exc_type, AbandonedJobError)
+    if died:
+        reason = died_reason(job.worker_name)
+    else:
+        reason = traceback.format_exception_only(exc_type, exc_value)[-1].strip()[:500]
+    failures = list(job.meta.get(FAILURES) or [])
+    failures.append(
+        FailedAttempt(
+            attempt=len(failures) + 1,
+            reason=reason,
+            worker=job.worker_name,
+            ended_at=now().isoformat(),
+        ).model_dump(mode="json")
+    )
+    job.meta[FAILURES] = failures
+    if died and cancel_is_requested(connection, job.id):
+        job.meta[CANCELED] = True
+        job.retries_left = 0  # read by the cleanup right after this callback
+    job.save_meta()

@@ -14,7 +14,13 @@ Why a worker of our own (`PlannerWorker`) rather than rq's default forking one:
   (SIGKILL, OOM, a lost container), its entry in the StartedJobRegistry expires within
   seconds, and the registry cleanup (the API runs it when jobs are read, workers every
   `maintenance_interval`) marks the job `failed` with an AbandonedJobError: the API
-  reports that as "worker died".
+  reports that as "worker died". A job enqueued with retries left (the API's `retries`)
+  is queued again instead, once per retry; an exception is never retried (a bug or a bad
+  request would only fail again).
+* The worker's own registration lives `worker_ttl` + 60 s, and an idle worker heartbeats
+  every `worker_ttl` - 15 s (rq's dequeue timeout): `WORKER_TTL` makes that 5 s, so the
+  API can tell a live worker (heard from within seconds) from a dead one. A worker whose
+  registration vanished (Redis restarted without persistence) registers again.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ from rq.worker import WorkerStatus
 DEFAULT_QUEUE = "planner"
 HEARTBEAT_INTERVAL = 2
 HEARTBEAT_GRACE = 8
+WORKER_TTL = 20  # an idle worker heartbeats every WORKER_TTL - 15 s
 
 log = logging.getLogger(__name__)
 
@@ -58,6 +65,26 @@ class PlannerWorker(SimpleWorker):
         if self.pubsub_thread:
             self.pubsub.unsubscribe()
             self.pubsub_thread.stop(timeout=1)
+
+    def register_birth(self) -> None:
+        super().register_birth()
+        self._registered = True
+
+    def heartbeat(self, timeout: int | None = None, pipeline=None) -> None:
+        if (
+            pipeline is None
+            and getattr(self, "_registered", False)
+            and not self.connection.exists(self.key)
+        ):
+            log.warning("worker %s: registration lost (Redis restarted?); registering", self.name)
+            super().register_birth()
+        super().heartbeat(timeout, pipeline)
+
+    def handle_job_failure(
+        self, job: Job, queue: Queue, started_job_registry=None, exc_string="", execution=None
+    ) -> None:
+        job.retries_left = 0  # retries are for a worker that died (the registry cleanup)
+        super().handle_job_failure(job, queue, started_job_registry, exc_string, execution)
 
     def get_heartbeat_ttl(self, job: Job, working_time: float = 0.0) -> int:
         return int(self.job_monitoring_interval + self.heartbeat_grace)
@@ -99,6 +126,7 @@ def make_worker(
     heartbeat_interval: int = HEARTBEAT_INTERVAL,
     heartbeat_grace: int = HEARTBEAT_GRACE,
     maintenance_interval: int = 30,
+    worker_ttl: int = WORKER_TTL,
 ) -> PlannerWorker:
     connection = connect(redis_url)
     worker = PlannerWorker(
@@ -108,6 +136,7 @@ def make_worker(
         name=name or f"planner-{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:4]}",
         job_monitoring_interval=heartbeat_interval,
         maintenance_interval=maintenance_interval,
+        worker_ttl=worker_ttl,
     )
     worker.heartbeat_grace = heartbeat_grace
     return worker

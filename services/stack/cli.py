@@ -1,10 +1,11 @@
 """Command-line hooks for the planner service and the local stack.
 
-`add_commands(subparsers)` registers `worker`, `up`, `down`, `stack-status` and
-`stack-demo` on an argparse subparsers object (the `pigi` CLI wires it in); each sets
-`run=handler(args)`. `add_service_commands(subparsers)` registers the foreground service
-entry points (`planner`, `renderer`, `scorer`) that `python -m services.stack` offers for
-the stack's processes and docker-compose.yml. Errors are raised as the CLI's `CliError`
+`add_commands(subparsers)` registers `worker`, `up`, `down`, `stack-status`,
+`stack-stop`, `stack-start` and `stack-demo` on an argparse subparsers object (the `pigi`
+CLI wires it in); each sets `run=handler(args)`. `add_service_commands(subparsers)`
+registers the foreground entry points (`planner`, `renderer`, `scorer`, and the stack's
+`supervise`) that `python -m services.stack` offers for the stack's processes and
+docker-compose.yml. Errors are raised as the CLI's `CliError`
 (one line, exit status 2).
 """
 
@@ -53,6 +54,12 @@ def _run_scorer(args: argparse.Namespace) -> None:
     serve(settings, host=args.host, port=args.port)
 
 
+def _supervise(args: argparse.Namespace) -> None:
+    from services.stack.supervisor import supervise
+
+    raise SystemExit(supervise(Path(args.dir)))
+
+
 def add_service_commands(sub) -> None:
     from services.stack.commands import DEFAULT_PORTS
 
@@ -75,6 +82,12 @@ def add_service_commands(sub) -> None:
     scorer.add_argument("--renderer-url")
     scorer.set_defaults(run=_run_scorer)
 
+    supervise = sub.add_parser(
+        "supervise", help="the local stack's supervisor (`pigi up` starts it; not by hand)"
+    )
+    supervise.add_argument("--dir", required=True, help="the stack's directory")
+    supervise.set_defaults(run=_supervise)
+
 
 # --- worker and the local stack ------------------------------------------------------
 
@@ -92,7 +105,9 @@ def _worker(args: argparse.Namespace) -> None:
 def _config(args: argparse.Namespace):
     from services.stack.stack import StackConfig
 
-    config = StackConfig(workers=args.workers, renderer=not args.no_renderer)
+    config = StackConfig(
+        workers=args.workers, renderer=not args.no_renderer, persist=not args.no_persist
+    )
     if args.dir:
         config.dir = Path(args.dir)
     if args.model:
@@ -104,7 +119,12 @@ def _config(args: argparse.Namespace):
 
 def _describe(state) -> None:
     print(f"planner   {state.planner_url}")
-    print(f"redis     {state.redis_url}")
+    redis = state.redis_url
+    if any(p.name == "redis" for p in state.processes):
+        redis += (
+            f" ({'persistent: ' + state.dir + '/redis' if state.persist else 'not persistent'})"
+        )
+    print(f"redis     {redis}")
     print(f"renderer  {state.renderer_url or '-'}")
     if state.scorer_url:
         print(f"scorer    {state.scorer_url} (model {state.model})")
@@ -121,6 +141,10 @@ def _up(args: argparse.Namespace) -> None:
     except StackError as err:
         raise CliError(str(err)) from None
     _describe(state)
+    print(
+        f"supervisor pid {state.supervisor.pid} restarts any process that dies "
+        "(pigi stack-status: restarts; pigi down: stop all)"
+    )
 
 
 def _down(args: argparse.Namespace) -> None:
@@ -142,8 +166,48 @@ def _status(args: argparse.Namespace) -> None:
         raise SystemExit(1)
     state = StackState.read(path)
     _describe(state)
+    sup = state.supervisor
+    if sup is not None and alive(sup):
+        print(f"supervisor pid {sup.pid}: {state.status}; restarts processes that die")
+    else:
+        print(f"supervisor DOWN ({state.status}): nothing is restarted")
+    if state.error:
+        print(f"error     {state.error}")
     for p in state.processes:
-        print(f"  {p.name:10s} pid {p.pid:7d}  {'up' if alive(p) else 'DOWN'}  {p.url or ''}")
+        print("  " + _process_line(p, alive(p)))
+
+
+def _process_line(p, is_alive: bool) -> str:
+    shown = {"up": "up" if is_alive else "DOWN", "gave-up": "GAVE UP", "held": "stopped"}
+    line = f"{p.name:10s} pid {p.pid or '-':>7}  {shown.get(p.state, p.state):8s}"
+    line += f"  restarts {p.restarts}"
+    if p.last_exit:
+        line += f" (last exit: {p.last_exit})"
+    if p.url:
+        line += f"  {p.url}"
+    if p.note:
+        line += f"\n             {p.note}"
+    return line
+
+
+def _stop_service(args: argparse.Namespace) -> None:
+    from services.stack.stack import StackError, stop_service
+
+    try:
+        proc = stop_service(Path(args.dir) if args.dir else None, args.name, grace=args.grace)
+    except StackError as err:
+        raise CliError(str(err)) from None
+    print(f"stopped {proc.name}; it stays down until `pigi stack-start {proc.name}`")
+
+
+def _start_service(args: argparse.Namespace) -> None:
+    from services.stack.stack import StackError, start_service
+
+    try:
+        proc = start_service(Path(args.dir) if args.dir else None, args.name)
+    except StackError as err:
+        raise CliError(str(err)) from None
+    print(f"started {proc.name}: pid {proc.pid}")
 
 
 def _demo(args: argparse.Namespace) -> None:
@@ -169,17 +233,25 @@ def _stack_options(p: argparse.ArgumentParser, workers: int = 2) -> None:
     p.add_argument("--port", type=port_or_any, help="planner API port (default 8002; 0: any free)")
     p.add_argument("--dir", help="pids and logs (default: $PIGI_STACK_DIR or build/stack)")
     p.add_argument("--no-renderer", action="store_true", help="the scorer renders in-process")
+    p.add_argument(
+        "--no-persist",
+        action="store_true",
+        help="Redis keeps nothing on disk (default: an append-only file under DIR/redis)",
+    )
 
 
 def add_commands(sub) -> None:
-    """Register `worker`, `up`, `down`, `stack-status`, `stack-demo` on `sub`."""
+    """Register `worker`, `up`, `down`, `stack-status`, `stack-stop`, `stack-start` and
+    `stack-demo` on `sub`."""
     worker = sub.add_parser("worker", help="run a planner worker (takes jobs from Redis)")
     worker.add_argument("--redis-url", help="default: $PIGI_REDIS_URL")
     worker.add_argument("--queue", action="append", help="queue name (repeatable)")
     worker.add_argument("--burst", action="store_true", help="exit when the queues are empty")
     worker.set_defaults(run=_worker)
 
-    start = sub.add_parser("up", help="start the local stack (Redis, services, workers)")
+    start = sub.add_parser(
+        "up", help="start the local stack (Redis, services, workers) under a supervisor"
+    )
     _stack_options(start)
     start.set_defaults(run=_up)
 
@@ -191,6 +263,17 @@ def add_commands(sub) -> None:
     status = sub.add_parser("stack-status", help="show the local stack's processes")
     status.add_argument("--dir", help="default: $PIGI_STACK_DIR or build/stack")
     status.set_defaults(run=_status)
+
+    for verb, run, what in (
+        ("stop", _stop_service, "stop one process and keep it down (no restart)"),
+        ("start", _start_service, "let a process stopped by stack-stop run again"),
+    ):
+        one = sub.add_parser(f"stack-{verb}", help=what)
+        one.add_argument("name", help="redis, renderer, scorer, planner, worker-1, ...")
+        one.add_argument("--dir", help="default: $PIGI_STACK_DIR or build/stack")
+        if verb == "stop":
+            one.add_argument("--grace", type=float, default=10.0, help="seconds before SIGKILL")
+        one.set_defaults(run=run)
 
     demo = sub.add_parser(
         "stack-demo", help="bring the stack up, plan a few problems (baseline, pigi), compare"

@@ -10,6 +10,7 @@ depend on how the `pigi` console script is wired.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 LAUNCHER = ["-m", "services.stack"]
 SERVICES = ("redis", "renderer", "scorer", "planner", "worker")
@@ -39,3 +40,8 @@ def planner_command(host: str, port: int) -> list[str]:
 def worker_command(queue: str = "planner") -> list[str]:
     """A worker; Redis from PIGI_REDIS_URL (the scorer URL travels in each job)."""
     return python_command("worker", "--queue", queue)
+
+
+def supervisor_command(directory: str | Path) -> list[str]:
+    """The local stack's supervisor (services.stack.supervisor); not a compose service."""
+    return python_command("supervise", "--dir", str(directory))

@@ -20,6 +20,7 @@ from shared.schemas.limits import (
     MAX_NAME,
     MAX_PLAN_TEXT,
     MAX_PLANS,
+    MAX_RETRIES,
     MAX_SEED,
 )
 from shared.schemas.outcome import PlannerName
@@ -28,8 +29,9 @@ from shared.schemas.solution import PlanAttempt, Solution
 
 
 class PlanOptions(BaseModel):
-    """The planner's knobs a request may set; defaults match `pigi plan`. Every number is
-    bounded here (the API's settings bound `k`, `max_seconds` and `plan_seconds` lower)."""
+    """The planner's knobs a request may set (defaults match `pigi plan`), and how often the
+    service may run the job again. Every number is bounded here (the API's settings bound
+    `k`, `max_seconds` and `plan_seconds` lower)."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
@@ -42,6 +44,9 @@ class PlanOptions(BaseModel):
     threshold: float = Field(0.5, ge=0.0, le=1.0)
     refine_seed: int = Field(0, ge=0, le=MAX_SEED)
     precheck: bool | None = None  # the opening precheck; None: the planner's default
+    # more attempts if the job's worker dies while running it (never after an exception);
+    # None: the service's `retries` setting
+    retries: int | None = Field(None, ge=0, le=MAX_RETRIES)
 
 
 Label = Annotated[float, Field(ge=0.0, le=1.0)]
@@ -108,6 +113,15 @@ class JobProgress(BaseModel):
     worker: str | None = None
 
 
+class FailedAttempt(BaseModel):
+    """One attempt of a job that did not end well, and why (one line)."""
+
+    attempt: int  # 1 for the first
+    reason: str  # "worker died: ...", the exception's line, "... canceled on request ..."
+    worker: str | None = None
+    ended_at: str | None = None  # ISO 8601, UTC; when the failure was recorded
+
+
 class JobResult(BaseModel):
     """A finished job: the Solution and the numbers a dashboard wants without parsing it."""
 
@@ -138,7 +152,11 @@ class JobStatus(BaseModel):
     queue_seconds: float | None = None  # enqueued -> started
     progress: JobProgress = Field(default_factory=JobProgress)
     error: str | None = None  # one line, for a failed job ("worker died ...", the exception)
-    cancel_requested: bool = False  # DELETE asked a running job to stop; it has not yet
+    # DELETE asked the job to stop and it has not yet: it will end `canceled`
+    cancel_requested: bool = False
+    attempt: int = 1  # the attempt running, waiting or last made
+    retries_left: int = 0  # attempts more if a worker dies while running this one
+    failed_attempts: list[FailedAttempt] = Field(default_factory=list)  # oldest first
     result: JobResult | None = None
 
 
@@ -152,4 +170,6 @@ class QueueInfo(BaseModel):
     started: int
     finished: int
     failed: int
-    workers: int
+    workers: int  # alive: heard from within the service's `worker_alive_seconds`
+    workers_busy: int = 0  # of those, running a job
+    workers_silent: int = 0  # registered but not heard from lately: dead, or cut off

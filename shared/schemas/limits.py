@@ -41,6 +41,7 @@ MAX_PLANS = 4096  # plans in one score request
 MAX_K = 100_000  # top-k task plans a job may ask for (the planner API's max_k is lower)
 MAX_ATTEMPTS = 1_000_000  # refinement draws per task plan
 MAX_JOB_SECONDS = 86_400.0  # a job's cap and a plan's refinement time
+MAX_RETRIES = 10  # more attempts of a job whose worker died
 
 # Per-request limits of the scorer and the renderer (settings `max_objects`, `max_shapes`):
 # objects are bodies, regions and doors (what a plan may name), shapes every primitive.

@@ -1,13 +1,15 @@
 """The whole stack as processes: Redis, renderer, scorer (a tiny model), planner API and
-two workers; jobs with baseline and pigi; a worker SIGKILLed mid-job; compose matches.
+two workers under the supervisor; jobs with baseline and pigi; workers SIGKILLed mid-job
+(restarted, their jobs retried: nothing lost); Redis stopped and started (its jobs kept);
+compose matches.
 
-One stack for the module (bringing it up costs seconds; the model a little more). The
-tests that start processes are marked slow (`make test-slow`); the compose checks are not.
+One stack for the module (bringing it up costs seconds; the model a little more), and
+small ones for Redis. The tests that start processes are marked slow (`make test-slow`);
+the compose checks are not.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import re
@@ -15,11 +17,22 @@ import signal
 import time
 from pathlib import Path
 
+import httpx
 import pytest
 
 from services.client import PlannerClient
 from services.stack import commands
-from services.stack.stack import StackConfig, alive, down, state_file, up
+from services.stack.stack import (
+    StackConfig,
+    StackError,
+    StackState,
+    alive,
+    down,
+    start_service,
+    state_file,
+    stop_service,
+    up,
+)
 from shared.schemas.jobs import JobRequest, PlanOptions
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -68,13 +81,19 @@ def stack(tiny_model, tmp_path_factory):
     down(directory, grace=5.0)
 
 
+def current(stack: StackState) -> StackState:
+    """The stack as its supervisor records it now (pids change as it restarts processes)."""
+    return StackState.read(state_file(Path(stack.dir)))
+
+
 @pytest.mark.slow
 def test_up_writes_the_pid_file_and_every_process_runs(stack):
     assert stack.scorer_url and stack.renderer_url and stack.planner_url
     recorded = json.loads(state_file(Path(stack.dir)).read_text())
     names = [p["name"] for p in recorded["processes"]]
     assert names == ["redis", "renderer", "scorer", "planner", "worker-1", "worker-2"]
-    assert all(alive(p) for p in stack.processes)
+    assert recorded["status"] == "up" and recorded["persist"]
+    assert all(alive(p) for p in stack.processes) and alive(stack.supervisor)
     with PlannerClient(stack.planner_url) as c:
         assert c.queue().workers == 2
 
@@ -130,21 +149,88 @@ def _wait_for_planning(c: PlannerClient, job_id: str):
     return status
 
 
+def _kill_worker_of(stack: StackState, status) -> str:
+    """SIGKILL the worker running the job (its name carries its pid); returns its name."""
+    pid = int(re.search(r"-(\d+)-[0-9a-f]{4}$", status.progress.worker).group(1))
+    victim = next(p for p in current(stack).processes if p.pid == pid)
+    os.kill(victim.pid, signal.SIGKILL)
+    return victim.name
+
+
+def _restarts(stack: StackState) -> dict[str, int]:
+    return {p.name: p.restarts for p in current(stack).processes}
+
+
+def _wait_workers(c: PlannerClient, n: int, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while c.queue().workers != n or c.queue().workers_silent:
+        assert time.monotonic() < deadline, c.queue()
+        time.sleep(0.5)
+
+
+LONG = PlanOptions(k=50, plan_seconds=20.0, plan_attempts=200, max_seconds=120.0)
+
+
 @pytest.mark.slow
-def test_a_killed_worker_fails_its_job_with_a_reason(stack):
-    slow = PlanOptions(k=50, plan_seconds=20.0, plan_attempts=200, max_seconds=120.0)
+def test_a_killed_worker_is_restarted_and_without_retries_its_job_fails(stack):
+    before = _restarts(stack)
     with PlannerClient(stack.planner_url) as c:
-        job = c.submit(JobRequest(problem_set="table-to-fridge", seed=0, options=slow))
-        status = _wait_for_planning(c, job.id)
-        pid = int(re.search(r"-(\d+)-[0-9a-f]{4}$", status.progress.worker).group(1))
-        victim = next(p for p in stack.processes if p.pid == pid)
-        os.kill(victim.pid, signal.SIGKILL)
+        job = c.submit(
+            JobRequest(
+                problem_set="table-to-fridge", seed=0, options={**LONG.model_dump(), "retries": 0}
+            )
+        )
+        name = _kill_worker_of(stack, _wait_for_planning(c, job.id))
         status = c.wait(job.id, timeout=60, poll=0.5)
-        assert status.state == "failed"
+        assert status.state == "failed" and status.attempt == 1
         assert status.error.startswith("worker died"), status.error
-        # the surviving worker still takes jobs
+        assert [f.reason for f in status.failed_attempts] == [status.error]
+        # the supervisor put the pool back: two live workers, one restart counted
+        assert _restarts(stack)[name] == before[name] + 1
+        _wait_workers(c, 2)
+        metrics = httpx.get(f"{stack.planner_url}/metrics").text
+        assert f'pigi_stack_process_restarts_total{{process="{name}"}} {before[name] + 1}.0' in (
+            metrics
+        )
         job = c.submit(JobRequest(problem_set="table-to-fridge", seed=2, options=SMALL))
         assert c.wait(job.id, timeout=120).result.success
+
+
+@pytest.mark.slow
+def test_ten_jobs_two_workers_killed_nothing_lost(stack):
+    """The finding: two SIGKILLs during ten jobs left no worker and seven jobs stranded.
+    Now each killed worker is restarted and its job run again (retries 1, the default)."""
+    options = PlanOptions(k=20, plan_seconds=5.0, plan_attempts=60, max_seconds=60.0)
+    before = sum(_restarts(stack).values())
+    killed: list[str] = []
+    with PlannerClient(stack.planner_url) as c:
+        ids = [
+            c.submit(JobRequest(problem_set="table-to-fridge", seed=s, options=options)).id
+            for s in range(10, 20)
+        ]
+        deadline = time.monotonic() + 120
+        while len(killed) < 2 and time.monotonic() < deadline:
+            for job_id in ids:
+                status = c.status(job_id)
+                if (
+                    job_id not in killed
+                    and status.state == "started"
+                    and status.attempt == 1
+                    and status.progress.stage == "planning"
+                ):
+                    _kill_worker_of(stack, status)
+                    killed.append(job_id)
+                    break
+            time.sleep(0.3)
+        assert len(killed) == 2
+        done = [c.wait(job_id, timeout=300, poll=0.5) for job_id in ids]
+        assert [s.state for s in done] == ["finished"] * 10, [(s.state, s.error) for s in done]
+        retried = [s for s in done if s.attempt == 2]
+        assert {s.id for s in retried} <= set(killed) and retried
+        for s in retried:
+            assert s.failed_attempts[0].reason.startswith("worker died")
+        assert sum(_restarts(stack).values()) == before + 2
+        _wait_workers(c, 2)
 
 
 @pytest.mark.slow
@@ -171,15 +257,14 @@ def test_evaluate_via_http_runs_through_the_worker_pool(stack, tmp_path):
 
 @pytest.mark.slow
 def test_a_pigi_job_falls_back_when_the_scorer_stops(stack):
-    """Last of the module's stack tests: it takes the scorer down for good."""
-    scorer = next(p for p in stack.processes if p.name == "scorer")
-    os.kill(scorer.pid, signal.SIGTERM)
-    deadline = time.monotonic() + 20
-    while alive(scorer) and time.monotonic() < deadline:
-        with contextlib.suppress(ChildProcessError):  # our child: collect it, no zombie
-            os.waitpid(scorer.pid, os.WNOHANG)
-        time.sleep(0.1)
+    """Last of the module's stack tests: it takes the scorer down for good (held down:
+    the supervisor would restart it otherwise)."""
+    scorer = stop_service(Path(stack.dir), "scorer", grace=10.0)
     assert not alive(scorer)
+    deadline = time.monotonic() + 5
+    while current(stack).process("scorer").state != "held":
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
     with PlannerClient(stack.planner_url) as c:
         job = c.submit(
             JobRequest(problem_set="table-to-fridge", seed=2, planner="pigi", options=SMALL)
@@ -210,7 +295,83 @@ def test_down_stops_everything(tiny_model, tmp_path):
         assert result.scorer_unavailable and result.success
     down(tmp_path, grace=5.0)
     assert not state_file(tmp_path).exists()
-    assert not any(alive(p) for p in state.processes)
+    assert not any(alive(p) for p in state.processes) and not alive(state.supervisor)
+
+
+def _queue_only(directory: Path, persist: bool = True) -> StackConfig:
+    """Redis and the planner API, no worker: jobs stay queued."""
+    return StackConfig(
+        dir=directory,
+        workers=0,
+        model=str(directory / "missing.pt"),
+        redis_url=None,
+        renderer=False,
+        ports={"redis": 0, "planner": 0},
+        persist=persist,
+    )
+
+
+def _wait_answering(c: PlannerClient, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            c.queue()
+            return
+        except Exception:
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+
+
+@pytest.mark.slow
+def test_queued_jobs_survive_a_restart_of_redis_and_of_the_stack(tmp_path):
+    state = up(_queue_only(tmp_path))
+    try:
+        with PlannerClient(state.planner_url) as c:
+            r = httpx.get(f"{state.planner_url}/readyz")
+            assert r.status_code == 503 and "no live worker" in r.json()["detail"]
+            ids = [
+                c.submit(JobRequest(problem_set="table-to-fridge", seed=s, options=SMALL)).id
+                for s in range(3)
+            ]
+            stop_service(tmp_path, "redis")
+            start_service(tmp_path, "redis")
+            _wait_answering(c)
+            assert c.queue().queued == 3
+            assert [c.status(i).state for i in ids] == ["queued"] * 3
+    finally:
+        down(tmp_path, grace=5.0)
+    state = up(_queue_only(tmp_path))  # the same directory: the same append-only file
+    try:
+        with PlannerClient(state.planner_url) as c:
+            assert c.queue().queued == 3 and c.status(ids[0]).request.seed == 0
+    finally:
+        down(tmp_path, grace=5.0)
+
+
+@pytest.mark.slow
+def test_without_persistence_a_restart_of_redis_loses_the_queue(tmp_path):
+    state = up(_queue_only(tmp_path, persist=False))
+    try:
+        with PlannerClient(state.planner_url) as c:
+            c.submit(JobRequest(problem_set="table-to-fridge", seed=0, options=SMALL))
+            stop_service(tmp_path, "redis")
+            start_service(tmp_path, "redis")
+            _wait_answering(c)
+            assert c.queue().queued == 0
+    finally:
+        down(tmp_path, grace=5.0)
+
+
+@pytest.mark.slow
+def test_up_fails_with_the_reason_when_a_service_cannot_start(tmp_path):
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(b"not a checkpoint")
+    config = _queue_only(tmp_path)
+    config.model = str(broken)
+    config.env = {"HF_HUB_OFFLINE": "1"}
+    with pytest.raises(StackError, match="scorer exited while starting"):
+        up(config)
+    assert not state_file(tmp_path).exists()
 
 
 def compose_commands() -> dict[str, list[str]]:
@@ -283,6 +444,11 @@ def test_compose_file_is_valid_and_scales_workers():
     for name in ("redis:", "renderer:", "scorer:", "planner-api:", "planner-worker:"):
         assert f"  {name}" in config, name
     assert "service_healthy" in config and "appendonly" in config
+    # every service is restarted when it dies, as the local stack's supervisor does
+    block = re.search(r"(?ms)^services:\n(.*?)(?=^\S)", config + "\nend\n").group(1)
+    services = re.split(r"\n  (?=[a-z])", block)
+    assert len(services) == 5, services
+    assert all("restart: unless-stopped" in s for s in services), services
     # Scaling needs a worker without a fixed container name or host port.
     worker = re.split(r"\n  (?=[a-z])", config.split("\n  planner-worker:")[1])[0]
     assert "container_name" not in worker and "ports" not in worker

@@ -4,9 +4,12 @@ POST /v1/jobs            enqueue a planning job (202, its id and where to poll)
 GET  /v1/jobs            recent jobs (running, waiting, latest finished and failed)
 GET  /v1/jobs/{id}       state, progress, error or result (with the Solution)
 GET  /v1/jobs/{id}/solution   the Solution alone (409 until the job has finished)
-DELETE /v1/jobs/{id}     cancel: a queued job at once, a running one before its next plan
-GET  /v1/queue           counts per state and the number of workers
-GET  /healthz /readyz /metrics
+DELETE /v1/jobs/{id}     cancel: a queued job at once, a running one at its next plan
+                         (200 means it ends `canceled`; 409 once it ended or is ending)
+GET  /v1/queue           counts per state and the number of live workers
+GET  /healthz            the process is up
+GET  /readyz             Redis answers and a worker is alive (503 otherwise)
+GET  /metrics            Prometheus; with the local stack, its processes' restarts too
 
 services.api_guard guards every route but the probes with the optional bearer token,
 refuses oversize bodies (413) and keeps every error body JSON.
@@ -24,18 +27,51 @@ from prometheus_client import (
     Gauge,
     generate_latest,
 )
+from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily
 from redis import Redis
 from redis.exceptions import RedisError
 
 from services.api_guard import guard
+from services.planner import process_report
 from services.planner.api.settings import Settings
 from services.planner.api.store import JobConflict, JobNotFound, JobStore
 from shared.schemas.jobs import JobAccepted, JobList, JobRequest, JobState, JobStatus, QueueInfo
 from shared.schemas.solution import Solution
 
 
+class _ProcessCollector:
+    """The supervisor's restart counts, read from Redis at each scrape (none: nothing)."""
+
+    def __init__(self, connection: Redis) -> None:
+        self.connection = connection
+
+    def describe(self) -> list:
+        return []  # registering must not touch Redis
+
+    def collect(self):
+        try:
+            reports = process_report.read(self.connection)
+        except RedisError:
+            return
+        restarts = CounterMetricFamily(
+            "pigi_stack_process_restarts",
+            "Restarts of each local-stack process by its supervisor",
+            labels=["process"],
+        )
+        given_up = GaugeMetricFamily(
+            "pigi_stack_process_given_up",
+            "1 if the supervisor stopped restarting the process (it kept crashing at start)",
+            labels=["process"],
+        )
+        for r in reports:
+            restarts.add_metric([r.name], r.restarts)
+            given_up.add_metric([r.name], 1.0 if r.state == "gave-up" else 0.0)
+        yield restarts
+        yield given_up
+
+
 class Metrics:
-    def __init__(self) -> None:
+    def __init__(self, connection: Redis) -> None:
         self.registry = CollectorRegistry()
         self.submitted = Counter(
             "pigi_planner_jobs_submitted", "Jobs accepted", ["planner"], registry=self.registry
@@ -47,6 +83,10 @@ class Metrics:
             "pigi_planner_jobs", "Jobs on the queue by state", ["state"], registry=self.registry
         )
         self.workers = Gauge("pigi_planner_workers", "Live workers", registry=self.registry)
+        self.workers_busy = Gauge(
+            "pigi_planner_workers_busy", "Live workers running a job", registry=self.registry
+        )
+        self.registry.register(_ProcessCollector(connection))
 
 
 def _check_limits(request: JobRequest, settings: Settings) -> None:
@@ -73,8 +113,8 @@ def _check_limits(request: JobRequest, settings: Settings) -> None:
 def create_app(settings: Settings | None = None) -> FastAPI:
     """A planner API on the Redis at settings.redis_url (connected on first use)."""
     settings = settings or Settings()
-    metrics = Metrics()
     store = JobStore(Redis.from_url(settings.redis_url), settings)
+    metrics = Metrics(store.connection)
     app = FastAPI(title="pigi planner", version="1", description=__doc__)
     app.state.settings, app.state.metrics, app.state.store = settings, metrics, store
     guard(app, settings)
@@ -93,6 +133,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             info = store.info()
         except RedisError as err:
             raise redis_down(err) from None
+        if info.workers == 0:
+            silent = f" ({info.workers_silent} registered, none heard from lately)"
+            raise HTTPException(
+                503,
+                f"no live worker on queue {info.queue}{silent if info.workers_silent else ''}: "
+                "jobs would wait",
+            )
         return {"status": "ready", "queue": info.queue, "workers": info.workers}
 
     @app.get("/metrics")
@@ -105,6 +152,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             for state in ("queued", "started", "finished", "failed"):
                 metrics.jobs.labels(state).set(getattr(info, state))
             metrics.workers.set(info.workers)
+            metrics.workers_busy.set(info.workers_busy)
         return Response(generate_latest(metrics.registry), media_type=CONTENT_TYPE_LATEST)
 
     @app.post("/v1/jobs", status_code=202, response_model=JobAccepted)

@@ -7,6 +7,7 @@ from pydantic import AliasChoices, Field
 from pydantic_settings import SettingsConfigDict
 
 from services.api_guard import GuardSettings
+from shared.schemas.limits import MAX_RETRIES
 
 
 class Settings(GuardSettings):
@@ -35,3 +36,8 @@ class Settings(GuardSettings):
     # The most `options.max_seconds` may ask for, and the cap of a job that sets none.
     max_seconds: float = Field(600.0, gt=0)
     list_limit: int = Field(100, ge=1)
+    # Attempts more of a job whose worker died while running it (`options.retries` overrides).
+    retries: int = Field(1, ge=0, le=MAX_RETRIES)
+    # A worker is alive if it was heard from within this; idle ones beat every 5 s, busy
+    # ones every 2 s (services.planner.worker). /readyz is 503 with none alive.
+    worker_alive_seconds: float = Field(12.0, gt=0)

@@ -2,31 +2,49 @@
 
 rq owns the lifecycle; this module translates it to the wire schemas and runs the
 StartedJobRegistry cleanup before reading, so that a job whose worker died (no heartbeat
-within its TTL, see services.planner.worker) is reported `failed` with "worker died"
-rather than `started` forever.
+within its TTL, see services.planner.worker) is queued again while it has retries left,
+then reported `failed` with "worker died", rather than `started` forever. Each failed
+attempt's reason is in the job's meta (services.planner.jobs.record_failure).
+
+Cancel (services.planner.cancel): the mark is set first, atomically against the job's own
+end; a queued job is then taken off the queue if no worker took it yet (LREM is the test),
+else its worker sees the mark as the job starts.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from datetime import datetime
+from datetime import datetime, timedelta
 
 from redis import Redis
-from rq import Queue, Worker
-from rq.exceptions import InvalidJobOperation, NoSuchJobError
+from rq import Callback, Queue, Retry, Worker
+from rq.exceptions import NoSuchJobError
 from rq.job import Job
 from rq.registry import FailedJobRegistry, FinishedJobRegistry, StartedJobRegistry
 from rq.serializers import JSONSerializer
+from rq.timeouts import TimerDeathPenalty
+from rq.utils import now
 
 from services.planner.api.settings import Settings
 from services.planner.cancel import cancel_is_requested, request_cancel, was_canceled
-from services.planner.jobs import JOB_FUNCTION
-from shared.schemas.jobs import JobProgress, JobRequest, JobResult, JobState, JobStatus, QueueInfo
+from services.planner.jobs import FAILURE_CALLBACK, FAILURES, JOB_FUNCTION, died_reason
+from shared.schemas.jobs import (
+    FailedAttempt,
+    JobProgress,
+    JobRequest,
+    JobResult,
+    JobState,
+    JobStatus,
+    QueueInfo,
+)
 
 # What rq accepts as a job id (rq.job.JOB_ID_PATTERN, ':' being its execution separator);
 # anything else names no job, and rq would raise ValueError on it.
 JOB_ID = re.compile(r"[A-Za-z0-9_-]{1,128}")
+
+
+ENDED = frozenset(s.value for s in JobState if s.done)
 
 
 class JobNotFound(KeyError):
@@ -42,12 +60,15 @@ def _iso(when: datetime | None) -> str | None:
 
 
 def error_line(job: Job) -> str | None:
-    """One line saying why a failed job failed."""
+    """One line saying why a failed job failed: its last failed attempt's reason, else
+    (a job enqueued without our failure callback) the end of rq's record."""
+    failures = job.meta.get(FAILURES)
+    if failures:
+        return FailedAttempt.model_validate(failures[-1]).reason
     latest = job.latest_result()
     text = (latest.exc_string if latest is not None else None) or ""
     if "AbandonedJobError" in text:
-        who = f"worker {job.worker_name}" if job.worker_name else "its worker"
-        return f"worker died: {who} stopped sending heartbeats while running the job"
+        return died_reason(job.worker_name)
     lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
     if not lines:
         return "failed (no reason recorded)"
@@ -61,12 +82,17 @@ class JobStore:
         self.queue = Queue(settings.queue, connection=connection, serializer=JSONSerializer)
 
     def _started(self) -> StartedJobRegistry:
+        # The cleanup runs the failure callback under a death penalty; rq's default (SIGALRM)
+        # works only in a main thread, and the API reads in its thread pool.
         return StartedJobRegistry(
-            self.queue.name, connection=self.connection, serializer=JSONSerializer
+            self.queue.name,
+            connection=self.connection,
+            serializer=JSONSerializer,
+            death_penalty_class=TimerDeathPenalty,
         )
 
     def reap(self) -> None:
-        """Fail the jobs of dead workers (their heartbeat TTL ran out)."""
+        """Retry, or fail, the jobs of dead workers (their heartbeat TTL ran out)."""
         self._started().cleanup()
 
     def job_timeout(self, request: JobRequest) -> int:
@@ -85,6 +111,8 @@ class JobStore:
             "scorer_timeout": s.scorer_timeout,
             "scorer_retries": s.scorer_retries,
         }
+        retries = request.options.retries
+        retries = s.retries if retries is None else retries
         return self.queue.enqueue(
             JOB_FUNCTION,
             payload,
@@ -92,6 +120,8 @@ class JobStore:
             result_ttl=s.result_ttl,
             failure_ttl=s.failure_ttl,
             meta={"progress": JobProgress().model_dump(mode="json")},
+            retry=Retry(max=retries) if retries else None,
+            on_failure=Callback(FAILURE_CALLBACK, timeout=30),
         )
 
     def fetch(self, job_id: str) -> Job:
@@ -127,8 +157,11 @@ class JobStore:
             if value is not None:
                 result = JobResult.model_validate(value)
         queue_seconds = None
-        if job.enqueued_at and job.started_at:
+        if job.enqueued_at and job.started_at and job.started_at >= job.enqueued_at:
             queue_seconds = (job.started_at - job.enqueued_at).total_seconds()
+        failures = [FailedAttempt.model_validate(f) for f in job.meta.get(FAILURES) or []]
+        last_failed = state in (JobState.FAILED, JobState.CANCELED) and bool(failures)
+        attempt = len(failures) if last_failed else len(failures) + 1
         return JobStatus(
             id=job.id,
             state=state,
@@ -140,25 +173,28 @@ class JobStore:
             progress=progress,
             error=error,
             cancel_requested=cancel_requested and not state.done,
+            attempt=attempt,
+            retries_left=0 if state.done else job.retries_left or 0,
+            failed_attempts=failures,
             result=result,
         )
 
     def cancel(self, job_id: str) -> JobStatus:
-        """A queued job leaves the queue at once; a running one is asked to stop, and its
-        worker stops it before its next task plan (see services.planner.cancel)."""
+        """Cancel the job: its status afterwards. A queued job leaves the queue at once; a
+        running one (or one a worker is just taking) stops at its next check. Either way
+        it ends `canceled`. JobConflict if it ended, or is ending, on its own."""
         job = self.fetch(job_id)
         status = job.get_status()
-        if status == "started":
-            request_cancel(self.connection, job_id, self.settings.failure_ttl)
-            return self.describe(job)
-        if status != "queued":
+        if status in ENDED:
             raise JobConflict(
                 f"job {job_id} is {status}; only queued or running jobs can be canceled"
             )
-        try:
+        if not request_cancel(self.connection, job_id, self.settings.failure_ttl):
+            raise JobConflict(f"job {job_id} is ending on its own; too late to cancel it")
+        # LREM is the test: 1, no worker took it (and none will); 0, one has it and will
+        # see the mark as the job starts.
+        if status != "started" and self.connection.lrem(self.queue.key, 0, job_id):
             job.cancel()
-        except InvalidJobOperation as err:
-            raise JobConflict(str(err)) from None
         return self.describe(job)
 
     def recent(self, limit: int) -> list[JobStatus]:
@@ -183,11 +219,16 @@ class JobStore:
     def info(self) -> QueueInfo:
         self.reap()
         name, conn = self.queue.name, self.connection
+        heard_since = now() - timedelta(seconds=self.settings.worker_alive_seconds)
+        registered = Worker.all(queue=self.queue)
+        alive = [w for w in registered if w.last_heartbeat and w.last_heartbeat >= heard_since]
         return QueueInfo(
             queue=name,
             queued=self.queue.count,
             started=self._started().count,
             finished=FinishedJobRegistry(name, connection=conn).count,
             failed=FailedJobRegistry(name, connection=conn).count,
-            workers=len(Worker.all(queue=self.queue)),
+            workers=len(alive),
+            workers_busy=sum(w.get_state() == "busy" for w in alive),
+            workers_silent=len(registered) - len(alive),
         )
