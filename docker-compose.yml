@@ -16,6 +16,7 @@ x-pigi: &pigi
   environment: &env
     PIGI_REDIS_URL: redis://redis:6379/0
     PIGI_PLANNER_SCORER_URL: http://scorer:8004
+    PIGI_PLANNER_RENDERER_URL: http://renderer:8003  # the API's replays (GET /v1/jobs/{id}/replay.gif)
     PIGI_API_TOKEN: ${PIGI_API_TOKEN:-}  # unset: "" (no token required)
     OMP_NUM_THREADS: "1"
 
@@ -60,6 +61,8 @@ services:
       - "8002:8002"
     depends_on:
       redis:
+        condition: service_healthy
+      renderer:
         condition: service_healthy
     healthcheck:
       test: ["CMD", "python", "-c", "import httpx; httpx.get('http://127.0.0.1:8002/readyz').raise_for_status()"]

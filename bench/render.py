@@ -5,7 +5,14 @@ Two rows per renderer:
   preset camera (640x480), segment and cut every object to a 64 px crop;
 - `raw_640x480`: RGB + segmentation mask renders in an already built world.
 
-Prints JSON and writes bench/results/render.json.  Usage: python bench/render.py [--scenes N]
+And `replay`: an animated replay of a solution (services/renderer/replay.py) at its
+defaults, 10 s at 10 fps, 320x240, TinyRenderer: the validator's replay of every
+waypoint, 100 frames drawn with the robot and captioned, the GIF encoded; beside it the
+validator alone on the same solution (what the replay costs on top of checking).
+
+Prints JSON and writes bench/results/render.json.
+Usage: python bench/render.py [--scenes N] [--cases renderers,replay]
+(`--cases replay` measures the replay alone and keeps the file's other rows.)
 """
 
 from __future__ import annotations
@@ -67,32 +74,74 @@ def raw_row(renderer: str, problem, frames: int) -> dict:
     }
 
 
+def replay_row(problem_set: str, seed: int) -> dict:
+    """The default replay of the baseline planner's solution of one problem."""
+    from services.planner.batch_sorted import PlannerConfig, plan
+    from services.planner.scoring import BaselineScorer
+    from services.planner.validator import validate
+    from services.renderer.replay import ReplayOptions, render_replay
+
+    solution = plan(generate_problem(problem_set, seed), BaselineScorer(), PlannerConfig(seed=0))
+    if not solution.statistics.success:
+        return {"unavailable": f"{problem_set} seed {seed} not solved by the baseline"}
+    start = time.perf_counter()
+    validate(solution)
+    validation = time.perf_counter() - start
+    options = ReplayOptions()
+    start = time.perf_counter()
+    result = render_replay(solution, options)
+    drawn = time.perf_counter() - start
+    gif = result.gif()
+    total = time.perf_counter() - start
+    return {
+        "problem": f"{problem_set} seed {seed}",
+        "plan": str(solution.plan),
+        "waypoints": result.waypoints,
+        "frames": len(result.frames),
+        "seconds_of_video": result.seconds,
+        "size": [result.camera.width, result.camera.height],
+        "images_drawn": result.rendered,
+        "validator_alone_s": round(validation, 2),
+        "replay_and_draw_s": round(drawn, 2),
+        "gif_encode_s": round(total - drawn, 2),
+        "total_s": round(total, 2),
+        "ms_per_frame": round(1000 * total / len(result.frames), 1),
+        "gif_bytes": len(gif),
+        "target_s": 10.0,
+        "load_average_1min": round(os.getloadavg()[0], 2),  # other work on the machine
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--scenes", type=int, default=8)
     parser.add_argument("--frames", type=int, default=20)
+    parser.add_argument("--cases", default="renderers,replay")
     args = parser.parse_args()
-    problems = [
-        generate_problem(("table-to-fridge", "fridge-to-fridge")[i % 2], i)
-        for i in range(args.scenes)
-    ]
-    rows: dict[str, dict] = {}
-    for renderer in ("tiny", "egl"):
-        try:
-            rows[renderer] = {
-                "pipeline": pipeline_row(renderer, problems),
-                "raw_640x480": raw_row(renderer, problems[0], args.frames),
-            }
-        except RuntimeError as err:
-            rows[renderer] = {"unavailable": str(err)}
-    report = {
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
-        "renderers": rows,
-        "note": (
+    cases = set(args.cases.split(","))
+    report = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    report["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version()}
+    if "renderers" in cases:
+        problems = [
+            generate_problem(("table-to-fridge", "fridge-to-fridge")[i % 2], i)
+            for i in range(args.scenes)
+        ]
+        rows: dict[str, dict] = {}
+        for renderer in ("tiny", "egl"):
+            try:
+                rows[renderer] = {
+                    "pipeline": pipeline_row(renderer, problems),
+                    "raw_640x480": raw_row(renderer, problems[0], args.frames),
+                }
+            except RuntimeError as err:
+                rows[renderer] = {"unavailable": str(err)}
+        report["renderers"] = rows
+        report["note"] = (
             "EGL here is Mesa llvmpipe (software GL, no GPU): faster per frame at 640x480 but "
             "its plugin load per render world makes uncached requests slower than TinyRenderer"
-        ),
-    }
+        )
+    if "replay" in cases:
+        report["replay"] = replay_row("table-to-fridge", 100001)
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(report, indent=1) + "\n")
     print(json.dumps(report, indent=1))

@@ -3,7 +3,9 @@
 * The bearer token (`PIGI_API_TOKEN`, `GuardSettings.api_token`): when set, every
   request but the probes `/healthz` and `/readyz` needs `Authorization: Bearer <token>`,
   else 401. `/metrics`, `/docs` and `/openapi.json` need it too (Prometheus sends it with
-  `authorization: credentials`); probes stay open for orchestrators' health checks.
+  `authorization: credentials`); probes stay open for orchestrators' health checks. An
+  app may open more paths: the planner's dashboard page and its static files (which hold
+  no data; the page's own requests send the token).
 * A request body over `max_body_bytes` is a 413, read no further than the limit.
 * Error bodies are JSON that always encodes: a refused input holding NaN, infinities,
   bytes or lone surrogates is echoed only as safe text, so a 422 never becomes a 500; an
@@ -52,11 +54,23 @@ class GuardSettings(BaseSettings):
         return self.api_token.get_secret_value() if self.api_token else None
 
 
-def guard(app: FastAPI, settings: GuardSettings) -> None:
-    """Install the token check (outermost), the body limit and the error handlers."""
+def guard(
+    app: FastAPI,
+    settings: GuardSettings,
+    open_paths: frozenset[str] = frozenset(),
+    open_prefixes: tuple[str, ...] = (),
+) -> None:
+    """Install the token check (outermost), the body limit and the error handlers.
+    `open_paths` and `open_prefixes` (a prefix opens itself and everything below it) need
+    no token, beside the probes."""
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     if settings.token():
-        app.add_middleware(BearerToken, token=settings.token())
+        app.add_middleware(
+            BearerToken,
+            token=settings.token(),
+            open_paths=OPEN_PATHS | open_paths,
+            open_prefixes=open_prefixes,
+        )
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(HTTPException, _http_error)
     app.add_exception_handler(Exception, _internal_error)
@@ -134,14 +148,30 @@ async def _internal_error(request: Request, exc: Exception) -> Response:
 
 
 class BearerToken:
-    """Refuses (401) any request but the probes without `Authorization: Bearer <token>`."""
+    """Refuses (401) any request but the open paths (the probes, and any an app adds)
+    without `Authorization: Bearer <token>`."""
 
-    def __init__(self, app: ASGIApp, token: str) -> None:
+    def __init__(
+        self,
+        app: ASGIApp,
+        token: str,
+        open_paths: frozenset[str] = OPEN_PATHS,
+        open_prefixes: tuple[str, ...] = (),
+    ) -> None:
         self.app = app
         self.expected = token.encode()
+        self.open_paths = open_paths
+        self.open_prefixes = tuple(p.rstrip("/") for p in open_prefixes)
+
+    def _open(self, path: str) -> bool:
+        if path in self.open_paths:
+            return True
+        if ".." in path.split("/"):  # an open prefix never opens a way out of itself
+            return False
+        return any(path == p or path.startswith(p + "/") for p in self.open_prefixes)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or scope["path"] in OPEN_PATHS:
+        if scope["type"] != "http" or self._open(scope["path"]):
             return await self.app(scope, receive, send)
         scheme, _, given = Headers(scope=scope).get("authorization", "").partition(" ")
         if scheme.lower() != "bearer" or not given.strip():

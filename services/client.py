@@ -1,4 +1,4 @@
-"""A small client of the planner service (and the scorer), over httpx.
+"""A small client of the planner service (and the scorer, and the renderer's replay), over httpx.
 
     client = PlannerClient("http://127.0.0.1:8002")
     job = client.submit(JobRequest(problem_set="table-to-fridge", seed=3))
@@ -131,6 +131,12 @@ class ScorerClient(_Http):
     def score(self, problem: Problem, plans: list[str]) -> ScoreResponse:
         body = ScoreRequest(problem=problem, plans=plans).model_dump(mode="json")
         return ScoreResponse.model_validate(self._call("POST", "/v1/score", json=body).json())
+
+
+class RendererClient(_Http):
+    def replay(self, body: dict) -> bytes:
+        """POST /v1/replay (a Solution and how to draw it, as JSON): the GIF's bytes."""
+        return self._call("POST", "/v1/replay", json=body).content
 
 
 def submit(url: str, request: JobRequest | dict, timeout: float = 30.0) -> JobAccepted:

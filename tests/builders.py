@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -45,6 +46,22 @@ def one_fridge_problem(door_angle: float = 0.0, seed: int = 0) -> Problem:
         scene=scene,
         goal=[Literal(predicate="In", args=("tomato1", "fridge1::space1"))],
     )
+
+
+@functools.cache
+def _one_fridge_solution(door_angle: float):
+    from services.planner.batch_sorted import PlannerConfig, plan
+    from services.planner.scoring import BaselineScorer
+
+    solution = plan(one_fridge_problem(door_angle), BaselineScorer(), PlannerConfig(seed=0))
+    assert solution.statistics.success
+    return solution
+
+
+def one_fridge_solution(door_angle: float = 0.0):
+    """The baseline planner's Solution of `one_fridge_problem(door_angle)` (refine seed 0;
+    shut: pull, pick, place), planned once per process; a copy, free to tamper with."""
+    return _one_fridge_solution(door_angle).model_copy(deep=True)
 
 
 def stand_in_label(problem, plan) -> int:

@@ -168,6 +168,52 @@ def _validate(args: argparse.Namespace) -> None:
     )
 
 
+def _replay(args: argparse.Namespace) -> None:
+    import time
+    from pathlib import Path
+
+    from services.renderer.animation import EncoderMissing, ffmpeg
+    from services.renderer.camera import CameraSpec
+    from services.renderer.replay import ReplayOptions, render_replay
+    from shared.schemas.solution import Solution
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".gif", ".mp4"):
+        raise CliError(f"--out: write a .gif or an .mp4, not {out.name!r}")
+    if out.suffix.lower() == ".mp4" and ffmpeg() is None:
+        raise CliError(str(EncoderMissing.for_mp4()))
+    solution = load(Solution, args.solution)
+    camera = args.camera
+    if camera is not None and camera.endswith(".json"):
+        camera = load(CameraSpec, camera)
+    options = ReplayOptions(
+        fps=args.fps,
+        seconds=args.seconds,
+        width=args.width,
+        height=args.height,
+        preset=args.preset,
+        camera=camera,
+    )
+    start = time.perf_counter()
+    try:
+        result = render_replay(solution, options)
+    except KeyError as err:
+        raise CliError(f"--camera/--preset: {err.args[0]}") from None
+    try:
+        data = result.mp4() if out.suffix.lower() == ".mp4" else result.gif()
+    except EncoderMissing as err:
+        raise CliError(str(err)) from None
+    out.write_bytes(data)
+    cam = result.camera
+    print(
+        f"{len(result.frames)} frames ({result.seconds:g} s at {result.fps:g} fps) of "
+        f"{result.waypoints} waypoints from camera {cam.name!r} ({cam.width}x{cam.height}) "
+        f"in {time.perf_counter() - start:.1f} s -> {out} ({len(data) / 1e6:.2f} MB)"
+    )
+    if result.violation:
+        print(f"marked invalid: {result.violation}")
+
+
 def _generate(args: argparse.Namespace) -> None:
     from services.planner.batch_sorted import PlannerConfig
     from services.planner.dataset.generate import GenerateConfig, generate
@@ -307,6 +353,23 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("validate", help="replay a solution and check it independently")
     check.add_argument("solution", help="solution JSON file")
     check.set_defaults(run=_validate)
+
+    show = sub.add_parser(
+        "replay", help="draw a solution as an animated GIF (or MP4) of the robot carrying it out"
+    )
+    show.add_argument("solution", help="solution JSON file")
+    show.add_argument("--out", required=True, help="replay.gif, or replay.mp4 (needs ffmpeg)")
+    show.add_argument(
+        "--camera",
+        help="a camera of the preset by name (default: its first, framing the robot's path "
+        "too), or a camera spec JSON file",
+    )
+    show.add_argument("--preset", help="camera preset (default: the problem set's)")
+    show.add_argument("--width", type=positive, help="frame width (default 320)")
+    show.add_argument("--height", type=positive, help="frame height (default 240)")
+    show.add_argument("--fps", type=positive_float, default=10.0)
+    show.add_argument("--seconds", type=positive_float, default=10.0, help="duration")
+    show.set_defaults(run=_replay)
 
     gen_data = sub.add_parser("generate", help="label problems for training (resumable)")
     gen_data.add_argument("--problem-set", required=True)

@@ -6,11 +6,18 @@ joint limits (arm, torso, doors); consecutive waypoints of a segment are at most
 step apart (`shared.schemas.solution`'s MAX_*_STEP), so nothing sweeps unchecked between
 them; consecutive segments join up; grasps and door states stay consistent from step to
 step; and the goal literals hold at the end.
+
+`Replay(solution).steps()` is the replay itself, a waypoint at a time: it poses the
+World at each waypoint, checks it and yields where it is (a `Step`), raising Violation at
+the first thing wrong. `validate` runs it to the end; the renderer's animated replay
+(services/renderer/replay.py) draws the World at the steps it keeps, so what it shows is
+what was checked.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 from shared.domain.relations import holds
@@ -49,7 +56,22 @@ class _Held:
     transform: tuple  # the item's pose in the grasp frame
 
 
-class _Replay:
+@dataclass(frozen=True)
+class Step:
+    """Where a replay is: waypoint `waypoint` of segment `segment` (of plan action
+    `action`), the `index`-th waypoint of the whole solution (from 0)."""
+
+    index: int
+    segment: int
+    waypoint: int
+    action: int
+
+
+class Replay:
+    """A Solution replayed in a fresh World of its own (with the robot); close it, or use
+    it as a context manager. `world` is posed as the replay goes; `at` is the step being
+    checked (None before the first waypoint)."""
+
     def __init__(self, solution: Solution) -> None:
         self.solution = solution
         self.scene = solution.problem.scene
@@ -80,9 +102,16 @@ class _Replay:
         info = [self.c.getJointInfo(self.arm, j) for j in ARM_JOINTS]
         self.arm_limits = [(i[8], i[9]) for i in info]
         self.last: tuple | None = (self.scene.robot.base, None)
+        self.at: Step | None = None
 
     def close(self) -> None:
         self.world.close()
+
+    def __enter__(self) -> Replay:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     # --- geometry -----------------------------------------------------------------------
     def _hand(self):
@@ -147,13 +176,22 @@ class _Replay:
 
     # --- the replay -----------------------------------------------------------------------
     def run(self) -> None:
+        """Replay to the end: quietly if the solution is valid, else raise Violation."""
+        for _ in self.steps():
+            pass
+
+    def steps(self) -> Iterator[Step]:
+        """Pose and check each waypoint in turn, yielding it once checked (the World then
+        holds that pose); the end-of-plan checks follow the last one. Raises Violation."""
         if self.solution.plan is None:
             raise Violation("the solution has no plan (the planner did not succeed)")
+        index = 0
         for k, segment in enumerate(self.solution.segments):
             where = f"segment {k} ({segment.kind} of action {segment.action})"
             self._join(segment, where)
             self._grasp_state(segment, where)
             for i in range(len(segment)):
+                self.at = Step(index, k, i, segment.action)
                 base, arm, angle = segment.waypoint(i)
                 at = f"{where}, waypoint {i}"
                 if angle is not None and segment.grasped_handle != segment.door:
@@ -167,6 +205,8 @@ class _Replay:
                     raise Violation(f"{at}: collision: {bad[0]}")
                 if i > 0:
                     self._step(segment.waypoint(i - 1), (base, arm, angle), at)
+                yield self.at
+                index += 1
             if segment.door is not None and segment.door_angles:
                 self.doors[segment.door] = segment.door_angles[-1]
             self.last = segment.waypoint(len(segment) - 1)[:2]
@@ -294,11 +334,8 @@ class _Replay:
 
 def validate(solution: Solution) -> None:
     """Return quietly if the solution is valid; raise Violation naming the first problem."""
-    replay = _Replay(solution)
-    try:
+    with Replay(solution) as replay:
         replay.run()
-    finally:
-        replay.close()
 
 
 def verdict(solution: Solution) -> bool | str | None:

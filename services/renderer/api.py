@@ -2,8 +2,10 @@
 
 POST /v1/render takes a scene (or a problem) and a camera preset or explicit cameras and
 returns each planning object's crops (PNG base64, or one base64 npz), the object-to-segment
-map and which renderer ran. Limits from Settings are checked before rendering and refused
-with a 422 that names the limit (`max_objects` and `max_shapes` are the scorer's too).
+map and which renderer ran. POST /v1/replay takes a Solution and answers an animated GIF
+of the robot carrying it out (services/renderer/replay.py). Limits from Settings are
+checked before rendering and refused with a 422 that names the limit (`max_objects` and
+`max_shapes` are the scorer's too).
 services.api_guard adds the optional bearer token, the body limit and JSON error bodies.
 Metrics go to a registry of the app's own.
 """
@@ -11,7 +13,7 @@ Metrics go to a registry of the app's own.
 from __future__ import annotations
 
 import time
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 import uvicorn
@@ -23,17 +25,19 @@ from prometheus_client import (
     Histogram,
     generate_latest,
 )
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from services.api_guard import guard
 from services.renderer.camera import CameraSpec
 from services.renderer.encode import b64, npz_bytes, png_bytes
 from services.renderer.pipeline import Renderer, RenderResult
 from services.renderer.presets import PRESETS, cameras_for, preset_for_problem_set
+from services.renderer.replay import DEFAULT_FPS, DEFAULT_SECONDS, ReplayOptions, render_replay
 from services.renderer.settings import Settings
 from shared.schemas.limits import MAX_NAME, scene_over_limit
 from shared.schemas.problem import Problem
 from shared.schemas.scene import Scene
+from shared.schemas.solution import Solution
 
 
 class RenderRequest(BaseModel):
@@ -62,6 +66,32 @@ class RenderRequest(BaseModel):
         if self.preset is not None:
             return self.preset
         return preset_for_problem_set(self.problem.problem_set) if self.problem else "fridges"
+
+
+class ReplayRequest(BaseModel):
+    """A Solution and how to draw it: `camera` names one of the preset's cameras (default
+    its first) or is a camera spec; `width` and `height` default to that spec's size, else
+    320x240; `fps` x `seconds` frames."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    solution: Solution
+    preset: str | None = Field(None, max_length=MAX_NAME)
+    camera: CameraSpec | Annotated[str, Field(max_length=MAX_NAME)] | None = None
+    width: int | None = Field(None, ge=8, le=4096)
+    height: int | None = Field(None, ge=8, le=4096)
+    fps: float = Field(DEFAULT_FPS, gt=0, le=50)
+    seconds: float = Field(DEFAULT_SECONDS, gt=0, le=600)
+
+    def options(self) -> ReplayOptions:
+        return ReplayOptions(
+            fps=self.fps,
+            seconds=self.seconds,
+            width=self.width,
+            height=self.height,
+            preset=self.preset,
+            camera=self.camera,
+        )
 
 
 class ObjectCrops(BaseModel):
@@ -96,6 +126,15 @@ class Metrics:
         self.seconds = Histogram(
             "pigi_renderer_render_seconds", "Time to render a request", registry=self.registry
         )
+        self.replays = Counter(
+            "pigi_renderer_replays", "Replay requests", ["outcome"], registry=self.registry
+        )
+        self.replay_seconds = Histogram(
+            "pigi_renderer_replay_seconds",
+            "Time to replay and draw a solution",
+            buckets=(0.5, 1, 2, 5, 10, 20, 60, float("inf")),
+            registry=self.registry,
+        )
 
 
 def _limit(name: str, value: int, limit: int, what: str) -> None:
@@ -115,6 +154,29 @@ def _check_limits(settings: Settings, cameras: list[CameraSpec], crop: int) -> N
     for cam in cameras:
         _limit("max_width", cam.width, settings.max_width, f"camera {cam.name!r} width")
         _limit("max_height", cam.height, settings.max_height, f"camera {cam.name!r} height")
+
+
+def _check_replay(settings: Settings, request: ReplayRequest) -> ReplayOptions:
+    """The request's options, or a 422 naming the field or the limit it is over."""
+    solution = request.solution
+    _check_scene(settings, solution.problem.scene)
+    options = request.options()
+    _limit(
+        "max_replay_frames",
+        options.frames,
+        settings.max_replay_frames,
+        f"frames (fps {options.fps:g} x seconds {options.seconds:g})",
+    )
+    waypoints = sum(len(s) for s in solution.segments)
+    _limit("max_replay_waypoints", waypoints, settings.max_replay_waypoints, "solution waypoints")
+    if request.preset is not None and request.preset not in PRESETS:
+        raise HTTPException(
+            422, f"preset: unknown camera preset {request.preset!r}; known: {sorted(PRESETS)}"
+        )
+    width, height = options.size
+    _limit("max_replay_width", width, settings.max_replay_width, "width")
+    _limit("max_replay_height", height, settings.max_replay_height, "height")
+    return options
 
 
 def _response(result: RenderResult, request: RenderRequest, crop: int) -> RenderResponse:
@@ -192,6 +254,32 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             metrics.views.labels(str(view.cached).lower()).inc()
         metrics.requests.labels("ok").inc()
         return _response(result, request, crop)
+
+    @app.post(
+        "/v1/replay",
+        response_class=Response,
+        responses={200: {"content": {"image/gif": {}}, "description": "an animated GIF"}},
+    )
+    def replay(request: ReplayRequest) -> Response:
+        try:
+            options = _check_replay(settings, request)
+        except HTTPException:
+            metrics.replays.labels("refused").inc()
+            raise
+        start = time.perf_counter()
+        try:
+            result = render_replay(request.solution, options)
+        except KeyError as err:  # a camera name the preset does not have
+            metrics.replays.labels("refused").inc()
+            raise HTTPException(422, f"camera: {err.args[0]}") from None
+        gif = result.gif()
+        metrics.replay_seconds.observe(time.perf_counter() - start)
+        metrics.replays.labels("ok").inc()
+        headers = {
+            "x-replay-frames": str(len(result.frames)),
+            "x-replay-valid": "false" if result.violation else "true",
+        }
+        return Response(gif, media_type="image/gif", headers=headers)
 
     return app
 

@@ -59,6 +59,29 @@ def _load_egl(client) -> bool:
         return False
 
 
+def capture(
+    client, camera: CameraSpec, engine: int = pb.ER_TINY_RENDERER, flags: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """What `camera` sees in `client`'s world, as it is posed now: RGB (HxWx3 uint8) and
+    the segmentation mask (HxW int32, -1 empty), under the fixed lighting."""
+    with quiet_stdout():
+        _, _, rgba, _, seg = client.getCameraImage(
+            camera.width,
+            camera.height,
+            viewMatrix=camera.view_matrix(),
+            projectionMatrix=camera.projection_matrix(),
+            renderer=engine,
+            flags=flags,
+            lightDirection=LIGHT_DIRECTION,
+            lightColor=LIGHT_COLOR,
+            shadow=1,
+        )
+    shape = (camera.height, camera.width)
+    rgb = np.asarray(rgba, dtype=np.uint8).reshape(*shape, 4)[..., :3].copy()
+    mask = np.asarray(seg, dtype=np.int32).reshape(shape).copy()
+    return rgb, mask
+
+
 class RenderWorld:
     """A scene built for rendering: the robot left out, segments named, renderer chosen.
 
@@ -80,27 +103,11 @@ class RenderWorld:
             scene, self.world.body_ids, self.world.link_indices
         )
 
-    def _image(self, camera: CameraSpec, engine: int, flags: int) -> tuple[np.ndarray, np.ndarray]:
-        with quiet_stdout():
-            _, _, rgba, _, seg = self.world.client.getCameraImage(
-                camera.width,
-                camera.height,
-                viewMatrix=camera.view_matrix(),
-                projectionMatrix=camera.projection_matrix(),
-                renderer=engine,
-                flags=flags,
-                lightDirection=LIGHT_DIRECTION,
-                lightColor=LIGHT_COLOR,
-                shadow=1,
-            )
-        shape = (camera.height, camera.width)
-        rgb = np.asarray(rgba, dtype=np.uint8).reshape(*shape, 4)[..., :3].copy()
-        mask = np.asarray(seg, dtype=np.int32).reshape(shape).copy()
-        return rgb, mask
-
     def render(self, camera: CameraSpec) -> RawView:
         engine = pb.ER_BULLET_HARDWARE_OPENGL if self.renderer == EGL else pb.ER_TINY_RENDERER
-        rgb, mask = self._image(camera, engine, pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX)
+        rgb, mask = capture(
+            self.world.client, camera, engine, pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX
+        )
         return RawView(camera, rgb, mask, self.renderer)
 
     def close(self) -> None:

@@ -32,3 +32,9 @@ class Settings(GuardSettings):
     max_objects: int = Field(DEFAULT_MAX_OBJECTS, ge=1)
     max_shapes: int = Field(DEFAULT_MAX_SHAPES, ge=1)
     max_crop_size: int = Field(256, ge=8)
+    # POST /v1/replay: frames (fps x seconds), frame size, and the solution's waypoints
+    # (each is collision-checked as the validator replays it).
+    max_replay_frames: int = Field(300, ge=1)
+    max_replay_width: int = Field(800, ge=8)
+    max_replay_height: int = Field(600, ge=8)
+    max_replay_waypoints: int = Field(20000, ge=1)

@@ -122,6 +122,9 @@ def _plan(config: StackConfig, directory: Path, env: dict[str, str]) -> StackSta
         port = config.port("renderer")
         renderer_url = f"http://{config.host}:{port}"
         add("renderer", commands.renderer_command(config.host, port), renderer_url, "/healthz")
+        env["PIGI_PLANNER_RENDERER_URL"] = renderer_url  # the API's replays
+    else:
+        env.pop("PIGI_PLANNER_RENDERER_URL", None)
     model = config.model if config.model and Path(config.model).exists() else None
     if model:
         port = config.port("scorer")

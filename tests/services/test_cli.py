@@ -169,3 +169,22 @@ def test_plan_pigi_needs_a_scorer(tmp_path):
     problem = tmp_path / "p.json"
     problem.write_text(one_fridge_problem().model_dump_json())
     assert "exactly one of" in _error_line(pigi("plan", str(problem), "--planner", "pigi"))
+
+
+def test_replay_writes_a_gif_and_refuses_what_it_cannot_write(tmp_path):
+    from PIL import Image
+
+    from tests.builders import one_fridge_solution
+
+    solution = tmp_path / "s.json"
+    solution.write_text(one_fridge_solution().model_dump_json())
+    out = tmp_path / "replay.gif"
+    small = ["--fps", "2", "--seconds", "1.5", "--width", "48", "--height", "36"]
+    done = pigi("replay", str(solution), "--out", str(out), *small)
+    assert done.returncode == 0, done.stderr
+    assert "3 frames (1.5 s at 2 fps)" in done.stdout and "camera 'front' (48x36)" in done.stdout
+    assert Image.open(out).size == (48, 36)
+    line = _error_line(pigi("replay", str(solution), "--out", str(tmp_path / "r.png")))
+    assert "write a .gif or an .mp4" in line
+    line = _error_line(pigi("replay", str(solution), "--out", str(out), "--camera", "side"))
+    assert "no camera 'side'" in line and "front" in line

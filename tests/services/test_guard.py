@@ -16,6 +16,7 @@ import pytest
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
+from services.api_guard import BearerToken
 from services.client import PlannerClient, ScorerClient
 from services.planner.api import create_app as planner_app
 from services.planner.api.settings import Settings as PlannerSettings
@@ -210,7 +211,7 @@ def test_render_under_the_limit_and_with_the_token_works():
 # --- the bearer token --------------------------------------------------------------------
 
 PROTECTED = {
-    "renderer": [("GET", "/metrics"), ("POST", "/v1/render")],
+    "renderer": [("GET", "/metrics"), ("POST", "/v1/render"), ("POST", "/v1/replay")],
     "scorer": [("GET", "/metrics"), ("GET", "/v1/model"), ("POST", "/v1/score")],
     "planner": [
         ("GET", "/metrics"),
@@ -218,6 +219,7 @@ PROTECTED = {
         ("GET", "/v1/jobs"),
         ("GET", "/v1/jobs/some-id"),
         ("GET", "/v1/jobs/some-id/solution"),
+        ("GET", "/v1/jobs/some-id/replay.gif"),
         ("DELETE", "/v1/jobs/some-id"),
         ("GET", "/v1/queue"),
     ],
@@ -242,6 +244,20 @@ def test_every_endpoint_but_the_probes_needs_the_token_when_set(service):
         assert reply.status_code != 401, (method, path)
     assert client.get("/healthz").status_code == 200
     assert client.get("/readyz").status_code in (200, 503)  # open, ready or not
+
+
+def test_the_dashboard_pages_load_without_the_token_and_open_nothing_else():
+    """The pages and their assets hold no job data; the page's own API calls send it."""
+    client = TestClient(_planner(api_token=TOKEN))
+    for path in ("/ui", "/ui/", "/ui/jobs/some-id", "/ui/static/app.js", "/ui/static/style.css"):
+        reply = client.get(path)
+        assert reply.status_code == 200, path
+    assert client.get("/", follow_redirects=False).headers["location"] == "/ui"
+    for path in ("/uix", "/ui-static/app.js", "/v1/queue", "/v1/jobs"):
+        assert client.get(path).status_code == 401, path
+    gate = BearerToken(app=None, token=TOKEN, open_prefixes=("/ui",))
+    assert gate._open("/ui/static/app.js") and gate._open("/healthz")
+    assert not gate._open("/ui/../v1/queue") and not gate._open("/ui/static/../../v1/jobs")
 
 
 def test_the_token_is_checked_before_the_body_is_read(service):

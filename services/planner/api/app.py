@@ -4,15 +4,19 @@ POST /v1/jobs            enqueue a planning job (202, its id and where to poll)
 GET  /v1/jobs            recent jobs (running, waiting, latest finished and failed)
 GET  /v1/jobs/{id}       state, progress, error or result (with the Solution)
 GET  /v1/jobs/{id}/solution   the Solution alone (409 until the job has finished)
+GET  /v1/jobs/{id}/replay.gif an animated replay of the solution (409 without one;
+                         services/planner/api/replays.py: drawn once, kept in Redis)
 DELETE /v1/jobs/{id}     cancel: a queued job at once, a running one at its next plan
                          (200 means it ends `canceled`; 409 once it ended or is ending)
 GET  /v1/queue           counts per state and the number of live workers
 GET  /healthz            the process is up
 GET  /readyz             Redis answers and a worker is alive (503 otherwise)
 GET  /metrics            Prometheus; with the local stack, its processes' restarts too
+GET  /ui                 the dashboard (services/planner/api/ui.py); / redirects there
 
-services.api_guard guards every route but the probes with the optional bearer token,
-refuses oversize bodies (413) and keeps every error body JSON.
+services.api_guard guards every route but the probes and the dashboard's pages (they
+hold no data) with the optional bearer token, refuses oversize bodies (413) and keeps
+every error body JSON.
 """
 
 from __future__ import annotations
@@ -33,9 +37,12 @@ from redis.exceptions import RedisError
 
 from services.api_guard import guard
 from services.planner import process_report
+from services.planner.api import ui
+from services.planner.api.replays import RendererUnavailable, ReplayParams, ReplayRefused, Replays
 from services.planner.api.settings import Settings
 from services.planner.api.store import JobConflict, JobNotFound, JobStore
 from shared.schemas.jobs import JobAccepted, JobList, JobRequest, JobState, JobStatus, QueueInfo
+from shared.schemas.limits import MAX_NAME
 from shared.schemas.solution import Solution
 
 
@@ -83,6 +90,9 @@ class Metrics:
             "pigi_planner_jobs", "Jobs on the queue by state", ["state"], registry=self.registry
         )
         self.workers = Gauge("pigi_planner_workers", "Live workers", registry=self.registry)
+        self.replays = Counter(
+            "pigi_planner_replays", "Replays served", ["source"], registry=self.registry
+        )
         self.workers_busy = Gauge(
             "pigi_planner_workers_busy", "Live workers running a job", registry=self.registry
         )
@@ -116,8 +126,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     store = JobStore(Redis.from_url(settings.redis_url), settings)
     metrics = Metrics(store.connection)
     app = FastAPI(title="pigi planner", version="1", description=__doc__)
+    replays = Replays(store.connection, settings)
     app.state.settings, app.state.metrics, app.state.store = settings, metrics, store
-    guard(app, settings)
+    guard(app, settings, open_paths=ui.OPEN_PATHS, open_prefixes=ui.OPEN_PREFIXES)
+    ui.add_dashboard(app)
 
     def redis_down(err: RedisError) -> HTTPException:
         return HTTPException(503, f"job queue unavailable (Redis at {settings.redis_url}): {err}")
@@ -197,15 +209,54 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     def job_status(job_id: str) -> JobStatus:
         return read(job_id)
 
+    def not_finished(status: JobStatus) -> HTTPException:
+        detail = f"job {status.id} is {status.state.value}"
+        if status.error:
+            detail += f": {status.error}"
+        return HTTPException(409, detail)
+
     @app.get("/v1/jobs/{job_id}/solution", response_model=Solution)
     def job_solution(job_id: str) -> Solution:
         status = read(job_id)
         if status.result is None:
-            detail = f"job {job_id} is {status.state.value}"
-            if status.error:
-                detail += f": {status.error}"
-            raise HTTPException(409, detail)
+            raise not_finished(status)
         return status.result.solution
+
+    @app.get(
+        "/v1/jobs/{job_id}/replay.gif",
+        response_class=Response,
+        responses={200: {"content": {"image/gif": {}}, "description": "an animated GIF"}},
+    )
+    def job_replay(
+        job_id: str,
+        fps: Annotated[float, Query(gt=0, le=50)] = 10.0,
+        seconds: Annotated[float, Query(gt=0, le=600)] = 10.0,
+        width: Annotated[int | None, Query(ge=8, le=4096)] = None,
+        height: Annotated[int | None, Query(ge=8, le=4096)] = None,
+        camera: Annotated[str | None, Query(max_length=MAX_NAME)] = None,
+    ) -> Response:
+        status = read(job_id)
+        if status.result is None:
+            raise not_finished(status)
+        if not status.result.success:
+            raise HTTPException(
+                409, f"job {job_id} finished without a solution (the planner did not succeed)"
+            )
+        params = ReplayParams(fps=fps, seconds=seconds, width=width, height=height, camera=camera)
+        try:
+            gif, cached = replays.gif(status.result.solution, params)
+        except ReplayRefused as err:
+            raise HTTPException(422, str(err)) from None
+        except RendererUnavailable as err:
+            raise HTTPException(503, str(err)) from None
+        except RedisError as err:
+            raise redis_down(err) from None
+        metrics.replays.labels("cached" if cached else "drawn").inc()
+        headers = {
+            "x-replay-cache": "hit" if cached else "miss",
+            "cache-control": "private, max-age=3600",
+        }
+        return Response(gif, media_type="image/gif", headers=headers)
 
     @app.delete("/v1/jobs/{job_id}", response_model=JobStatus)
     def cancel(job_id: str) -> JobStatus:

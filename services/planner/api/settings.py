@@ -24,6 +24,10 @@ class Settings(GuardSettings):
     # say so (`scorer_unavailable`), exactly as an unreachable scorer does.
     scorer_url: str | None = None
     scorer_timeout: float = Field(30.0, gt=0)
+    # GET /v1/jobs/{id}/replay.gif draws through this renderer service (POST /v1/replay);
+    # unset, the API draws it in its own process (services/planner/api/replays.py).
+    renderer_url: str | None = None
+    renderer_timeout: float = Field(120.0, gt=0)
     scorer_retries: int = Field(2, ge=0)
     # A job may run for its planning cap (options.max_seconds, else max_seconds below) plus
     # one task plan's refinement (the cap is checked between plans) plus this margin for

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import io
+
 import pytest
 from fastapi.testclient import TestClient
+from PIL import Image
 
 from services.planner.api import create_app
 from services.planner.api.settings import Settings
@@ -151,3 +154,72 @@ def test_redis_down_is_503_not_500():
     r = client.post("/v1/jobs", json={"problem_set": "table-to-fridge", "seed": 1})
     assert r.status_code == 503 and "Redis" in r.json()["detail"]
     assert client.get("/v1/jobs/x").status_code == 503
+
+
+def _inline(**options) -> dict:
+    from tests.builders import one_fridge_problem
+
+    return {
+        "problem": one_fridge_problem().model_dump(mode="json"),
+        "options": {**SMALL, **options},
+    }
+
+
+def test_a_jobs_replay_is_404_409_then_a_gif_drawn_once(client, settings):
+    r = client.get("/v1/jobs/no-such-job/replay.gif")
+    assert r.status_code == 404 and "no-such-job" in r.json()["detail"]
+    solved = client.post("/v1/jobs", json=_inline()).json()
+    unsolved = client.post("/v1/jobs", json=_inline(k=1)).json()  # pick, place: door shut
+    r = client.get(f"{solved['url']}/replay.gif")
+    assert r.status_code == 409 and r.headers["content-type"] == "application/json"
+    assert r.json()["detail"] == f"job {solved['id']} is queued"
+
+    work(settings)
+    small = "?fps=2&seconds=1&width=64&height=48"
+    r = client.get(f"{solved['url']}/replay.gif{small}")
+    assert r.status_code == 200, r.text
+    assert r.headers["content-type"] == "image/gif" and r.headers["x-replay-cache"] == "miss"
+    assert Image.open(io.BytesIO(r.content)).size == (64, 48)
+    again = client.get(f"{solved['url']}/replay.gif{small}")
+    assert again.headers["x-replay-cache"] == "hit" and again.content == r.content
+    other = client.get(f"{solved['url']}/replay.gif?fps=1&seconds=1&width=64&height=48")
+    assert other.headers["x-replay-cache"] == "miss"
+    r = client.get(f"{unsolved['url']}/replay.gif")
+    assert r.status_code == 409 and "finished without a solution" in r.json()["detail"]
+    r = client.get(f"{solved['url']}/replay.gif?fps=30&seconds=20")
+    assert r.status_code == 422 and "exceeds the limit 300" in r.json()["detail"]
+    r = client.get(f"{solved['url']}/replay.gif?fps=1&seconds=1&camera=side")
+    assert r.status_code == 422 and "no camera 'side'" in r.json()["detail"]
+    r = client.get(f"{solved['url']}/replay.gif?fps=0")
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["query", "fps"]
+    metrics = client.get("/metrics").text
+    assert 'pigi_planner_replays_total{source="cached"} 1.0' in metrics
+    assert 'pigi_planner_replays_total{source="drawn"} 2.0' in metrics
+
+
+def test_an_unreachable_renderer_is_a_503(settings):
+    broken = settings.model_copy(update={"renderer_url": f"http://127.0.0.1:{free_port()}"})
+    app = create_app(broken)
+    job = TestClient(app).post("/v1/jobs", json=_inline()).json()
+    work(settings)
+    r = TestClient(app).get(f"{job['url']}/replay.gif?fps=1&seconds=1")
+    assert r.status_code == 503 and "renderer at http://127.0.0.1" in r.json()["detail"]
+
+
+def test_the_dashboard_is_served(client):
+    r = client.get("/", follow_redirects=False)
+    assert r.status_code == 307 and r.headers["location"] == "/ui"
+    page = client.get("/ui")
+    assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+    assert '<form id="submit-form"' in page.text and '<table id="jobs">' in page.text
+    assert '<option value="fridge-to-fridge">' in page.text  # the service's problem sets
+    assert '<option value="baseline" selected>' in page.text
+    assert "$" not in page.text  # every placeholder filled
+    job = client.get("/ui/jobs/some-id")
+    assert job.status_code == 200 and '<table id="attempts">' in job.text
+    script = client.get("/ui/static/app.js")
+    assert script.status_code == 200 and "javascript" in script.headers["content-type"]
+    assert "localStorage" in script.text and "/v1/queue" in script.text
+    assert client.get("/ui/static/style.css").headers["content-type"].startswith("text/css")
+    assert client.get("/ui/static/missing.js").status_code == 404
+    assert "/ui" not in client.get("/openapi.json").json()["paths"]

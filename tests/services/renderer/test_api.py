@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import socket
@@ -14,6 +15,7 @@ import httpx
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from PIL import Image
 
 from services.renderer.api import create_app
 from services.renderer.encode import npz_arrays, png_array, unb64
@@ -89,6 +91,73 @@ def test_invalid_scene_names_the_field(client, scene_json):
 def test_unknown_preset_is_422(client, scene_json):
     reply = client.post("/v1/render", json={"scene": scene_json, "preset": "attic"})
     assert reply.status_code == 422 and "attic" in reply.json()["detail"]
+
+
+@pytest.fixture(scope="module")
+def solution_json() -> dict:
+    from tests.builders import one_fridge_solution
+
+    return json.loads(one_fridge_solution().model_dump_json())
+
+
+def test_replay_answers_a_gif(client, solution_json):
+    body = {"solution": solution_json, "width": 64, "height": 48, "fps": 2, "seconds": 2}
+    reply = client.post("/v1/replay", json=body)
+    assert reply.status_code == 200, reply.text
+    assert reply.headers["content-type"] == "image/gif"
+    assert reply.headers["x-replay-frames"] == "4" and reply.headers["x-replay-valid"] == "true"
+    gif = Image.open(io.BytesIO(reply.content))
+    assert gif.format == "GIF" and gif.size == (64, 48)
+    assert 'pigi_renderer_replays_total{outcome="ok"}' in client.get("/metrics").text
+    assert "/v1/replay" in client.get("/openapi.json").json()["paths"]
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        ({"fps": 0}, ["body", "fps"]),
+        ({"seconds": -1}, ["body", "seconds"]),
+        ({"width": 4}, ["body", "width"]),
+        ({"camera": {"position": [0, 0, 1], "target": [0, 0, 1]}}, ["body", "camera"]),
+        ({"solution": None}, ["body", "solution"]),
+        ({"colour": "red"}, ["body", "colour"]),
+    ],
+)
+def test_replay_refuses_a_bad_field_by_name(client, solution_json, change, named):
+    reply = client.post("/v1/replay", json={"solution": solution_json, **change})
+    assert reply.status_code == 422, reply.text
+    locs = [err["loc"][:2] for err in reply.json()["detail"]]
+    assert named in locs
+
+
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        (
+            {"fps": 10, "seconds": 3},
+            "frames (fps 10 x seconds 3) 30 exceeds the limit max_replay_frames=20",
+        ),
+        ({"width": 200, "seconds": 1}, "width 200 exceeds the limit max_replay_width=160"),
+        ({"height": 500, "seconds": 1}, "height 500 exceeds the limit max_replay_height=120"),
+        ({"camera": "side", "seconds": 1}, "camera: preset 'fridges' has no camera 'side'"),
+        ({"preset": "attic", "seconds": 1}, "preset: unknown camera preset 'attic'"),
+    ],
+)
+def test_replay_over_a_limit_names_it(solution_json, change, says):
+    settings = Settings(max_replay_frames=20, max_replay_width=160, max_replay_height=120)
+    with TestClient(create_app(settings)) as small:
+        body = {"solution": solution_json, "width": 64, "height": 48, **change}
+        reply = small.post("/v1/replay", json=body)
+    assert reply.status_code == 422, reply.text
+    assert says in reply.json()["detail"]
+
+
+def test_replay_is_guarded_by_the_token(solution_json):
+    with TestClient(create_app(Settings(api_token="s3cret"))) as guarded:
+        body = {"solution": solution_json, "width": 32, "height": 24, "fps": 1, "seconds": 1}
+        assert guarded.post("/v1/replay", json=body).status_code == 401
+        ok = guarded.post("/v1/replay", json=body, headers={"Authorization": "Bearer s3cret"})
+        assert ok.status_code == 200 and ok.content[:6] == b"GIF89a"
 
 
 def free_port() -> int:
