@@ -36,6 +36,8 @@ def _train(args: argparse.Namespace) -> None:
         model["object_ids"] = True
     if args.door_poses:
         model["door_poses"] = True
+    if args.plan_values:
+        model["plan_values"] = True
     if args.max_len:
         model["max_len"] = args.max_len
     cfg = TrainConfig(
@@ -133,6 +135,11 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         "--door-poses",
         action="store_true",
         help="init literals place each door's panel (docs/model.md)",
+    )
+    p.add_argument(
+        "--plan-values",
+        action="store_true",
+        help="plan tokens carry their objects' poses and angles (docs/model.md)",
     )
     p.add_argument("--no-augment", action="store_true", help="no image augmentation")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

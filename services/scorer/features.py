@@ -38,6 +38,10 @@ class ProblemFeatures:
     goal: list[list[Element]]
     init: list[list[Element]]
     parents: bool = False  # a part's tokens carry its body too (see `part_body`)
+    # With `plan_values`, a plan action's token carries its objects' values too: the value
+    # indices of each object's own init literals (its pose, a door's angle and panel).
+    plan_values: bool = False
+    object_values: dict[str, list[int]] = field(default_factory=dict)
     index: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -81,7 +85,10 @@ def _literal_tokens(
     values: list[np.ndarray],
     problem: Problem,
     parents: bool,
+    owned: dict[str, list[int]] | None = None,
 ) -> list[list[Element]]:
+    """Tokens of literals; `owned` collects, per object a literal is about (its first
+    argument), the indices of the literal's values."""
     tokens = []
     for lit in literals:
         elements: list[Element] = [(TEXT, vocab(lit.predicate))]
@@ -89,6 +96,9 @@ def _literal_tokens(
             if isinstance(arg, Value):
                 values.append(value_vector(arg, problem.scene, lit))
                 elements.append((VALUE, len(values) - 1))
+                subject = lit.args[0]
+                if owned is not None and isinstance(subject, str):
+                    owned.setdefault(subject, []).append(len(values) - 1)
             elif arg.startswith("@"):
                 elements.append((TEXT, vocab(arg)))
             else:
@@ -113,15 +123,17 @@ def featurize(
     key: str = "",
     parents: bool = False,
     door_poses: bool = False,
+    plan_values: bool = False,
 ) -> ProblemFeatures:
     """The object, value and token tables of one problem; `crops` maps name -> per-camera;
     `parents` as in `part_body`, `door_poses` as in `init_literals` (the model's config
-    says which it was trained with)."""
+    says which it was trained with); `plan_values` as in `ProblemFeatures`."""
     objects: dict[str, int] = {}  # first appearance in goal then init: crop-independent
     values: list[np.ndarray] = []
     goal = _literal_tokens(list(problem.goal), vocab, objects, values, problem, parents)
     literals = init_literals(problem, door_poses)
-    init = _literal_tokens(literals, vocab, objects, values, problem, parents)
+    owned: dict[str, list[int]] = {}
+    init = _literal_tokens(literals, vocab, objects, values, problem, parents, owned)
     for name in crops:
         objects.setdefault(name, len(objects))
     names = list(objects)
@@ -144,6 +156,8 @@ def featurize(
         goal=goal,
         init=init,
         parents=parents,
+        plan_values=plan_values,
+        object_values=owned,
     )
 
 
@@ -158,5 +172,7 @@ def plan_tokens(plan: TaskPlan, vocab: Vocabulary, feats: ProblemFeatures) -> li
             body = part_body(arg, feats.parents)
             if body in feats.index:
                 elements.append((OBJECT, feats.index[body]))
+            if feats.plan_values:
+                elements += [(VALUE, i) for i in feats.object_values.get(arg, [])]
         tokens.append(elements)
     return tokens

@@ -95,6 +95,7 @@ class Scorer:
             self.vocab,
             parents=self.model.config.part_parents,
             door_poses=self.model.config.door_poses,
+            plan_values=self.model.config.plan_values,
         )
 
     @torch.no_grad()

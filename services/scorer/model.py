@@ -41,6 +41,7 @@ class PigiConfig:
     use_values: bool = True
     part_parents: bool = False  # a door's or space's tokens carry its body (features.py)
     door_poses: bool = False  # init literals place each shut door's panel (literals.py)
+    plan_values: bool = False  # plan tokens carry their objects' values (features.py)
     # Each object's image embedding plus an identity tag: two doors that look alike stay
     # two objects. Tags are shuffled per problem in training (`shuffled_tags`), so a tag
     # means "the same object as elsewhere in this sequence", never a particular object.
@@ -59,6 +60,7 @@ class PigiConfig:
         d.setdefault("part_parents", False)  # checkpoints from before these options
         d.setdefault("object_ids", False)
         d.setdefault("door_poses", False)
+        d.setdefault("plan_values", False)
         d["cnn_channels"] = tuple(d.get("cnn_channels", (32, 64, 96, 128)))
         return cls(**d)
 

@@ -156,9 +156,21 @@ def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) 
     device = pick_device()
     model, _ = load_model(path, device)
     vocab = Vocabulary(model.config.words)
-    parents, doors = model.config.part_parents, model.config.door_poses
+    c = model.config
     groups = [
-        _items(e, featurize(e.problem, crops[e.key], vocab, e.key, parents, doors), vocab)
+        _items(
+            e,
+            featurize(
+                e.problem,
+                crops[e.key],
+                vocab,
+                e.key,
+                c.part_parents,
+                c.door_poses,
+                c.plan_values,
+            ),
+            vocab,
+        )
         for e in examples
     ]
     return evaluate(model, groups, device)
@@ -187,7 +199,13 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     vocab = Vocabulary(model_cfg.words)
     feats = {
         e.key: featurize(
-            e.problem, crops[e.key], vocab, e.key, model_cfg.part_parents, model_cfg.door_poses
+            e.problem,
+            crops[e.key],
+            vocab,
+            e.key,
+            model_cfg.part_parents,
+            model_cfg.door_poses,
+            model_cfg.plan_values,
         )
         for e in examples
     }

@@ -118,6 +118,26 @@ def test_door_poses_add_one_init_token_per_door_with_its_pose_value():
     assert PigiConfig.from_dict(old).door_poses is False
 
 
+def test_plan_values_put_each_objects_own_values_in_the_action_token():
+    """`pull(fridge1::door1)` carries the door's angle (and, with door poses, its panel);
+    `pick(tomato1)` the tomato's pose; a region has none."""
+    problem = one_fridge_problem(0.7)
+    vocab = Vocabulary(PigiConfig().words)
+    crops = _random_crops(problem)
+    plan = TaskPlan.parse("pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)")
+    plain = plan_tokens(plan, vocab, featurize(problem, crops, vocab))
+    feats = featurize(problem, crops, vocab, door_poses=True, plan_values=True)
+    pull, pick, place = plan_tokens(plan, vocab, feats)
+    values = [i for kind, i in pull if kind == 3]  # VALUE
+    assert len(values) == 2 and len(pull) == len(plain[0]) + 2
+    assert sorted(feats.values[values][:, :3].argmax(1).tolist()) == [0, 1]  # pose, angle
+    assert len(pick) == len(plain[1]) + 1
+    assert len(place) == len(plain[2]) + 1  # the item's pose; the space has no value
+    old = PigiConfig(plan_values=True).to_dict()
+    del old["plan_values"]
+    assert PigiConfig.from_dict(old).plan_values is False
+
+
 def test_identity_tags_tell_alike_objects_apart():
     """With `object_ids`, two objects with the same crops embed differently (without, the
     same); training tags are distinct within each problem and drawn from the generator."""
