@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from shared.schemas import Problem, TaskPlan
-from shared.schemas.dataset import LabelSource, ProblemRecord
+from shared.schemas.dataset import LabelSource, ProblemRecord, RecordStatus
 from shared.schemas.outcome import AttemptStatus
 
 
@@ -57,10 +57,14 @@ def read_records(path: str | Path) -> list[ProblemRecord]:
 
 
 def examples_from_records(records: list[ProblemRecord], tag: str = "") -> list[Example]:
-    """Problems with at least one labelled plan; unlabelled plans are left out."""
+    """Problems with at least one labelled plan; unlabelled plans are left out. Of a
+    clean-label dataset only the solved problems count: an unsolved one's plans ran out of
+    budget or of time, which labels none of them cleanly."""
     out = []
     for rec in records:
         if rec.problem is None:
+            continue
+        if rec.labels == "refined" and rec.status != RecordStatus.SOLVED:
             continue
         labelled = [p for p in rec.plans if p.label is not None]
         if not labelled:

@@ -121,3 +121,16 @@ def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path):
         train(TrainConfig(datasets=cfg.datasets, out=cfg.out, select="luck"))
     with pytest.raises(ValueError, match="loss"):
         train(TrainConfig(datasets=cfg.datasets, out=cfg.out, loss="luck"))
+
+
+def test_only_solved_problems_of_a_clean_dataset_train(tiny_dataset):
+    """A clean-label record that timed out labels nothing; a paper-label one keeps its
+    negatives, as the paper does."""
+    from shared.schemas.dataset import RecordStatus
+
+    record = read_records(tiny_dataset)[0]
+    timed_out = record.model_copy(update={"status": RecordStatus.TIMEOUT})
+    assert len(examples_from_records([timed_out.model_copy(update={"labels": "paper"})])) == 1
+    assert examples_from_records([timed_out.model_copy(update={"labels": "refined"})]) == []
+    solved = record.model_copy(update={"status": RecordStatus.SOLVED, "labels": "refined"})
+    assert len(examples_from_records([solved])) == 1
