@@ -177,9 +177,36 @@ def summarise(records: list[ProblemRecord]) -> dict:
         )
         if refined_negatives
         else None,
+        "label_noise_by_paper_source": _noise_by_source(records),
         "seconds_per_problem": {
             "mean": round(statistics.mean(seconds), 2) if seconds else None,
             "median": round(statistics.median(seconds), 2) if seconds else None,
         },
         "seeds": [min(r.seed for r in records), max(r.seed for r in records)] if records else [],
+    }
+
+
+def _noise_by_source(records: list[ProblemRecord]) -> dict:
+    """Of the paper's labels that refining each plan on its own revisited, per the source
+    the paper's procedure would give: how many, and the share that refined. A plan ranked
+    before the solution was attempted and failed in the planner's run; one after it was
+    never attempted (irrelevant-object negative, or unlabelled)."""
+    counts: dict[str, list[int]] = {}
+    for record in records:
+        if record.solution is None:
+            continue
+        rank = next(i for i, p in enumerate(record.plans) if p.plan == record.solution)
+        for i, entry in enumerate(record.plans):
+            if entry.source != LabelSource.REFINED:
+                continue
+            if entry.paper_label == 0:
+                kind = LabelSource.REFINEMENT_FAILED if i < rank else LabelSource.IRRELEVANT
+            else:
+                kind = LabelSource.UNATTEMPTED
+            tally = counts.setdefault(str(kind), [0, 0])
+            tally[0] += 1
+            tally[1] += entry.label == 1
+    return {
+        kind: {"refined_again": n, "feasible": k, "share_feasible": round(k / n, 4)}
+        for kind, (n, k) in sorted(counts.items())
     }

@@ -188,3 +188,32 @@ def test_irrelevant_objects_are_those_the_goal_cannot_need():
         assert door in relevant  # both fridges matter: the item starts in one
     plan = TaskPlan.parse(f"pick({item}) place({item}, {target})")
     assert not touches_irrelevant(plan, relevant)
+
+
+def test_label_noise_is_told_apart_by_the_papers_source():
+    """Before the solution's rank a paper negative was attempted and failed; after it, it
+    was an irrelevant-object negative; a paper-unlabelled plan counts apart."""
+    from services.planner.dataset.generate import summarise
+    from shared.schemas.dataset import LabelledPlan
+
+    def plan(text, label, paper, source=LabelSource.REFINED):
+        return LabelledPlan(plan=text, label=label, paper_label=paper, source=source)
+
+    record = ProblemRecord(
+        problem_set="table-to-fridge",
+        seed=0,
+        labels="refined",
+        status=RecordStatus.SOLVED,
+        solution="c",
+        plans=[
+            plan("a", 1, 0),  # attempted, failed in the run, refines on its own: noise
+            plan("b", 0, 0),
+            plan("c", 1, 1, LabelSource.SOLUTION),
+            plan("d", 1, 0),  # irrelevant-object negative that refines
+            plan("e", 0, None),
+        ],
+    )
+    noise = summarise([record])["label_noise_by_paper_source"]
+    assert noise["refinement-failed"] == {"refined_again": 2, "feasible": 1, "share_feasible": 0.5}
+    assert noise["irrelevant-object"]["share_feasible"] == 1.0
+    assert noise["unattempted"] == {"refined_again": 1, "feasible": 0, "share_feasible": 0.0}
