@@ -28,7 +28,7 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from services.planner.batch_sorted import PlannerConfig, plan
-from services.planner.problems import PROBLEM_SETS, generate_problem
+from services.planner.problems import PROBLEM_SETS, REFINABLE_SETS, generate_problem
 from services.planner.scoring import BaselineScorer
 from services.planner.validator import verdict
 from shared.schemas.outcome import AttemptStatus, Sampler
@@ -100,7 +100,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--out", type=Path, default=Path("bench/results/planning_baseline.json"))
-    parser.add_argument("--sets", default=",".join(PROBLEM_SETS), help="comma-separated")
+    parser.add_argument("--sets", default=",".join(REFINABLE_SETS), help="comma-separated")
     parser.add_argument(
         "--workers", type=int, default=1, help="problems run at once, each in its own process"
     )
@@ -144,13 +144,15 @@ def main() -> None:
             done[(ps, seed, name)] = row
     from services.planner.dataset.generate import code_version
 
+    summarised = list(dict.fromkeys([*REFINABLE_SETS, *sets]))  # rows kept from other runs too
+
     results = {
         "machine": platform.platform(),
         "code": code_version(),
         "seeds": args.seeds,
         "complete": all(
             (ps, seed, name) in done
-            for ps in PROBLEM_SETS
+            for ps in summarised
             for seed in range(args.seeds)
             for name in configs
         ),
@@ -158,7 +160,7 @@ def main() -> None:
         "max_seconds_per_problem": MAX_SECONDS,
         "sets": {},
     }
-    for ps in PROBLEM_SETS:
+    for ps in summarised:
         results["sets"][ps] = {
             name: summarise(
                 [r for (p, s, n), r in done.items() if p == ps and n == name and s < args.seeds]

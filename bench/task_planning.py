@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from services.planner.problems import PROBLEM_SETS, generate_problem
+from services.planner.problems import PROBLEM_SETS, REFINABLE_SETS, generate_problem
 from services.planner.task_planning import plan_topk
 
 CONFIGS = (100, 10)
@@ -30,10 +30,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--out", type=Path)
+    parser.add_argument("--sets", default=",".join(REFINABLE_SETS), help="comma-separated")
     args = parser.parse_args()
+    sets = [s for s in args.sets.split(",") if s]
+    if any(s not in PROBLEM_SETS for s in sets):
+        parser.error(f"--sets: known problem sets are {', '.join(PROBLEM_SETS)}")
 
     results: dict = {"machine": platform.platform(), "seeds": args.seeds, "sets": {}}
-    for problem_set in PROBLEM_SETS:
+    for problem_set in sets:
         problems = [generate_problem(problem_set, s) for s in range(args.seeds)]
         row: dict = {}
         for k in CONFIGS:

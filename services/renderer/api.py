@@ -31,7 +31,12 @@ from services.api_guard import guard
 from services.renderer.camera import CameraSpec
 from services.renderer.encode import b64, npz_bytes, png_bytes
 from services.renderer.pipeline import Renderer, RenderResult
-from services.renderer.presets import PRESETS, cameras_for, preset_for_problem_set
+from services.renderer.presets import (
+    PRESETS,
+    cameras_for,
+    preset_for_problem_set,
+    problem_focus,
+)
 from services.renderer.replay import DEFAULT_FPS, DEFAULT_SECONDS, ReplayOptions, render_replay
 from services.renderer.settings import Settings
 from shared.schemas.limits import MAX_NAME, scene_over_limit
@@ -66,6 +71,10 @@ class RenderRequest(BaseModel):
         if self.preset is not None:
             return self.preset
         return preset_for_problem_set(self.problem.problem_set) if self.problem else "fridges"
+
+    def the_focus(self) -> list[str]:
+        """The regions a preset's close-ups look at: a problem's goal, else none."""
+        return problem_focus(self.problem) if self.problem else []
 
 
 class ReplayRequest(BaseModel):
@@ -239,7 +248,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         crop = request.crop_size or settings.crop_size
         try:
             _check_scene(settings, scene)  # first: placing cameras walks every shape
-            cameras = request.cameras or cameras_for(request.the_preset(), scene)
+            cameras = request.cameras or cameras_for(
+                request.the_preset(), scene, request.the_focus()
+            )
             _check_limits(settings, cameras, crop)
         except KeyError as err:
             metrics.requests.labels("refused").inc()

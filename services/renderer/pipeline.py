@@ -8,6 +8,7 @@ world; the render world checks that its ids agree.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,7 +18,7 @@ from services.renderer.cache import ViewCache, scene_hash, view_key
 from services.renderer.camera import CameraSpec
 from services.renderer.crops import DEFAULT_CROP, DEFAULT_PADDING, ObjectView, object_view
 from services.renderer.engine import RawView, RendererChoice, RenderWorld
-from services.renderer.presets import cameras_for, preset_for_problem_set
+from services.renderer.presets import cameras_for, preset_for_problem_set, problem_focus
 from services.renderer.segments import Segment, plan_segments
 from shared.schemas.scene import Scene
 
@@ -73,18 +74,22 @@ class Renderer:
     def __post_init__(self) -> None:
         self.cache = ViewCache(self.cache_entries, self.cache_dir)
 
-    def cameras(self, scene: Scene, preset: str = "fridges") -> list[CameraSpec]:
-        return cameras_for(preset, scene)
+    def cameras(
+        self, scene: Scene, preset: str = "fridges", focus: Sequence[str] = ()
+    ) -> list[CameraSpec]:
+        return cameras_for(preset, scene, focus)
 
     def render(
         self,
         scene: Scene,
         cameras: list[CameraSpec] | str = "fridges",
         crop_size: int | None = None,
+        focus: Sequence[str] = (),
     ) -> RenderResult:
-        """Render `scene` from `cameras` (specs or a preset name) and cut out every object."""
+        """Render `scene` from `cameras` (specs, or a preset name with the regions its
+        close-ups look at) and cut out every object."""
         if isinstance(cameras, str):
-            cameras = cameras_for(cameras, scene)
+            cameras = cameras_for(cameras, scene, focus)
         digest = scene_hash(scene)
         keys = [view_key(digest, cam, self.renderer) for cam in cameras]
         raws: list[RawView | None] = [
@@ -118,5 +123,6 @@ class Renderer:
         return RenderResult("+".join(used), digest, segments, views)
 
     def render_problem(self, problem) -> RenderResult:
-        """A problem's scene from its problem set's preset cameras."""
-        return self.render(problem.scene, preset_for_problem_set(problem.problem_set))
+        """A problem's scene from its problem set's preset cameras, close-ups on its goal."""
+        preset = preset_for_problem_set(problem.problem_set)
+        return self.render(problem.scene, preset, focus=problem_focus(problem))

@@ -1,23 +1,27 @@
 """Camera presets: named rules that place cameras for a scene, one registry for all.
 
-A preset is a function of the scene (not of a built world), so the cameras, and hence the
-cache key, are known before anything is rendered. `fridges` is the one camera used for
-the Fridges problem sets; `kitchens` (4 cameras in a row plus close-ups of up to two
-storage spaces) is defined for the later Kitchens problem set and is not used yet.
+A preset is a function of the scene (not of a built world) and of the regions a problem is
+about, so the cameras, and hence the cache key, are known before anything is rendered.
+`fridges` is the one camera of the Fridges problem sets (and of fridge-to-fridge-stapler);
+`kitchens` is the paper's six or seven Kitchens views: a centre view, 4 along the row,
+close-ups of the goal regions.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from services.renderer.bounds import Ball, base_balls, link_balls
+from services.renderer.bounds import Ball, base_balls, link_balls, shape_balls
 from services.renderer.camera import CameraSpec
-from shared.schemas.scene import RegionKind, Scene
+from shared.domain.relations import locate
+from shared.schemas import Box, Problem
+from shared.schemas.scene import Category, Region, RegionKind, Scene
 
-Preset = Callable[[Scene], list[CameraSpec]]
+# A preset: the scene, and the regions it should look at closely (a problem's focus).
+Preset = Callable[[Scene, Sequence[str]], list[CameraSpec]]
 
 FRIDGES_FOV = 45.0
 FRIDGES_SIZE = (640, 480)
@@ -81,46 +85,100 @@ def framing(
     )
 
 
-def fridges(scene: Scene) -> list[CameraSpec]:
-    """One camera that sees every planning object of a Fridges scene."""
+def fridges(scene: Scene, focus: Sequence[str] = ()) -> list[CameraSpec]:
+    """One camera that sees every planning object of a Fridges scene (`focus` unused)."""
     return [framing(scene_balls(scene), FRIDGES_DIRECTION, FRIDGES_FOV, FRIDGES_SIZE, "front")]
 
 
-def kitchens(scene: Scene) -> list[CameraSpec]:
-    """For the later Kitchens set: 4 cameras in a row along y, each framing its quarter of
-    the scene, and close-ups of up to two storage spaces. Not used by the Fridges sets."""
+KITCHENS_FOV = 45.0
+KITCHENS_SIZE = (640, 480)
+# The centre view and the row views look at the row from in front (-x) and above; the
+# close-ups of a basin or a pot look down into it, those of a cabinet or fridge into its
+# front.
+KITCHENS_DIRECTION = (1.0, 0.0, -0.45)
+ROW_DIRECTION = (1.0, 0.0, -0.5)
+LOOK_INTO_DIRECTION = (1.0, 0.0, -1.1)
+LOOK_AT_FRONT_DIRECTION = (1.0, 0.0, -0.35)
+ROW_CAMERAS = 4
+MAX_CLOSE_UPS = 2
+
+
+def kitchens(scene: Scene, focus: Sequence[str] = ()) -> list[CameraSpec]:
+    """The paper's Kitchens views: one centre view of the whole scene, ROW_CAMERAS along
+    the row (each framing its share of the scene along y) and close-ups of up to
+    MAX_CLOSE_UPS regions: the `focus` regions (a problem's goal regions first, then where
+    its goal items start), else the scene's basin and pot (else its first storage spaces)."""
     balls = scene_balls(scene)
+    cameras = [framing(balls, KITCHENS_DIRECTION, KITCHENS_FOV, KITCHENS_SIZE, "centre")]
     ys = np.array([b.centre[1] for b in balls])
-    edges = np.linspace(ys.min() - 1e-9, ys.max() + 1e-9, 5)
-    cameras = []
-    for i in range(4):
+    edges = np.linspace(ys.min() - 1e-9, ys.max() + 1e-9, ROW_CAMERAS + 1)
+    for i in range(ROW_CAMERAS):
         part = [b for b, y in zip(balls, ys, strict=True) if edges[i] <= y <= edges[i + 1]]
         cameras.append(
-            framing(part or balls, FRIDGES_DIRECTION, FRIDGES_FOV, FRIDGES_SIZE, f"row{i + 1}")
+            framing(part or balls, ROW_DIRECTION, KITCHENS_FOV, KITCHENS_SIZE, f"row{i + 1}")
         )
-    spaces = [r for r in scene.regions if r.kind == RegionKind.SPACE][:2]
-    for region in spaces:
-        body = scene.body(region.body)
-        near = base_balls(body) + [b for ln in body.links for b in link_balls(body, ln)]
-        cameras.append(
-            framing(near, (1.0, 0.0, -0.3), FRIDGES_FOV, FRIDGES_SIZE, f"close-{region.name}")
-        )
+    for region in close_up_regions(scene, focus):
+        cameras.append(close_up(scene, region))
     return cameras
+
+
+def close_up_regions(scene: Scene, focus: Sequence[str] = ()) -> list[Region]:
+    """Up to MAX_CLOSE_UPS distinct regions to look at closely (see `kitchens`)."""
+    names = [r.name for r in scene.regions]
+    wanted = [n for n in focus if n in names]
+    if not wanted:
+        wanted = [
+            r.name
+            for r in scene.regions
+            if r.kind == RegionKind.SPACE
+            and scene.body(r.body).category in (Category.SINK, Category.POT)
+        ]
+    if not wanted:
+        wanted = [r.name for r in scene.regions if r.kind == RegionKind.SPACE]
+    return [scene.region(n) for n in dict.fromkeys(wanted)][:MAX_CLOSE_UPS]
+
+
+def close_up(scene: Scene, region: Region) -> CameraSpec:
+    """A camera framing one region: its box, and the body holding it (a basin or pot,
+    looked into from above) or its doors as they stand (a cabinet or fridge)."""
+    body = scene.body(region.body)
+    frame = body.pose.compose(region.box_pose)
+    balls = shape_balls(frame, Box(half_extents=tuple(max(h, 0.01) for h in region.half_extents)))
+    if body.doors:
+        balls += [b for door in body.doors for b in link_balls(body, door, samples=1)]
+        direction = LOOK_AT_FRONT_DIRECTION
+    else:
+        balls += base_balls(body)
+        direction = LOOK_INTO_DIRECTION
+    return framing(balls, direction, KITCHENS_FOV, KITCHENS_SIZE, f"close-{region.name}")
+
+
+def problem_focus(problem: Problem) -> list[str]:
+    """The regions a problem is about: its goal regions, then where its goal items start."""
+    goal_regions = [lit.args[1] for lit in problem.goal]
+    starts = [locate(problem.scene, lit.args[0]) for lit in problem.goal]
+    return list(dict.fromkeys([*goal_regions, *(r.name for r in starts if r is not None)]))
 
 
 PRESETS: dict[str, Preset] = {"fridges": fridges, "kitchens": kitchens}
 PROBLEM_SET_PRESETS: dict[str, str] = {
     "table-to-fridge": "fridges",
     "fridge-to-fridge": "fridges",
-    "kitchens": "kitchens",
+    "fridge-to-fridge-stapler": "fridges",
+    "counter-to-storage": "kitchens",
+    "counter-to-pot": "kitchens",
+    "pot-to-storage": "kitchens",
+    "counter-to-sink": "kitchens",
+    "sink-to-storage": "kitchens",
 }
 
 
-def cameras_for(preset: str, scene: Scene) -> list[CameraSpec]:
-    """The cameras of a named preset for `scene` (KeyError naming the known presets)."""
+def cameras_for(preset: str, scene: Scene, focus: Sequence[str] = ()) -> list[CameraSpec]:
+    """The cameras of a named preset for `scene`, close-ups (where the preset has them) on
+    the `focus` regions (KeyError naming the known presets)."""
     if preset not in PRESETS:
         raise KeyError(f"unknown camera preset {preset!r}; known: {sorted(PRESETS)}")
-    return PRESETS[preset](scene)
+    return PRESETS[preset](scene, focus)
 
 
 def preset_for_problem_set(problem_set: str) -> str:

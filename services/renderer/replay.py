@@ -24,7 +24,13 @@ from services.renderer.animation import caption, gif_bytes, mp4_bytes
 from services.renderer.bounds import Ball
 from services.renderer.camera import CameraSpec
 from services.renderer.engine import capture
-from services.renderer.presets import cameras_for, framing, preset_for_problem_set, scene_balls
+from services.renderer.presets import (
+    cameras_for,
+    framing,
+    preset_for_problem_set,
+    problem_focus,
+    scene_balls,
+)
 from shared.schemas.solution import Solution
 from shared.world.bullet import pb
 
@@ -108,7 +114,7 @@ def replay_camera(solution: Solution, options: ReplayOptions) -> CameraSpec:
         return options.camera.resized(*options.size)
     scene = solution.problem.scene
     preset = options.preset or preset_for_problem_set(solution.problem.problem_set)
-    cameras = cameras_for(preset, scene)
+    cameras = cameras_for(preset, scene, problem_focus(solution.problem))
     if options.camera is None:
         chosen = cameras[0]
     else:

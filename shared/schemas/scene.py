@@ -45,6 +45,18 @@ class Category(StrEnum):
     FOOD = "food"
     TABLE = "table"
     FRIDGE = "fridge"
+    # Kitchens: movables
+    BOTTLE = "bottle"
+    MEDICINE = "medicine"
+    LID = "lid"
+    STAPLER = "stapler"  # the unseen category: only in fridge-to-fridge-stapler
+    # Kitchens: furniture and fixtures
+    CABINET = "cabinet"
+    COUNTER = "counter"
+    SINK = "sink"
+    POT = "pot"
+    DISHWASHER = "dishwasher"
+    OVEN = "oven"
 
 
 class AssetRef(Frozen):

@@ -2,22 +2,37 @@
 
 from __future__ import annotations
 
-from services.planner.problems import fridges
+from services.planner.problems import fridges, kitchens
 from services.planner.problems.errors import SamplingFailed, UnknownProblemSet
 from shared.schemas import Problem
 
-PROBLEM_SETS = tuple(fridges.SETS)
+FRIDGES_SETS = tuple(fridges.SETS)
+KITCHENS_SETS = tuple(kitchens.SETS)
+PROBLEM_SETS = FRIDGES_SETS + KITCHENS_SETS
+# The sets the refiner has samplers for today: the Kitchens sets and the stapler set
+# generate and render, and plan once their domain and samplers exist (issue 16, phase 2).
+REFINABLE_SETS = ("table-to-fridge", "fridge-to-fridge")
 
 
 def generate_problem(problem_set: str, seed: int) -> Problem:
     """The problem of `problem_set` for `seed`: the same seed always gives the same JSON."""
-    if problem_set not in fridges.SETS:
+    if problem_set not in PROBLEM_SETS:
         raise UnknownProblemSet(
             f"unknown problem set {problem_set!r}; choose one of {', '.join(PROBLEM_SETS)}"
         )
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
-    return fridges.generate(fridges.SETS[problem_set], seed)
+    if problem_set in fridges.SETS:
+        return fridges.generate(fridges.SETS[problem_set], seed)
+    return kitchens.generate(kitchens.SETS[problem_set], seed)
 
 
-__all__ = ["PROBLEM_SETS", "SamplingFailed", "UnknownProblemSet", "generate_problem"]
+__all__ = [
+    "FRIDGES_SETS",
+    "KITCHENS_SETS",
+    "PROBLEM_SETS",
+    "REFINABLE_SETS",
+    "SamplingFailed",
+    "UnknownProblemSet",
+    "generate_problem",
+]

@@ -1,4 +1,6 @@
-"""Problem generators for the Fridges problem sets: table-to-fridge and fridge-to-fridge.
+"""Problem generators for the Fridges problem sets: table-to-fridge and fridge-to-fridge,
+and fridge-to-fridge-stapler (fridge-to-fridge with a stapler as the goal item: a category
+no training set has, for the paper's zero-shot test).
 
 The paper's randomisation: two tables of random assets and heights with small fridges on
 them, food on tables or inside fridges, every door closed with probability 0.5 or else
@@ -16,10 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.planner.problems.errors import SamplingFailed
-from shared.assets import FOODS, FRIDGES, TABLES
+from services.planner.problems.state import item_names, label_stem, rounded, with_state
+from shared.assets import FOODS, FRIDGES, ITEMS, STAPLERS, TABLES
 from shared.assets.fridge import WALL, FridgeAsset
 from shared.assets.sampling import uniform
-from shared.schemas import AABB, Body, Literal, Pose, Problem, Region, RobotConfig, Scene
+from shared.schemas import AABB, Body, Category, Literal, Pose, Problem, Region, RobotConfig, Scene
 from shared.world import World
 from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM
 
@@ -58,11 +61,18 @@ class FridgesSet:
     name: str
     goal_from_fridge: bool  # fridge-to-fridge: the goal item starts inside another fridge
     stream: int  # separates the random streams of the sets for the same seed
+    # The goal item's category: food, or (the unseen-category set) a stapler; a second
+    # item, when there is one, is always food.
+    goal_category: Category = Category.FOOD
 
 
 SETS = {
     s.name: s
-    for s in [FridgesSet("table-to-fridge", False, 1), FridgesSet("fridge-to-fridge", True, 2)]
+    for s in [
+        FridgesSet("table-to-fridge", False, 1),
+        FridgesSet("fridge-to-fridge", True, 2),
+        FridgesSet("fridge-to-fridge-stapler", True, 3, Category.STAPLER),
+    ]
 }
 
 
@@ -88,9 +98,14 @@ def generate(spec: FridgesSet, seed: int) -> Problem:
 def _generate(spec: FridgesSet, seed: int, rng: np.random.Generator) -> Problem:
     furniture = _furniture(spec, rng)
     n_food = 1 + int(rng.random() < 0.5)
-    food_assets = [FOODS[k] for k in rng.choice(sorted(FOODS), size=n_food, replace=False)]
+    if spec.goal_category == Category.FOOD:
+        food_assets = [FOODS[k] for k in rng.choice(sorted(FOODS), size=n_food, replace=False)]
+    else:
+        goal_asset = STAPLERS[str(rng.choice(sorted(STAPLERS)))]
+        others = [FOODS[str(k)] for k in rng.choice(sorted(FOODS), size=n_food - 1)]
+        food_assets = [goal_asset, *others]
     food_params = [a.sample_params(rng) for a in food_assets]
-    names = _food_names([a.label for a in food_assets])
+    names = item_names([label_stem(a.label) for a in food_assets])
     foods = [
         a.build(n, p, Pose(), rng) for a, p, n in zip(food_assets, food_params, names, strict=True)
     ]
@@ -116,16 +131,6 @@ def _generate(spec: FridgesSet, seed: int, rng: np.random.Generator) -> Problem:
         scene = _settle(world, scene, furniture, foods, food_params, start_kind, start_fridge, rng)
     goal = [Literal(predicate="In", args=(foods[0].name, goal_space.name))]
     return Problem(problem_set=spec.name, seed=seed, scene=scene, goal=goal)
-
-
-def _food_names(labels: list[str]) -> list[str]:
-    counts: Counter[str] = Counter()
-    names = []
-    for label in labels:
-        stem = label.split()[-1]
-        counts[stem] += 1
-        names.append(f"{stem}{counts[stem]}")
-    return names
 
 
 def _furniture(spec: FridgesSet, rng: np.random.Generator) -> _Furniture:
@@ -216,7 +221,7 @@ def _settle(
         collisions = world.collisions()
         swept = _in_door_swing(furniture, poses, start_kind)
         if not collisions and swept is None:
-            return _with_state(scene, angles, poses, base)
+            return with_state(scene, angles, poses, base)
         seen.update(collisions or [swept])
     worst = ", ".join(f"{a}-{b} ({n}x)" for (a, b), n in seen.most_common(3))
     raise SamplingFailed(
@@ -245,7 +250,7 @@ def _in_door_swing(
 
 def _pose_on_table(table: tuple[Body, Region], food: Body, params: dict, rng) -> Pose | None:
     body, top = table
-    radius = FOODS[food.asset.id].footprint_radius(params) + 0.01
+    radius = ITEMS[food.asset.id].footprint_radius(params) + 0.01
     hx, hy = top.half_extents[0] - radius, top.half_extents[1] - radius
     if hx <= 0 or hy <= 0:
         return None
@@ -256,7 +261,7 @@ def _pose_on_table(table: tuple[Body, Region], food: Body, params: dict, rng) ->
         z=top.box_pose.z + LIFT,
         yaw=uniform(rng, (-math.pi, math.pi)),
     )
-    return _rounded(body.pose.compose(local))
+    return rounded(body.pose.compose(local))
 
 
 def _pose_in_fridge(
@@ -264,7 +269,7 @@ def _pose_in_fridge(
 ) -> Pose | None:
     body, asset, _ = fridge
     p = body.asset.params
-    food_asset = FOODS[food.asset.id]
+    food_asset = ITEMS[food.asset.id]
     levels = [(z, free) for z, free in asset.levels(p) if free > food_asset.height(params) + 0.02]
     if not levels:
         return None
@@ -284,7 +289,7 @@ def _pose_in_fridge(
     # second item may stay deep, as nothing needs to take it out).
     if goal and free < LOW_COMPARTMENT and p["depth"] / 2 - x > SHALLOW_REACH:
         return None
-    return _rounded(body.pose.compose(local))
+    return rounded(body.pose.compose(local))
 
 
 def _robot_base(furniture: _Furniture, rng) -> tuple[float, float, float]:
@@ -294,35 +299,3 @@ def _robot_base(furniture: _Furniture, rng) -> tuple[float, float, float]:
         uniform(rng, (min(ys) - 0.4, max(ys) + 0.4)),
         uniform(rng, (-math.pi / 3, math.pi / 3)),
     )
-
-
-def _rounded(pose: Pose) -> Pose:
-    return Pose(x=round(pose.x, 4), y=round(pose.y, 4), z=round(pose.z, 4), yaw=round(pose.yaw, 4))
-
-
-def _with_state(scene: Scene, angles: dict[str, float], poses: dict[str, Pose], base) -> Scene:
-    bodies = []
-    for body in scene.bodies:
-        update: dict = {}
-        if body.name in poses:
-            update["pose"] = poses[body.name]
-        if body.links:
-            update["links"] = [
-                link.model_copy(
-                    update={
-                        "joint": link.joint.model_copy(
-                            update={
-                                "position": angles.get(
-                                    f"{body.name}::{link.name}", link.joint.position
-                                )
-                            }
-                        )
-                    }
-                )
-                for link in body.links
-            ]
-        bodies.append(body.model_copy(update=update))
-    data = scene.model_dump()
-    data["bodies"] = [b.model_dump() for b in bodies]
-    data["robot"] = RobotConfig(base=base, arm=list(scene.robot.arm)).model_dump()
-    return Scene.model_validate(data)

@@ -73,6 +73,19 @@ def test_render_problem_as_npz_with_explicit_camera(client, open_problem):
     assert arrays["tomato1"].shape == (1, 32, 32, 3) and arrays["tomato1"].dtype == np.uint8
 
 
+def test_a_kitchens_problem_gets_its_preset_and_close_ups_on_its_goal(client):
+    from services.planner.problems import generate_problem
+
+    problem = generate_problem("counter-to-pot", 4)
+    reply = client.post(
+        "/v1/render", json={"problem": json.loads(problem.model_dump_json()), "crop_size": 16}
+    )
+    assert reply.status_code == 200, reply.text
+    cameras = [c["name"] for c in reply.json()["cameras"]]
+    assert cameras[:5] == ["centre", "row1", "row2", "row3", "row4"]
+    assert cameras[5] == f"close-{problem.goal[0].args[1]}"
+
+
 def test_over_limit_resolution_names_the_limit(client, scene_json):
     camera = {"position": [-1.5, 0.0, 1.5], "target": [0.3, 0.0, 0.8], "width": 1000}
     reply = client.post("/v1/render", json={"scene": scene_json, "cameras": [camera]})

@@ -101,11 +101,58 @@ def test_fridges_preset_sees_every_object_of_a_generated_scene():
     assert all(o.visible for o in result.views[0].objects.values())
 
 
-def test_kitchens_preset_is_a_row_plus_close_ups():
+def test_kitchens_preset_is_a_centre_a_row_and_close_ups():
     problem = generate_problem("fridge-to-fridge", 3)
     cameras = cameras_for("kitchens", problem.scene)
-    assert [c.name for c in cameras[:4]] == ["row1", "row2", "row3", "row4"]
-    assert len(cameras) == 6 and cameras[4].name.startswith("close-")
+    assert [c.name for c in cameras[:5]] == ["centre", "row1", "row2", "row3", "row4"]
+    # no basin or pot in a Fridges scene: close-ups of its first two storage spaces
+    assert [c.name for c in cameras[5:]] == ["close-fridge1::space1", "close-fridge2::space1"]
+
+
+@pytest.mark.parametrize(
+    "problem_set",
+    [
+        "counter-to-storage",
+        "counter-to-pot",
+        "pot-to-storage",
+        "counter-to-sink",
+        "sink-to-storage",
+    ],
+)
+def test_kitchens_preset_gives_an_image_for_every_object(problem_set):
+    from shared.domain.relations import locate
+    from shared.schemas import Category, RegionKind
+
+    problem = generate_problem(problem_set, 2)
+    result = Renderer(crop_size=32).render_problem(problem)
+    names = [c.camera.name for c in result.views]
+    goal_regions = [lit.args[1] for lit in problem.goal]
+    assert names[:5] == ["centre", "row1", "row2", "row3", "row4"] and len(names) == 7
+    assert f"close-{goal_regions[0]}" in names  # close-ups on the goal region first
+    scene = problem.scene
+    regions = {r.name for r in scene.regions}
+    assert set(result.object_names) == set(scene.movable_names()) | regions | set(
+        scene.door_names()
+    )
+    kinds = {s.name: s.kind for s in result.segments}
+    for kind in (ObjectKind.MOVABLE, ObjectKind.SURFACE, ObjectKind.SPACE, ObjectKind.DOOR):
+        assert kind in kinds.values()
+    for name in result.object_names:
+        crops = result.crops(name)
+        assert len(crops) == 7 and all(c.shape == (32, 32, 3) for c in crops)
+        seen = any(view.objects[name].visible for view in result.views)
+        # Only what stands inside a cabinet, a fridge or the covered pot may be out of sight.
+        where = locate(scene, name) if kinds[name] == ObjectKind.MOVABLE else None
+        enclosed = where is not None and where.kind == RegionKind.SPACE
+        enclosed = enclosed and scene.body(where.body).category != Category.SINK
+        assert seen or enclosed, name
+    # the lid, the basin and the pot's inside are objects of their own
+    lid = next(b.name for b in scene.bodies if b.category == Category.LID)
+    basin = next(r for r in scene.regions if scene.body(r.body).category == Category.SINK)
+    pot = next(r for r in scene.regions if scene.body(r.body).category == Category.POT)
+    segments = {s.name: s for s in result.segments}
+    parts = [segments[n].parts for n in (lid, basin.name, pot.name)]
+    assert len({p for ps in parts for p in ps}) == 3
 
 
 def test_unknown_preset_names_the_known_ones(open_problem):

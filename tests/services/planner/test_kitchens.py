@@ -1,0 +1,233 @@
+"""The Kitchens problem sets: deterministic, collision-free scenes whose goals fail on
+purpose in the way each set promises (read off the scene: refinement for these sets
+comes later)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import Counter
+from functools import cache
+
+import numpy as np
+import pytest
+
+from services.planner.problems import KITCHENS_SETS, PROBLEM_SETS, generate_problem
+from services.planner.problems.kitchens import (
+    OPEN_FRACTION,
+    START,
+    TRANSITIONS,
+    UNIT_TYPES,
+    build_kitchen,
+    row_types,
+)
+from shared.assets import BASE_CABINETS, FRIDGES, ITEMS, TALL_CABINETS, WALL_CABINETS
+from shared.domain.relations import locate
+from shared.schemas import Category, Problem, RegionKind
+from shared.world import World
+
+SEEDS = range(30)
+STORAGE_SETS = ("counter-to-storage", "pot-to-storage", "sink-to-storage")
+LIFT = 0.001
+CARCASSES = {**BASE_CABINETS, **WALL_CABINETS, **TALL_CABINETS, **FRIDGES}
+
+
+@cache
+def problem(problem_set: str, seed: int) -> Problem:
+    return generate_problem(problem_set, seed)
+
+
+def in_region(p: Problem, region_name: str) -> list[str]:
+    return [
+        m for m in p.scene.movable_names() if (r := locate(p.scene, m)) and r.name == region_name
+    ]
+
+
+def basin_name(p: Problem) -> str:
+    return next(r.name for r in p.scene.regions if p.scene.body(r.body).category == Category.SINK)
+
+
+def pot_region(p: Problem):
+    return next(r for r in p.scene.regions if p.scene.body(r.body).category == Category.POT)
+
+
+def test_the_sets_are_registered():
+    assert set(KITCHENS_SETS) == {
+        "counter-to-storage",
+        "counter-to-pot",
+        "pot-to-storage",
+        "counter-to-sink",
+        "sink-to-storage",
+    }
+    assert set(KITCHENS_SETS) < set(PROBLEM_SETS) and "fridge-to-fridge-stapler" in PROBLEM_SETS
+
+
+@pytest.mark.parametrize("problem_set", KITCHENS_SETS)
+def test_same_seed_same_problem(problem_set):
+    for seed in (0, 5, 100000):
+        a = generate_problem(problem_set, seed).model_dump_json()
+        assert generate_problem(problem_set, seed).model_dump_json() == a
+        assert generate_problem(problem_set, seed + 1).model_dump_json() != a
+
+
+def test_rows_come_from_the_markov_chain():
+    assert set(START) == set(TRANSITIONS) == set(UNIT_TYPES)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        kinds = row_types(rng)
+        count = Counter(kinds)
+        assert count["sink"] == 1 and count["oven"] == 1 and len(kinds) in (5, 6)
+        assert "tall" not in kinds[1:-1]
+        assert START[kinds[0]] > 0
+        assert all(TRANSITIONS[a].get(b, 0) > 0 for a, b in itertools.pairwise(kinds))
+
+
+def test_kitchens_differ_and_use_every_unit_type():
+    kinds, assets = Counter(), Counter()
+    for seed in range(40):
+        kitchen = build_kitchen(np.random.default_rng(seed))
+        for body in kitchen.bodies:
+            kinds[body.category] += 1
+            assets[body.asset.id.split("-")[0]] += 1
+    for category in (Category.CABINET, Category.COUNTER, Category.SINK, Category.POT):
+        assert kinds[category] > 0
+    assert kinds[Category.DISHWASHER] and kinds[Category.OVEN] and kinds[Category.FRIDGE]
+    for family in ("cabinet", "wallcabinet", "tallcabinet", "sink", "dishwasher", "oven"):
+        assert assets[family] > 0, family
+
+
+@pytest.mark.parametrize("problem_set", KITCHENS_SETS)
+def test_scenes_are_collision_free_with_the_robot_in_front_of_the_row(problem_set):
+    closed = opened = 0
+    for seed in SEEDS:
+        # Rebuilt from JSON in a fresh world: independent of the generator's own check.
+        p = Problem.model_validate_json(problem(problem_set, seed).model_dump_json())
+        scene = p.scene
+        with World(scene) as world:
+            assert world.collisions() == [], f"seed {seed}"
+        x, y, _ = scene.robot.base
+        row = [b.pose.y for b in scene.bodies if not b.movable]
+        assert x < -0.5 and min(row) - 0.5 < y < max(row) + 0.5  # the fronts are at x = 0
+        movables = [scene.body(n) for n in scene.movable_names()]
+        assert len(movables) <= 6
+        assert Counter(b.category for b in movables) == {
+            Category.FOOD: 2,
+            Category.BOTTLE: 1,
+            Category.MEDICINE: 2,
+            Category.LID: 1,
+        }
+        for body in scene.bodies:
+            for door in body.doors:
+                assert door.joint.position <= OPEN_FRACTION * door.joint.upper + 1e-9
+                closed += door.joint.position == 0.0
+                opened += door.joint.position > 0.0
+        # every cabinet and fridge interior is a storage space; counter tops are surfaces
+        spaces = {r.body for r in scene.regions if r.kind == RegionKind.SPACE}
+        carcasses = {b.name for b in scene.bodies if b.doors}
+        assert carcasses <= spaces
+        assert all(
+            scene.body(r.body).category == Category.COUNTER
+            for r in scene.regions
+            if r.kind == RegionKind.SURFACE
+        )
+    assert closed > 20 and opened > 20  # each door is closed with probability 0.5
+
+
+@pytest.mark.parametrize("problem_set", STORAGE_SETS)
+def test_storage_goals_have_their_doors_shut_or_partly_open(problem_set):
+    shut = partly = 0
+    for seed in SEEDS:
+        p = problem(problem_set, seed)
+        for literal in p.goal:
+            region = p.scene.region(literal.args[1])
+            body = p.scene.body(region.body)
+            assert body.category in (Category.CABINET, Category.FRIDGE) and body.doors
+            for door in body.doors:
+                assert door.joint.position <= OPEN_FRACTION * door.joint.upper + 1e-9
+                shut += door.joint.position == 0.0
+                partly += door.joint.position > 0.0
+    assert shut > 10 and partly > 10
+
+
+@pytest.mark.parametrize("problem_set", ["counter-to-pot", "pot-to-storage"])
+def test_pot_goals_have_the_lid_on(problem_set):
+    with_object = 0
+    for seed in SEEDS:
+        p = problem(problem_set, seed)
+        inside = pot_region(p)
+        pot = p.scene.body(inside.body)
+        lid = next(b for b in p.scene.bodies if b.category == Category.LID)
+        rim = pot.pose.z + inside.box_pose.z + inside.half_extents[2]
+        assert math.hypot(lid.pose.x - pot.pose.x, lid.pose.y - pot.pose.y) < 1e-3
+        assert lid.pose.z == pytest.approx(rim + LIFT, abs=1e-3)
+        assert lid.asset.params["r"] > pot.asset.params["radius"] + pot.asset.params["wall"]
+        held = in_region(p, inside.name)
+        item = p.goal[0].args[0]
+        if problem_set == "pot-to-storage":
+            assert held == [item]
+        else:
+            assert item not in held and len(held) <= 1
+            with_object += len(held)
+        for name in held:  # under the lid: below the rim
+            body = p.scene.body(name)
+            height = ITEMS[body.asset.id].height(body.asset.params)
+            assert body.pose.z + height < rim
+    if problem_set == "counter-to-pot":
+        assert 5 < with_object < 25  # sometimes an object inside
+
+
+@pytest.mark.parametrize("problem_set", ["counter-to-sink", "sink-to-storage"])
+def test_sink_goals_have_obstacles_in_the_sink(problem_set):
+    for seed in SEEDS:
+        p = problem(problem_set, seed)
+        held = in_region(p, basin_name(p))
+        item = p.goal[0].args[0]
+        assert len(held) > 2, f"seed {seed}"  # obstacles until it holds more than two
+        if problem_set == "counter-to-sink":
+            assert p.goal[0].args[1] == basin_name(p)
+            assert locate(p.scene, item).kind == RegionKind.SURFACE and item not in held
+        else:
+            assert item in held
+
+
+@pytest.mark.parametrize("problem_set", KITCHENS_SETS)
+def test_goal_items_fit_their_target(problem_set):
+    for seed in SEEDS:
+        p = problem(problem_set, seed)
+        for literal in p.goal:
+            body = p.scene.body(literal.args[0])
+            region = p.scene.region(literal.args[1])
+            asset = ITEMS[body.asset.id]
+            assert body.category in (Category.FOOD, Category.BOTTLE)
+            radius = asset.footprint_radius(body.asset.params)
+            assert radius < min(region.half_extents[:2]), f"seed {seed}"
+            owner = p.scene.body(region.body)
+            if owner.category in (Category.CABINET, Category.FRIDGE):
+                carcass = CARCASSES[owner.asset.id]
+                height = asset.height(body.asset.params)
+                levels = carcass.levels(owner.asset.params)
+                assert any(free > height for _, free in levels), f"seed {seed}"
+        if problem_set == "counter-to-storage":
+            assert len(p.goal) == 2
+
+
+def test_cli_generates_every_kitchens_set(tmp_path):
+    from services.cli.main import main as pigi
+
+    for problem_set in [*KITCHENS_SETS, "fridge-to-fridge-stapler"]:
+        out = tmp_path / f"{problem_set}.json"
+        args = ["generate-problem", "--problem-set", problem_set, "--seed", "3", "--out", str(out)]
+        assert pigi(args) == 0
+        assert Problem.model_validate_json(out.read_text()).problem_set == problem_set
+
+
+def test_job_api_accepts_the_new_sets(redis_url):
+    from fastapi.testclient import TestClient
+
+    from services.planner.api import create_app
+    from services.planner.api.settings import Settings
+
+    client = TestClient(create_app(Settings(redis_url=redis_url, queue="t-kitchens")))
+    for problem_set in ("counter-to-pot", "fridge-to-fridge-stapler"):
+        r = client.post("/v1/jobs", json={"problem_set": problem_set, "seed": 1})
+        assert r.status_code == 202, r.text
