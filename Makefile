@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 PIGI := $(VENV)/bin/pigi
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test test-slow lint format bench results clean
+.PHONY: demo test test-slow lint format bench datasets results clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -38,6 +38,15 @@ bench: $(STAMP)
 	$(PY) bench/render.py
 	$(PY) bench/scoring.py --model models/fridges.pt
 	$(PY) bench/planner_service.py --seeds 0:24 --max-seconds 60
+
+# The clean-label datasets (docs/datasets.md; hours here, resumable: rerun to go on). The
+# second pass labels again the seeds whose 120 s cap ran out on a loaded machine.
+SEEDS ?= 320
+datasets: $(STAMP)
+	for set in table-to-fridge fridge-to-fridge; do \
+	  $(PIGI) generate --problem-set $$set --n $(SEEDS) --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set && \
+	  $(PIGI) generate --problem-set $$set --n $(SEEDS) --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set --retry timeout || exit 1; \
+	done
 
 # The evaluation of docs/results/ (issue 8; roughly two hours here, estimated):
 # baseline-paper (the paper's baseline), baseline (ours, with the opening check), PIGI and
