@@ -28,7 +28,7 @@ from prometheus_client import (
 
 from services.api_guard import guard
 from services.auth import bearer_headers
-from services.scorer.features import UnknownName
+from services.scorer.features import UnknownName, UnsupportedProblem
 from services.scorer.prepared import OnceCache
 from services.scorer.settings import Settings
 from shared.schemas import TaskPlan
@@ -137,6 +137,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         known_objects(request.problem)
         try:
             prepared, made = s.prepared_for(request.problem)
+        except UnsupportedProblem as err:
+            refuse(str(err))
         except Exception as err:  # the renderer service failed or is unreachable
             metrics.requests.labels("error").inc()
             raise HTTPException(502, f"cannot obtain images: {err}") from None
@@ -169,7 +171,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         start = time.perf_counter()
         try:
             scores, t = s.score_timed(request.problem, plans)
-        except UnknownName as err:
+        except (UnknownName, UnsupportedProblem) as err:
             refuse(str(err))
         except Exception as err:  # the renderer service failed or is unreachable
             metrics.requests.labels("error").inc()

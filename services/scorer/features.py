@@ -17,6 +17,7 @@ import numpy as np
 from services.scorer.values import VALUE_DIM, value_vector
 from shared.domain.literals import init_literals
 from shared.schemas import Literal, Problem, TaskPlan, Value
+from shared.schemas.io import SchemaError
 
 PAD, TEXT, OBJECT, VALUE = 0, 1, 2, 3
 PLAN, GOAL, INIT = 1, 2, 3  # token types (0 = padding)
@@ -26,6 +27,12 @@ Element = tuple[int, int]
 
 class UnknownName(ValueError):
     """A plan names an object the problem does not have."""
+
+
+class UnsupportedProblem(SchemaError):
+    """The problem's inputs are not what the model was trained on (e.g. its camera preset
+    gives another number of views per object): bad input for this model, refused as such
+    (a 422 from the service, one line from the CLI)."""
 
 
 @dataclass

@@ -17,7 +17,13 @@ import numpy as np
 import torch
 
 from services.scorer.batch import Item, collate, collate_plans
-from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
+from services.scorer.features import (
+    ProblemFeatures,
+    UnsupportedProblem,
+    Vocabulary,
+    featurize,
+    plan_tokens,
+)
 from services.scorer.model import PigiNet
 from services.scorer.prepared import OnceCache, Prepared, problem_digest
 from services.scorer.train import pick_device
@@ -126,6 +132,13 @@ class Scorer:
         if crops is None and not self.model.config.use_images:
             crops = _blank(problem)
         feats = self.features(problem, crops)
+        views, trained = feats.crops.shape[1], self.model.config.n_cameras
+        if self.model.config.use_images and views != trained:
+            raise UnsupportedProblem(
+                f"problem.problem_set: {problem.problem_set!r} is seen from {views} camera "
+                f"views per object; this model was trained on {trained} (score it with a "
+                "model trained on that set)"
+            )
         t1 = time.perf_counter()
         objects = self.object_embeddings(feats)
         return Prepared(feats, objects, t1 - t0, time.perf_counter() - t1)

@@ -149,3 +149,19 @@ def _wsgi(app):
         return [r.content]
 
     return wsgi
+
+
+def test_a_problem_seen_by_other_cameras_than_the_models_is_422(client):
+    """A Kitchens problem (7 views per object) against a Fridges model (1 view): a clear
+    refusal naming the problem set, not a shape error inside the model."""
+    from services.planner.problems import generate_problem
+
+    problem = generate_problem("counter-to-storage", 3)
+    body = {"problem": problem.model_dump(mode="json"), "plans": []}
+    body["plans"] = [f"pick({problem.goal[0].args[0]}) place({problem.goal[0].args[0]}, "
+                     f"{problem.goal[0].args[1]})"]  # fmt: skip
+    for path in ("/v1/score", "/v1/prepare"):
+        payload = body if path == "/v1/score" else {"problem": body["problem"]}
+        r = client.post(path, json=payload)
+        assert r.status_code == 422, r.text
+        assert "problem.problem_set" in r.json()["detail"] and "views" in r.json()["detail"]
