@@ -42,6 +42,18 @@ PHRASES: dict[str, str] = {
     "@table": "a table",
     "@fridge": "a fridge",
     "@door": "a door",
+    # Kitchens categories (docs/kitchens.md); the stapler is the unseen category, known
+    # to a model only through its phrase's sentence embedding
+    "@bottle": "a bottle",
+    "@medicine": "a box of medicine",
+    "@lid": "the lid of a pot",
+    "@stapler": "a stapler",
+    "@cabinet": "a cabinet",
+    "@counter": "a kitchen counter",
+    "@sink": "a sink",
+    "@pot": "a cooking pot",
+    "@dishwasher": "a dishwasher",
+    "@oven": "an oven",
     UNKNOWN: "something unknown",
 }
 

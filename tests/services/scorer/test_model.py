@@ -161,3 +161,11 @@ def test_identity_tags_tell_alike_objects_apart():
     old = PigiConfig(object_ids=True).to_dict()
     del old["object_ids"]
     assert PigiConfig.from_dict(old).object_ids is False
+
+
+def test_every_scene_category_has_a_phrase():
+    """No category of any problem set reaches a new model as `<unknown>`."""
+    from services.scorer.vocab import PHRASES
+    from shared.schemas.scene import Category
+
+    assert {f"@{c}" for c in Category} <= set(PHRASES)
