@@ -5,9 +5,10 @@ from __future__ import annotations
 import math
 
 from shared.schemas.geometry import Pose
-from shared.schemas.scene import Region, RegionKind, Scene
+from shared.schemas.scene import Category, Region, RegionKind, Scene
 
 SURFACE_TOLERANCE = 0.01
+LID_REST = 0.02  # a lid this close above a pot's rim rests on it
 
 
 def to_local(frame: Pose, point: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -39,3 +40,16 @@ def locate(scene: Scene, movable: str, pose: Pose | None = None) -> Region | Non
     found = [r for r in scene.regions if holds(scene, r, position)]
     found.sort(key=lambda r: r.kind != RegionKind.SPACE)
     return found[0] if found else None
+
+
+def covered_space(scene: Scene, lid: str, pose: Pose | None = None) -> Region | None:
+    """The pot's inside that a lid rests on (its bottom on the rim, over the inside), if any."""
+    position = (pose or scene.body(lid).pose).position
+    for region in scene.regions:
+        if scene.body(region.body).category != Category.POT:
+            continue
+        local = to_local(region_frame(scene, region), position)
+        hx, hy, hz = region.half_extents
+        if abs(local[0]) <= hx and abs(local[1]) <= hy and 0.0 <= local[2] - hz <= LID_REST:
+            return region
+    return None

@@ -1,8 +1,9 @@
 """The grounded symbolic layer: facts, operators, and plan simulation.
 
-Mirrors `fridges.pddl` in plain Python, so task plans can be checked without a planner:
-a grounded operator holds frozensets of preconditions and effects; `applicable` is a
-subset test and `apply` is `(state - delete) | add`.
+Mirrors `fridges.pddl` (and, for a kitchen, `kitchens.pddl`) in plain Python, so task
+plans can be checked without a planner: a grounded operator holds frozensets of
+preconditions and effects; `applicable` is a subset test and `apply` is
+`(state - delete) | add`.
 """
 
 from __future__ import annotations
@@ -10,12 +11,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from itertools import product
 
-from shared.domain.relations import locate
-from shared.schemas import Action, ActionName, Problem, RegionKind, TaskPlan
+from shared.domain.relations import covered_space, locate
+from shared.schemas import Action, ActionName, Category, Problem, RegionKind, TaskPlan
 
 Fact = tuple[str, ...]
 State = frozenset[Fact]
 DOOR_FULLY_OPEN_MARGIN = 0.05  # a door this close to its upper limit cannot be pulled further
+SINK_CAPACITY = 2  # a sink holding more objects than this is crowded: nothing more goes in
+KITCHEN_CATEGORIES = frozenset({Category.LID, Category.POT, Category.SINK})
 
 
 @dataclass(frozen=True)
@@ -72,13 +75,28 @@ class Task:
             return False
 
 
+def is_kitchen(problem: Problem) -> bool:
+    """Whether the problem needs the Kitchens domain (a lid, a pot or a sink in the scene)."""
+    return any(b.category in KITCHEN_CATEGORIES for b in problem.scene.bodies)
+
+
 def init_facts(problem: Problem) -> State:
     scene = problem.scene
     facts: set[Fact] = {("handempty",)}
+    held: dict[str, int] = {}
     for name in scene.movable_names():
         region = locate(scene, name)
         if region is not None:
             facts.add(("at", name, region.name))
+            held[region.name] = held.get(region.name, 0) + 1
+        elif scene.body(name).category == Category.LID:
+            pot = covered_space(scene, name)
+            if pot is not None:
+                facts |= {("covers", name, pot.name), ("covered", pot.name)}
+    for region in scene.regions:
+        sink = scene.body(region.body).category == Category.SINK
+        if sink and held.get(region.name, 0) > SINK_CAPACITY:
+            facts.add(("crowded", region.name))
     for body in scene.bodies:
         for door in body.doors:
             if door.joint.position < door.joint.upper - DOOR_FULLY_OPEN_MARGIN:
@@ -95,22 +113,37 @@ def ground(problem: Problem) -> Task:
     scene = problem.scene
     movables = scene.movable_names()
     regions = [r.name for r in scene.regions]
+    kitchen = is_kitchen(problem)
     ops: list[Operator] = []
     for o, r in product(movables, regions):
+        # A kitchen's region may be covered (by a lid) or crowded (a full sink).
+        blocked = {("covered", r), ("crowded", r)} if kitchen else set()
+        cleared = {("covers", o, r), ("covered", r), ("crowded", r)} if kitchen else set()
         ops.append(
             Operator(
                 action=Action(name=ActionName.PICK, args=(o, r)),
                 pre=frozenset({("handempty",), ("at", o, r)}),
-                neg=frozenset(),
+                neg=frozenset(blocked - {("crowded", r)}),
                 add=frozenset({("holding", o), ("left", o, r)}),
-                delete=frozenset({("handempty",), ("at", o, r)}),
+                delete=frozenset({("handempty",), ("at", o, r), *cleared}),
             )
         )
+        if kitchen and scene.body(o).category == Category.LID:
+            # The lid comes off the pot it covers (the same pick, from the pot's inside).
+            ops.append(
+                Operator(
+                    action=Action(name=ActionName.PICK, args=(o, r)),
+                    pre=frozenset({("handempty",), ("covers", o, r)}),
+                    neg=frozenset(),
+                    add=frozenset({("holding", o), ("left", o, r)}),
+                    delete=frozenset({("handempty",), ("at", o, r), *cleared}),
+                )
+            )
         ops.append(
             Operator(
                 action=Action(name=ActionName.PLACE, args=(o, r)),
                 pre=frozenset({("holding", o)}),
-                neg=frozenset({("left", o, r)}),
+                neg=frozenset({("left", o, r), *blocked}),
                 add=frozenset({("at", o, r), ("handempty",)}),
                 delete=frozenset({("holding", o)}),
             )

@@ -90,3 +90,59 @@ def test_door_poses_place_each_shut_panel_where_it_covers_the_front():
     assert abs(left[1] - right[1]) == pytest.approx(width / 2, abs=0.01)
     top = panels["fridge2::door3"][2]
     assert top > panels["fridge2::door1"][2] and top > panels["fridge2::door2"][2]
+
+
+# --- Kitchens: the lid covers the pot, a full sink takes nothing more ---------------------
+def _kitchen(problem_set: str, seed: int = 3):
+    from services.planner.problems import generate_problem
+
+    return generate_problem(problem_set, seed)
+
+
+def _counter(problem) -> str:
+    return next(r.name for r in problem.scene.regions if r.kind == "surface")
+
+
+def test_the_lid_covers_the_pot():
+    problem = _kitchen("counter-to-pot")
+    task = ground(problem)
+    (food, pot) = problem.goal[0].args
+    assert {("covers", "lid1", pot), ("covered", pot)} <= task.init
+    assert not task.solves(TaskPlan.parse(f"pick({food}) place({food}, {pot})"))
+    lid_off = f"pick(lid1) place(lid1, {_counter(problem)}) pick({food}) place({food}, {pot})"
+    assert task.solves(TaskPlan.parse(lid_off))
+    # the lid is never put back on
+    with pytest.raises(ValueError, match="step 1"):
+        task.run(TaskPlan.parse(f"pick(lid1) place(lid1, {pot})"))
+
+
+def test_a_crowded_sink_takes_nothing_more():
+    problem = _kitchen("counter-to-sink")
+    task = ground(problem)
+    food, basin = problem.goal[0].args
+    assert ("crowded", basin) in task.init
+    in_sink = sorted(f[1] for f in task.init if f[0] == "at" and f[2] == basin)
+    assert len(in_sink) == 3
+    assert not task.solves(TaskPlan.parse(f"pick({food}) place({food}, {basin})"))
+    obstacle, counter = in_sink[0], _counter(problem)
+    cleared = f"pick({obstacle}) place({obstacle}, {counter}) pick({food}) place({food}, {basin})"
+    assert task.solves(TaskPlan.parse(cleared))
+
+
+def test_two_object_goals():
+    problem = _kitchen("counter-to-storage")
+    task = ground(problem)
+    (a, ra), (b, rb) = (lit.args for lit in problem.goal)
+    assert not task.solves(TaskPlan.parse(f"pick({a}) place({a}, {ra})"))
+    assert task.solves(TaskPlan.parse(f"pick({a}) place({a}, {ra}) pick({b}) place({b}, {rb})"))
+
+
+def test_fridges_keep_their_domain():
+    from shared.domain.pddl import domain_path, problem_to_pddl
+
+    fridge = one_fridge_problem()
+    assert domain_path(fridge).name == "fridges.pddl"
+    assert "(:domain fridges)" in problem_to_pddl(fridge)
+    kitchen = _kitchen("counter-to-pot")
+    assert domain_path(kitchen).name == "kitchens.pddl"
+    assert "(covered pot1__inside)" in problem_to_pddl(kitchen)

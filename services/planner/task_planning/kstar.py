@@ -119,7 +119,9 @@ def plan_topk(problem: Problem, k: int = 100, timeout: float | None = 30.0) -> T
         problem_file.write_text(problem_to_pddl(problem))
         asked = OVERSAMPLE * k
         for _ in range(MAX_ROUNDS):
-            raw, timed_out = _run_kstar(domain_path(), problem_file, asked, timeout, Path(tmp))
+            raw, timed_out = _run_kstar(
+                domain_path(problem), problem_file, asked, timeout, Path(tmp)
+            )
             plans = _distinct(raw, task)
             exhausted = len(raw) < asked and not timed_out
             if len(plans) >= k or exhausted or timed_out:

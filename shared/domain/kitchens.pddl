@@ -1,0 +1,45 @@
+; The symbolic domain of the Kitchens problem sets: pick, place and pull, as fridges.pddl,
+; with what a kitchen adds on top of it:
+; - (covers ?l ?r): a lid lies on the pot whose inside is ?r, and (covered ?r) while it
+;   does: nothing goes into or comes out of ?r but the lid itself, which is picked from
+;   the pot it covers (and, being `left` there, never put back);
+; - (crowded ?r): the sink holds more than two objects; nothing more goes in until one is
+;   taken out (the sets never put more than three in a sink, so one pick clears it);
+; - goals on two objects at once (the goal guard needs only one still unachieved).
+; Doors stay optimistic, as in the Fridges: pulling one is never required symbolically.
+(define (domain kitchens)
+  (:requirements :strips :typing :negative-preconditions :existential-preconditions
+                 :disjunctive-preconditions)
+  (:types movable region door - object
+          surface space - region)
+  (:predicates
+    (handempty)
+    (holding ?o - movable)
+    (at ?o - movable ?r - region)
+    (left ?o - movable ?r - region)
+    (pullable ?d - door)
+    (pulled ?d - door)
+    (goal-at ?o - movable ?r - region)
+    (covers ?l - movable ?r - region)
+    (covered ?r - region)
+    (crowded ?r - region))
+
+  (:action pick
+    :parameters (?o - movable ?r - region)
+    :precondition (and (exists (?go - movable ?gr - region) (and (goal-at ?go ?gr) (not (at ?go ?gr))))
+                       (handempty)
+                       (or (and (at ?o ?r) (not (covered ?r))) (covers ?o ?r)))
+    :effect (and (holding ?o) (left ?o ?r) (not (handempty)) (not (at ?o ?r))
+                 (not (covers ?o ?r)) (not (covered ?r)) (not (crowded ?r))))
+
+  (:action place
+    :parameters (?o - movable ?r - region)
+    :precondition (and (exists (?go - movable ?gr - region) (and (goal-at ?go ?gr) (not (at ?go ?gr))))
+                       (holding ?o) (not (left ?o ?r)) (not (covered ?r)) (not (crowded ?r)))
+    :effect (and (at ?o ?r) (handempty) (not (holding ?o))))
+
+  (:action pull
+    :parameters (?d - door)
+    :precondition (and (exists (?go - movable ?gr - region) (and (goal-at ?go ?gr) (not (at ?go ?gr))))
+                       (handempty) (pullable ?d) (not (pulled ?d)))
+    :effect (pulled ?d)))
