@@ -74,6 +74,28 @@ def guard(
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(HTTPException, _http_error)
     app.add_exception_handler(Exception, _internal_error)
+    _document_refusals(app)
+
+
+def _document_refusals(app: FastAPI) -> None:
+    """The OpenAPI's 422 says what the services send: pydantic's errors (with their
+    `error_count`), or one line naming the field or the limit (a service's own check)."""
+    generate = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema:
+            return app.openapi_schema
+        schema = generate()
+        refusal = schema.get("components", {}).get("schemas", {}).get("HTTPValidationError")
+        if refusal is not None:
+            errors = refusal["properties"]["detail"]
+            refusal["properties"] = {
+                "detail": {"title": "Detail", "anyOf": [errors, {"type": "string"}]},
+                "error_count": {"title": "Error Count", "type": "integer"},
+            }
+        return schema
+
+    app.openapi = openapi
 
 
 # --- safe JSON -------------------------------------------------------------------------

@@ -100,7 +100,8 @@ class Link(Frozen):
     name: Name
     parent: str | None = Field(None, max_length=MAX_NAME)
     joint: Joint
-    shapes: list[Shape] = Field(max_length=MAX_PART_SHAPES)
+    # at least one: PyBullet cannot build a part of no shapes (and nothing could see it)
+    shapes: list[Shape] = Field(min_length=1, max_length=MAX_PART_SHAPES)
     rgba: Rgba = (0.8, 0.8, 0.8, 1.0)
     is_door: bool = False
 
@@ -111,7 +112,7 @@ class Body(Frozen):
     asset: AssetRef
     pose: Pose  # in the world frame: within the scene's bounds
     movable: bool = False
-    shapes: list[Shape] = Field(max_length=MAX_PART_SHAPES)
+    shapes: list[Shape] = Field(min_length=1, max_length=MAX_PART_SHAPES)
     rgba: Rgba = (0.8, 0.8, 0.8, 1.0)
     links: list[Link] = Field([], max_length=MAX_LINKS)
 

@@ -108,6 +108,15 @@ def test_non_finite_and_absurd_geometry_is_422_naming_the_field(service, path, v
     assert first["input"] in ("nan", "inf", "-inf", 1e308), first
 
 
+@pytest.mark.parametrize("part", ["scene.bodies.0.shapes", "scene.bodies.1.links.0.shapes"])
+def test_a_part_without_shapes_is_422(service, part):
+    """Found by the fuzzing: PyBullet cannot build a body or link of no shapes (a 500 from
+    the renderer, a 502 from the scorer); the schema refuses it, naming the part."""
+    factory, endpoint, wrap = SERVICES[service]
+    reply = _post(TestClient(factory()), endpoint, wrap(_with(_problem(), part, [])))
+    assert any(loc.endswith(part) for loc in _loc(reply)), reply.text
+
+
 def test_three_thousand_extra_bodies_are_422(service):
     factory, endpoint, wrap = SERVICES[service]
     problem = _problem()

@@ -1,0 +1,1 @@
+"""Hypothesis strategies shared by the tests and the fuzz bench (bench/fuzz.py)."""
