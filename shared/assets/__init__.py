@@ -22,10 +22,18 @@ from shared.assets.stapler import STAPLERS
 from shared.assets.table import TABLES, TableAsset
 
 ITEMS: dict[str, ItemAsset] = {**FOODS, **BOTTLES, **MEDICINES, **LIDS, **STAPLERS}
+# Every asset with a storage space and shelves (`levels`): fridges and the kitchen cabinets.
+CARCASSES: dict[str, CarcassAsset] = {
+    **FRIDGES,
+    **BASE_CABINETS,
+    **WALL_CABINETS,
+    **TALL_CABINETS,
+}
 
 __all__ = [
     "BASE_CABINETS",
     "BOTTLES",
+    "CARCASSES",
     "COUNTERS",
     "DISHWASHERS",
     "FOODS",

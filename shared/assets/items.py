@@ -129,6 +129,17 @@ class ItemAsset:
             "lid": lambda: p["t"] + p["knob_h"],
         }[self.form]()
 
+    def body_height(self, p: dict) -> float:
+        """Height of the part a side grasp closes on: a bottle's or jar's body below its
+        shoulder, neck or cap; the whole item otherwise."""
+        return {
+            "bottle": lambda: p["h"],
+            "flask": lambda: p["h"],
+            "square_bottle": lambda: 2 * p["z"],
+            "squeeze": lambda: 2 * p["z"],
+            "jar": lambda: p["h"],
+        }.get(self.form, lambda: self.height(p))()
+
     def width_across(self, p: dict, angle: float) -> float:
         """Horizontal extent along a direction `angle` rad from the item's own x axis: what
         the fingers must span when they close along that direction."""

@@ -9,10 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.planner.refinement.context import Context
-from shared.assets import FOODS
+from shared.assets import ITEMS
 from shared.assets.food import MAX_GRASP_WIDTH
 from shared.domain.relations import locate
-from shared.schemas import ActionName, RegionKind, Scene
+from shared.schemas import ActionName, Category, Region, RegionKind, Scene
 from shared.schemas.outcome import Sampler
 from shared.world.robot import PALM_DEPTH, PALM_HALF_THICKNESS
 
@@ -30,6 +30,15 @@ GRASP_DRAWS = 4
 # fingers.
 PALM_CLEARANCE = 0.004
 MIN_FINGER_OVERLAP = 0.015
+# Spaces entered from above (a sink's basin, a pot's inside): items go in and come out
+# held from above; a side grasp would bring the hand down into the wall.
+OPEN_TOP = frozenset({Category.SINK, Category.POT})
+FLAT_ITEM = 0.06  # a non-food item lower than this is taken from above (no room for fingers)
+SIDE_GRIP = (0.35, 0.75)  # a non-food side grasp closes this far up its body
+KNOB_GRIP = 0.01  # a lid is gripped this far below its knob's top
+TOP_GRIP_DEPTH = 0.015  # an item held from above for a basin or pot: this far below its top
+TOP_LEAN = (0.0, 0.5)  # rad from vertical a grasp from above leans, into the row (+x)
+TOP_LEAN_SPREAD = 0.6  # rad around +x that the lean points
 
 
 @dataclass(frozen=True)
@@ -53,24 +62,49 @@ class Grasp:
         return (x - self.back * ux, y - self.back * uy, z + self.height)
 
 
+def open_top(scene: Scene, region: Region) -> bool:
+    """Whether a space is entered from above (a basin, a pot), not through a front."""
+    return region.kind == RegionKind.SPACE and scene.body(region.body).category in OPEN_TOP
+
+
+def fronted(scene: Scene, region: Region | None) -> bool:
+    """Whether a region is a storage space reached through its open front (a fridge's, a
+    cabinet's)."""
+    return region is not None and region.kind == RegionKind.SPACE and not open_top(scene, region)
+
+
 def inward_heading(scene: Scene, region_name: str) -> float:
-    """Direction to reach into a region: through a fridge's open front, or across a
-    table from the room side (-x)."""
+    """Direction to reach into a region: through a fridge's or cabinet's open front, or
+    across a table, a counter, a basin or a pot from the room side (-x)."""
     region = scene.region(region_name)
-    if region.kind == RegionKind.SPACE:
+    if fronted(scene, region):
         return scene.body(region.body).pose.yaw + math.pi
     return 0.0
 
 
-def placed_into_space(ctx: Context, obj: str, index: int) -> bool:
-    """Whether the plan's next place of `obj` after action `index` is into a space."""
+def next_place(ctx: Context, obj: str, index: int) -> Region | None:
+    """The region of the plan's next place of `obj` after action `index`, if any."""
     for later in ctx.actions[index + 1 :]:
         if later.name == ActionName.PLACE and later.args[0] == obj:
-            return ctx.scene.region(later.args[1]).kind == RegionKind.SPACE
-    return False
+            return ctx.scene.region(later.args[1])
+    return None
 
 
-def grasps(ctx: Context, body: str, index: int, into_space: bool = False) -> Iterator[Grasp]:
+def placed_into_space(ctx: Context, obj: str, index: int) -> bool:
+    """Whether the plan's next place of `obj` after action `index` is through a space's
+    front."""
+    return fronted(ctx.scene, next_place(ctx, obj, index))
+
+
+def placed_from_above(ctx: Context, obj: str, index: int) -> bool:
+    """Whether the plan's next place of `obj` after action `index` is into a basin or pot."""
+    region = next_place(ctx, obj, index)
+    return region is not None and open_top(ctx.scene, region)
+
+
+def grasps(
+    ctx: Context, body: str, index: int, into_space: bool = False, from_above: bool = False
+) -> Iterator[Grasp]:
     """Candidate grasps.
 
     Top grasps come straight down; side grasps come from the robot's side, level or
@@ -78,18 +112,30 @@ def grasps(ctx: Context, body: str, index: int, into_space: bool = False) -> Ite
     still reaches in under a shelf). Inside a storage space the hand can only come in
     through the open front, nearly level: side grasps only, close to the inward axis.
     An item that the plan places into a space next is held the same way (the grasp is
-    kept through the place), so its grasps are nearly level side grasps too."""
+    kept through the place), so its grasps are nearly level side grasps too. In or into
+    a basin or a pot (`from_above`) the hand comes from above: top grasps only, as for
+    flat items (medicine boxes) and a lid (by its knob)."""
     rng = ctx.rng
-    food = ctx.scene.body(body)
-    asset, params = FOODS[food.asset.id], food.asset.params
+    item = ctx.scene.body(body)
+    asset, params = ITEMS[item.asset.id], item.asset.params
     height = asset.height(params)
     pose = ctx.world.pose(body)
+    if item.category == Category.LID:
+        yield from _lid_grasps(rng, params)
+        return
     region = locate(ctx.scene, body, pose)
-    inside = region is not None and region.kind == RegionKind.SPACE
+    inside = fronted(ctx.scene, region)
     heading = inward_heading(ctx.scene, region.name) if inside else 0.0
     spread = SPACE_GRASP_SPREAD if inside else SIDE_GRASP_SPREAD
     tilts = SPACE_GRASP_TILT if inside or into_space else SIDE_GRASP_TILT
     top = 0.0 if inside or into_space else TOP_GRASP_PROBABILITY
+    food = item.category == Category.FOOD
+    in_open_top = region is not None and open_top(ctx.scene, region)
+    flat = not food and height < FLAT_ITEM and not (inside or into_space)
+    if from_above or in_open_top or flat:
+        top = 1.0
+
+    round_item = asset.width_across(params, 0.0) == asset.width_across(params, math.pi / 2)
 
     def fits(opening_yaw: float) -> bool:
         return asset.width_across(params, opening_yaw - pose.yaw) <= MAX_GRASP_WIDTH
@@ -102,14 +148,22 @@ def grasps(ctx: Context, body: str, index: int, into_space: bool = False) -> Ite
             # Fingers close across the item's narrow side (any side of a round item).
             yaw = pose.yaw + math.pi / 2 + rng.uniform(-0.15, 0.15)
             yaw += math.pi * int(rng.integers(2))
-            if not fits(yaw):
+            if not fits(yaw) or (top == 1.0 and round_item):
+                # Into a basin or a pot every grasp is from above: turn the fingers any
+                # way round a round item, past whatever stands beside it.
                 yaw = rng.uniform(-math.pi, math.pi)
-            yield Grasp(
-                f"top-{yaw:.2f}",
-                np.array([0.0, 0.0, -1.0]),
-                np.array([math.cos(yaw), math.sin(yaw), 0.0]),
-                max(height - 0.025, height / 2),
-            )
+            if top < 1.0:
+                yield Grasp(
+                    f"top-{yaw:.2f}",
+                    np.array([0.0, 0.0, -1.0]),
+                    np.array([math.cos(yaw), math.sin(yaw), 0.0]),
+                    max(height - 0.025, height / 2),
+                )
+                continue
+            # Held from above for a basin or a pot: high on the item, so the palm stays
+            # over the rim, and leaning into the row for reach.
+            grip = max(height - TOP_GRIP_DEPTH, height / 2)
+            yield _from_above(rng, f"top-{yaw:.2f}", yaw, grip)
             continue
         theta = heading + rng.uniform(-spread, spread)
         if not fits(theta + math.pi / 2):
@@ -124,7 +178,10 @@ def grasps(ctx: Context, body: str, index: int, into_space: bool = False) -> Ite
         approach = np.array(
             [math.cos(theta) * math.cos(tilt), math.sin(theta) * math.cos(tilt), -math.sin(tilt)]
         )
-        grip = max(rng.uniform(0.5, 1.0) * height - 0.01, SIDE_GRASP_CLEARANCE)
+        if food:
+            grip = max(rng.uniform(0.5, 1.0) * height - 0.01, SIDE_GRASP_CLEARANCE)
+        else:  # on the body, below a bottle's shoulder or a jar's cap
+            grip = max(rng.uniform(*SIDE_GRIP) * asset.body_height(params), SIDE_GRASP_CLEARANCE)
         # Keep the palm's face (its nearest point: the upper edge, when tilted) clear of
         # the item's near end.
         reach = asset.width_across(params, theta - pose.yaw) / 2
@@ -137,3 +194,28 @@ def grasps(ctx: Context, body: str, index: int, into_space: bool = False) -> Ite
             grip,
             back,
         )
+
+
+def _lid_grasps(rng: np.random.Generator, params: dict) -> Iterator[Grasp]:
+    """A lid is taken from above by its knob, the fingers closing across it from any side."""
+    grip = params["t"] + params["knob_h"] - KNOB_GRIP
+    for _ in range(GRASP_DRAWS):
+        yield _from_above(rng, "knob", rng.uniform(-math.pi, math.pi), grip)
+
+
+def _from_above(rng: np.random.Generator, name: str, yaw: float, grip: float) -> Grasp:
+    """A grasp from above leaning up to TOP_LEAN into the row, the fingers closing along
+    `yaw` (kept level: across the approach)."""
+    lean = rng.uniform(*TOP_LEAN)
+    heading = rng.uniform(-TOP_LEAN_SPREAD, TOP_LEAN_SPREAD)
+    approach = np.array(
+        [math.sin(lean) * math.cos(heading), math.sin(lean) * math.sin(heading), -math.cos(lean)]
+    )
+    opening = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    opening -= np.dot(opening, approach) * approach
+    return Grasp(
+        f"{name}-{yaw:.2f}-lean-{lean:.2f}",
+        approach,
+        opening / np.linalg.norm(opening),
+        grip,
+    )

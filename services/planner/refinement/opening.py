@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shared.assets import FOODS
+from shared.assets import ITEMS
 from shared.domain.relations import locate, region_frame, to_local
 from shared.schemas import Action, ActionName, Pose, Region, RegionKind
 from shared.world import World
@@ -75,7 +75,7 @@ def shut_opening(
         if region is None or region.kind != RegionKind.SPACE or not starts:
             continue
         asset = scene.body(item).asset
-        middle = FOODS[asset.id].height(asset.params) / 2
+        middle = ITEMS[asset.id].height(asset.params) / 2
         rows = [(x, y, z + middle + rise) for x, y, z in starts for rise in RISES]
         with world.saved():
             for door in pulled:

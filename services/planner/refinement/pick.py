@@ -7,7 +7,7 @@ from services.planner.refinement import arm, base
 from services.planner.refinement.collision import Attachment
 from services.planner.refinement.context import Context, Step
 from services.planner.refinement.frames import gripper_orientation
-from services.planner.refinement.grasp import grasps, placed_into_space
+from services.planner.refinement.grasp import grasps, placed_from_above, placed_into_space
 from services.planner.refinement.kinematics import grasp_frame
 from shared.domain.relations import locate
 from shared.schemas import Action, RegionKind
@@ -24,7 +24,8 @@ def pick(ctx: Context, action: Action, index: int) -> Step | None:
     region = locate(ctx.scene, obj, pose)
     inside = region is not None and region.kind == RegionKind.SPACE
     distance = arm.SPACE_APPROACH if inside else arm.APPROACH
-    for grasp in grasps(ctx, obj, index, placed_into_space(ctx, obj, index)):
+    into, above = placed_into_space(ctx, obj, index), placed_from_above(ctx, obj, index)
+    for grasp in grasps(ctx, obj, index, into, above):
         world.set_pose(obj, pose)  # a failed candidate may have carried it off
         grasp_pos = grasp.centre(pose.x, pose.y, pose.z)
         quat = gripper_orientation(grasp.approach, grasp.opening)

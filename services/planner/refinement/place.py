@@ -10,18 +10,28 @@ import numpy as np
 from services.planner.refinement import arm, base
 from services.planner.refinement.collision import Attachment
 from services.planner.refinement.context import Context, Step
-from services.planner.refinement.grasp import SPACE_GRASP_SPREAD, inward_heading
-from shared.assets import FOODS, FRIDGES
+from services.planner.refinement.grasp import (
+    SPACE_GRASP_SPREAD,
+    TOP_LEAN_SPREAD,
+    fronted,
+    inward_heading,
+    open_top,
+)
+from shared.assets import CARCASSES, ITEMS
 from shared.assets.fridge import WALL
 from shared.domain.relations import region_frame
-from shared.schemas import Action, Pose, RegionKind, Scene
+from shared.schemas import Action, Category, Pose, RegionKind, Scene
 from shared.schemas.outcome import Sampler
 from shared.schemas.solution import Binding, Segment
 from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM
 
 SPACE_REACH_DEPTH = 0.25  # placements inside a space stay this close to its open front
+OPEN_TOP_MARGIN = 0.01  # an item placed into a basin or a pot clears its walls by this much
 SURFACE_HEADING_SPREAD = 0.5  # rad around the room side for a side grasp onto a table
 PLACEMENT_DRAWS = 4
+# A hand pointing more steeply down than this (cos of 0.55 rad) is a grasp from above;
+# side grasps tilt at most 0.9 rad (grasp.SIDE_GRASP_TILT).
+LEANING = 0.85
 
 Placement = tuple[float, float, float, float]  # x, y, z, yaw
 
@@ -32,16 +42,18 @@ def placement(
     """A placement of `obj` in the region that fits its footprint (collisions unchecked),
     or None when it cannot fit."""
     region = scene.region(region_name)
-    food = scene.body(obj)
-    radius = FOODS[food.asset.id].footprint_radius(food.asset.params) + 0.01
-    height = FOODS[food.asset.id].height(food.asset.params)
+    item = scene.body(obj)
+    radius = ITEMS[item.asset.id].footprint_radius(item.asset.params) + 0.01
+    height = ITEMS[item.asset.id].height(item.asset.params)
     frame = region_frame(scene, region)
     hx, hy, _hz = region.half_extents
+    if open_top(scene, region):
+        return _on_floor(scene, region, radius, rng)
     if region.kind == RegionKind.SURFACE:
         levels = [0.0]
     else:
         body = scene.body(region.body)
-        asset = FRIDGES[body.asset.id]
+        asset = CARCASSES[body.asset.id]
         levels = [
             z - region.box_pose.z
             for z, free in asset.levels(body.asset.params)
@@ -67,6 +79,21 @@ def placement(
     return (world.x, world.y, world.z, 0.0)
 
 
+def _on_floor(scene: Scene, region, radius: float, rng: np.random.Generator) -> Placement | None:
+    """A placement on the floor of a basin (its box) or a pot (the circle inside its wall)."""
+    hx, hy, hz = region.half_extents
+    room_x, room_y = hx - radius - OPEN_TOP_MARGIN, hy - radius - OPEN_TOP_MARGIN
+    if room_x <= 0 or room_y <= 0:
+        return None
+    if scene.body(region.body).category == Category.POT:
+        r, angle = min(room_x, room_y) * math.sqrt(rng.random()), rng.uniform(-math.pi, math.pi)
+        x, y = r * math.cos(angle), r * math.sin(angle)
+    else:
+        x, y = rng.uniform(-room_x, room_x), rng.uniform(-room_y, room_y)
+    world = region_frame(scene, region).compose(Pose(x=float(x), y=float(y), z=-hz + 0.002))
+    return (world.x, world.y, world.z, 0.0)
+
+
 def place(ctx: Context, action: Action, index: int, held: Attachment | None) -> Step | None:
     obj, region = action.args
     if held is None or held.body != obj:
@@ -75,8 +102,13 @@ def place(ctx: Context, action: Action, index: int, held: Attachment | None) -> 
     world = ctx.world
     c = world.client
     start_base = world.robot.base()
-    into = ctx.scene.region(region).kind == RegionKind.SPACE
-    distance = arm.SPACE_APPROACH if into else arm.APPROACH
+    into = fronted(ctx.scene, ctx.scene.region(region))
+    inside = ctx.scene.region(region).kind == RegionKind.SPACE
+    distance = arm.SPACE_APPROACH if inside else arm.APPROACH
+    if into and _held_from_above(c, held):
+        # A hand pointing down cannot carry an item in through a front (a lid by its knob).
+        ctx.fail(index, Sampler.PLACEMENT)
+        return None
     for _ in range(PLACEMENT_DRAWS):
         spot = placement(ctx.scene, obj, region, ctx.rng)
         if spot is None:
@@ -88,7 +120,12 @@ def place(ctx: Context, action: Action, index: int, held: Attachment | None) -> 
         inv = c.invertTransform(*held.grasp_to_body)
         _, hand0 = c.multiplyTransforms((0, 0, 0), (0, 0, 0, 1), *inv)
         approach0 = np.array(c.getMatrixFromQuaternion(hand0)).reshape(3, 3)[:, 2]
-        if abs(approach0[2]) > 0.7:
+        level = math.hypot(approach0[0], approach0[1])
+        if abs(approach0[2]) > LEANING and level > 1e-3:
+            # A grasp from above leaning into the row: lean it the same way again.
+            yaw = float(ctx.rng.uniform(-TOP_LEAN_SPREAD, TOP_LEAN_SPREAD))
+            yaw -= math.atan2(approach0[1], approach0[0])
+        elif abs(approach0[2]) > 0.7:
             yaw = float(ctx.rng.uniform(-math.pi, math.pi))
         else:
             spread = SPACE_GRASP_SPREAD if into else SURFACE_HEADING_SPREAD
@@ -132,6 +169,13 @@ def place(ctx: Context, action: Action, index: int, held: Attachment | None) -> 
         binding = Binding(action=index, text=str(action), base=at, pose=placed.as_tuple())
         return Step(binding, segments, None)
     return None
+
+
+def _held_from_above(c, held: Attachment) -> bool:
+    """Whether the hand holds the item from above (a lid by its knob, an item for a pot)."""
+    inv = c.invertTransform(*held.grasp_to_body)
+    _, hand = c.multiplyTransforms((0, 0, 0), (0, 0, 0, 1), *inv)
+    return np.array(c.getMatrixFromQuaternion(hand)).reshape(3, 3)[2, 2] < -LEANING
 
 
 def _blocked(ctx: Context, obj: str, pose: Pose) -> list[str]:
