@@ -79,8 +79,8 @@ def generate(
     """Label the seeds not yet in `out`. Seeds whose record has a status in `retry` (a
     timeout under a loaded machine, a crash) are taken out of the file and labelled again."""
     out = Path(out)
+    records = list(store.read(out))
     if retry:
-        records = list(store.read(out))
         again = set(seeds)
         keep = [
             r
@@ -89,7 +89,8 @@ def generate(
         ]
         if len(keep) < len(records):
             store.rewrite(out, keep)
-    done = {r.seed for r in store.read(out) if r.problem_set == config.problem_set}
+        records = keep
+    done = {r.seed for r in records if r.problem_set == config.problem_set}
     todo = [s for s in seeds if s not in done]
     start = time.perf_counter()
     bar = tqdm(
