@@ -91,9 +91,15 @@ class JobStore:
             death_penalty_class=TimerDeathPenalty,
         )
 
-    def reap(self) -> None:
-        """Retry, or fail, the jobs of dead workers (their heartbeat TTL ran out)."""
-        self._started().cleanup()
+    def reap(self) -> bool:
+        """Retry, or fail, the jobs of dead workers (their heartbeat TTL ran out); whether
+        there were any. One read when there are none (the cleanup itself takes a lock
+        and reads again: four round trips, on every read of a running job)."""
+        started = self._started()
+        if not started.get_expired_job_ids():
+            return False
+        started.cleanup()
+        return True
 
     def job_timeout(self, request: JobRequest) -> int:
         """Seconds rq lets the job run: its planning cap, one plan's refinement past it
@@ -134,12 +140,13 @@ class JobStore:
 
     def status(self, job_id: str, reap: bool = True) -> JobStatus:
         job = self.fetch(job_id)
-        if reap and job.get_status() == "started":
-            self.reap()
-        return self.describe(job)
+        reaped = reap and job.get_status(refresh=False) == "started" and self.reap()
+        return self.describe(job, refresh=reaped)  # just fetched: read again only if reaped
 
-    def describe(self, job: Job) -> JobStatus:
-        job.refresh()
+    def describe(self, job: Job, refresh: bool = True) -> JobStatus:
+        """The job's status; `refresh` False when `job` was fetched just now."""
+        if refresh:
+            job.refresh()
         state = JobState(job.get_status(refresh=False))
         error = error_line(job) if state == JobState.FAILED else None
         cancel_requested = cancel_is_requested(self.connection, job.id)
@@ -211,7 +218,7 @@ class JobStore:
             if len(out) >= limit:
                 break
             try:
-                out.append(self.describe(self.fetch(job_id)))
+                out.append(self.describe(self.fetch(job_id), refresh=False))
             except JobNotFound:  # expired between listing and reading
                 continue
         return out
