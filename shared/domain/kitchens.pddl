@@ -3,8 +3,14 @@
 ; - (covers ?l ?r): a lid lies on the pot whose inside is ?r, and (covered ?r) while it
 ;   does: nothing goes into or comes out of ?r but the lid itself, which is picked from
 ;   the pot it covers (and, being `left` there, never put back);
-; - (crowded ?r): the sink holds more than two objects; nothing more goes in until one is
-;   taken out (the sets never put more than three in a sink, so one pick clears it);
+; - (crowded ?r): the sink holds more than two objects, or the pot anything; nothing more
+;   goes in until one is taken out (the sets never put more than three in a sink or one
+;   in a pot, so one pick clears it);
+;
+; - (fronted ?r): a storage space entered through its front (a cabinet's, a fridge's), where
+;   a hand holding an item from above cannot go: a lid (top-only: it is only ever held by
+;   its knob), or an item taken out of a basin or a pot (in-open: the hand came down into
+;   it) until it is put down somewhere else and taken again, from the side;
 ; - goals on two objects at once (the goal guard needs only one still unachieved).
 ; Doors stay optimistic, as in the Fridges: pulling one is never required symbolically.
 (define (domain kitchens)
@@ -22,7 +28,10 @@
     (goal-at ?o - movable ?r - region)
     (covers ?l - movable ?r - region)
     (covered ?r - region)
-    (crowded ?r - region))
+    (crowded ?r - region)
+    (fronted ?r - region)
+    (top-only ?o - movable)
+    (in-open ?o - movable))
 
   (:action pick
     :parameters (?o - movable ?r - region)
@@ -35,8 +44,9 @@
   (:action place
     :parameters (?o - movable ?r - region)
     :precondition (and (exists (?go - movable ?gr - region) (and (goal-at ?go ?gr) (not (at ?go ?gr))))
-                       (holding ?o) (not (left ?o ?r)) (not (covered ?r)) (not (crowded ?r)))
-    :effect (and (at ?o ?r) (handempty) (not (holding ?o))))
+                       (holding ?o) (not (left ?o ?r)) (not (covered ?r)) (not (crowded ?r))
+                       (or (not (fronted ?r)) (and (not (top-only ?o)) (not (in-open ?o)))))
+    :effect (and (at ?o ?r) (handempty) (not (holding ?o)) (not (in-open ?o))))
 
   (:action pull
     :parameters (?d - door)

@@ -17,7 +17,8 @@ from shared.schemas import Action, ActionName, Category, Problem, RegionKind, Ta
 Fact = tuple[str, ...]
 State = frozenset[Fact]
 DOOR_FULLY_OPEN_MARGIN = 0.05  # a door this close to its upper limit cannot be pulled further
-SINK_CAPACITY = 2  # a sink holding more objects than this is crowded: nothing more goes in
+# A sink holding more objects than this is crowded: nothing more goes in; a pot holds one.
+CAPACITY = {Category.SINK: 2, Category.POT: 0}
 KITCHEN_CATEGORIES = frozenset({Category.LID, Category.POT, Category.SINK})
 
 
@@ -80,6 +81,17 @@ def is_kitchen(problem: Problem) -> bool:
     return any(b.category in KITCHEN_CATEGORIES for b in problem.scene.bodies)
 
 
+def _open_top(problem: Problem) -> set[str]:
+    """The spaces entered from above: a sink's basin, a pot's inside."""
+    scene = problem.scene
+    return {
+        r.name
+        for r in scene.regions
+        if r.kind == RegionKind.SPACE
+        and scene.body(r.body).category in (Category.SINK, Category.POT)
+    }
+
+
 def init_facts(problem: Problem) -> State:
     scene = problem.scene
     facts: set[Fact] = {("handempty",)}
@@ -93,10 +105,20 @@ def init_facts(problem: Problem) -> State:
             pot = covered_space(scene, name)
             if pot is not None:
                 facts |= {("covers", name, pot.name), ("covered", pot.name)}
-    for region in scene.regions:
-        sink = scene.body(region.body).category == Category.SINK
-        if sink and held.get(region.name, 0) > SINK_CAPACITY:
-            facts.add(("crowded", region.name))
+    if is_kitchen(problem):
+        open_top = _open_top(problem)
+        for region in scene.regions:
+            capacity = CAPACITY.get(scene.body(region.body).category)
+            if capacity is not None and held.get(region.name, 0) > capacity:
+                facts.add(("crowded", region.name))
+            if region.kind == RegionKind.SPACE and region.name not in open_top:
+                facts.add(("fronted", region.name))
+        for name in scene.movable_names():
+            region = locate(scene, name)
+            if scene.body(name).category == Category.LID:
+                facts.add(("top-only", name))
+            elif region is not None and region.name in open_top:
+                facts.add(("in-open", name))
     for body in scene.bodies:
         for door in body.doors:
             if door.joint.position < door.joint.upper - DOOR_FULLY_OPEN_MARGIN:
@@ -114,6 +136,8 @@ def ground(problem: Problem) -> Task:
     movables = scene.movable_names()
     regions = [r.name for r in scene.regions]
     kitchen = is_kitchen(problem)
+    init = init_facts(problem)
+    fronted = {f[1] for f in init if f[0] == "fronted"}
     ops: list[Operator] = []
     for o, r in product(movables, regions):
         # A kitchen's region may be covered (by a lid) or crowded (a full sink).
@@ -139,13 +163,16 @@ def ground(problem: Problem) -> Task:
                     delete=frozenset({("handempty",), ("at", o, r), *cleared}),
                 )
             )
+        # Into a space through its front only what the hand holds from the side.
+        from_side = {("top-only", o), ("in-open", o)} if r in fronted else set()
+        put_down = {("in-open", o)} if kitchen else set()  # taken again, it is from the side
         ops.append(
             Operator(
                 action=Action(name=ActionName.PLACE, args=(o, r)),
                 pre=frozenset({("holding", o)}),
-                neg=frozenset({("left", o, r), *blocked}),
+                neg=frozenset({("left", o, r), *blocked, *from_side}),
                 add=frozenset({("at", o, r), ("handempty",)}),
-                delete=frozenset({("holding", o)}),
+                delete=frozenset({("holding", o), *put_down}),
             )
         )
     for d in scene.door_names():
@@ -158,7 +185,7 @@ def ground(problem: Problem) -> Task:
                 delete=frozenset(),
             )
         )
-    return Task(init=init_facts(problem), goal=goal_facts(problem), operators=tuple(ops))
+    return Task(init=init, goal=goal_facts(problem), operators=tuple(ops))
 
 
 def region_kinds(problem: Problem) -> dict[str, RegionKind]:

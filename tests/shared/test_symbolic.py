@@ -146,3 +146,16 @@ def test_fridges_keep_their_domain():
     kitchen = _kitchen("counter-to-pot")
     assert domain_path(kitchen).name == "kitchens.pddl"
     assert "(covered pot1__inside)" in problem_to_pddl(kitchen)
+
+
+def test_what_is_held_from_above_goes_through_no_front():
+    problem = _kitchen("sink-to-storage")
+    task = ground(problem)
+    food, space = problem.goal[0].args
+    assert ("in-open", food) in task.init and ("fronted", space) in task.init
+    assert not task.solves(TaskPlan.parse(f"pick({food}) place({food}, {space})"))
+    counter = _counter(problem)
+    regrasp = f"pick({food}) place({food}, {counter}) pick({food}) place({food}, {space})"
+    assert task.solves(TaskPlan.parse(regrasp))
+    pot = _kitchen("counter-to-pot")
+    assert ("top-only", "lid1") in ground(pot).init

@@ -19,6 +19,7 @@ BASE_REACH = (0.35, 0.9)  # base centre to target, horizontally, for inverse rea
 BASE_SIDE = 0.35  # lateral spread of sampled base poses
 BASE_YAW_SPREAD = 0.35  # rad around facing the target
 BASE_DRAWS = 8
+FROM_ABOVE = 0.85  # a hand pointing down more steeply than this reaches from above
 
 BasePose = tuple[float, float, float]
 
@@ -28,8 +29,8 @@ def base_for(
 ) -> BasePose | None:
     """Inverse reachability: a collision-free base pose behind the approach direction."""
     d = np.array([approach[0], approach[1]])
-    if np.linalg.norm(d) < 1e-6:
-        d = np.array([1.0, 0.0])
+    if np.linalg.norm(d) < 1e-6 or abs(approach[2]) > FROM_ABOVE:
+        d = np.array([1.0, 0.0])  # from above, the base stands on the room side
     d /= np.linalg.norm(d)
     robot = ctx.world.robot
     for _ in range(BASE_DRAWS):

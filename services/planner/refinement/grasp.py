@@ -152,6 +152,11 @@ def grasps(
                 # Into a basin or a pot every grasp is from above: turn the fingers any
                 # way round a round item, past whatever stands beside it.
                 yaw = rng.uniform(-math.pi, math.pi)
+            elif top == 1.0:
+                # ... and across either side of a box that fits between the fingers.
+                sides = [pose.yaw + k * math.pi / 2 for k in range(4)]
+                sides = [t for t in sides if fits(t)]
+                yaw = sides[int(rng.integers(len(sides)))] + rng.uniform(-0.15, 0.15)
             if top < 1.0:
                 yield Grasp(
                     f"top-{yaw:.2f}",
@@ -163,7 +168,9 @@ def grasps(
             # Held from above for a basin or a pot: high on the item, so the palm stays
             # over the rim, and leaning into the row for reach.
             grip = max(height - TOP_GRIP_DEPTH, height / 2)
-            yield _from_above(rng, f"top-{yaw:.2f}", yaw, grip)
+            # Out of a basin or a pot the hand may lean any way, away from a wall close by.
+            spread = math.pi if in_open_top else TOP_LEAN_SPREAD
+            yield _from_above(rng, f"top-{yaw:.2f}", yaw, grip, spread)
             continue
         theta = heading + rng.uniform(-spread, spread)
         if not fits(theta + math.pi / 2):
@@ -200,14 +207,16 @@ def _lid_grasps(rng: np.random.Generator, params: dict) -> Iterator[Grasp]:
     """A lid is taken from above by its knob, the fingers closing across it from any side."""
     grip = params["t"] + params["knob_h"] - KNOB_GRIP
     for _ in range(GRASP_DRAWS):
-        yield _from_above(rng, "knob", rng.uniform(-math.pi, math.pi), grip)
+        yield _from_above(rng, "knob", rng.uniform(-math.pi, math.pi), grip, TOP_LEAN_SPREAD)
 
 
-def _from_above(rng: np.random.Generator, name: str, yaw: float, grip: float) -> Grasp:
-    """A grasp from above leaning up to TOP_LEAN into the row, the fingers closing along
-    `yaw` (kept level: across the approach)."""
+def _from_above(
+    rng: np.random.Generator, name: str, yaw: float, grip: float, spread: float
+) -> Grasp:
+    """A grasp from above leaning up to TOP_LEAN, within `spread` of into the row (+x),
+    the fingers closing along `yaw` (kept level: across the approach)."""
     lean = rng.uniform(*TOP_LEAN)
-    heading = rng.uniform(-TOP_LEAN_SPREAD, TOP_LEAN_SPREAD)
+    heading = rng.uniform(-spread, spread)
     approach = np.array(
         [math.sin(lean) * math.cos(heading), math.sin(lean) * math.sin(heading), -math.cos(lean)]
     )
