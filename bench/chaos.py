@@ -28,12 +28,14 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import os
 import platform
 import random
 import signal
 import statistics
+import subprocess
 import sys
 import tempfile
 import threading
@@ -385,16 +387,29 @@ async def _client(
             await asyncio.sleep(0.2)
 
 
+async def _probe(http: httpx.AsyncClient, end: float, reads: list[float]) -> None:
+    """GET /healthz (no Redis, no schema) beside the clients: the control. If it is as
+    slow as the status reads, the time goes to waiting for a CPU, not to the read path."""
+    while time.monotonic() < end:
+        t = time.perf_counter()
+        with contextlib.suppress(httpx.HTTPError):
+            await http.get("/healthz")
+            reads.append(time.perf_counter() - t)
+        await asyncio.sleep(0.2)
+
+
 async def _load(url: str, clients: int, seconds: float) -> dict:
     reads: list[float] = []
     submits: list[float] = []
     errors: list[str] = []
     ids: list[str] = []
-    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+    probes: list[float] = []
+    limits = httpx.Limits(max_connections=clients + 1, max_keepalive_connections=clients + 1)
     async with httpx.AsyncClient(base_url=url, timeout=30, limits=limits) as http:
         end = time.monotonic() + seconds
         await asyncio.gather(
-            *(_client(http, i, end, reads, submits, errors, ids) for i in range(clients))
+            _probe(http, end, probes),
+            *(_client(http, i, end, reads, submits, errors, ids) for i in range(clients)),
         )
         for job_id in ids:  # leave the workers free for what follows
             await http.delete(f"/v1/jobs/{job_id}")
@@ -410,6 +425,8 @@ async def _load(url: str, clients: int, seconds: float) -> dict:
         "status_p99_ms": round(_percentile(ms, 99), 2) if ms else None,
         "status_max_ms": round(max(ms), 2) if ms else None,
         "status_mean_ms": round(statistics.mean(ms), 2) if ms else None,
+        "healthz_p50_ms": round(_percentile([p * 1000 for p in probes], 50), 2),
+        "healthz_p99_ms": round(_percentile([p * 1000 for p in probes], 99), 2),
         "submit_p50_ms": round(_percentile([s * 1000 for s in submits], 50), 2),
         "submit_p99_ms": round(_percentile([s * 1000 for s in submits], 99), 2),
     }
@@ -424,11 +441,31 @@ def load(state: StackState, sizes: Sizes) -> dict:
 SCENARIOS = {"kills": kills, "redis_restart": redis_restart, "scorer_kill": scorer_kill}
 
 
+def _commit() -> str | None:
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+        )
+    except OSError:
+        return None
+    return head.stdout.strip() or None
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="a smoke run: few jobs, seconds")
     parser.add_argument("--scenarios", default="kills,redis_restart,scorer_kill,load")
     parser.add_argument("--out", default="bench/results/chaos.json")
+    parser.add_argument(
+        "--before",
+        help="an earlier result of this bench (say, before a fix): its `load` is kept as "
+        "`load_before`, to compare",
+    )
+    parser.add_argument(
+        "--update",
+        action="store_true",
+        help="keep the other scenarios' results already in --out; replace those run now",
+    )
     args = parser.parse_args()
     if not MODEL.exists():
         raise SystemExit(f"no model at {MODEL}: the scorer scenario needs one")
@@ -452,7 +489,11 @@ def main() -> None:
             for name in args.scenarios.split(","):
                 start = time.monotonic()
                 run = load if name == "load" else SCENARIOS[name]
-                results[name] = {**run(state, sizes), "seconds": round(time.monotonic() - start, 1)}
+                results[name] = {
+                    **run(state, sizes),
+                    "seconds": round(time.monotonic() - start, 1),
+                    "commit": _commit(),
+                }
                 print(name, json.dumps(results[name])[:600], flush=True)
         finally:
             down(Path(directory), grace=5.0)
@@ -477,6 +518,15 @@ def main() -> None:
         "wall_seconds": round(time.monotonic() - wall, 1),
         **results,
     }
+    if args.update and Path(args.out).exists():
+        earlier = json.loads(Path(args.out).read_text())
+        kept = {k: v for k, v in earlier.items() if k in SCENARIOS or k in ("load", "load_before")}
+        out = {**out, **{k: v for k, v in kept.items() if k not in results}}
+        out["met"] = all(out[k].get("met") for k in (*SCENARIOS, "load") if k in out)
+    if args.before:
+        before = json.loads(Path(args.before).read_text())
+        out["load_before"] = {**before["load"], "commit": before.get("commit")}
+    out["commit"] = _commit()
     text = json.dumps(out, indent=1)
     print(text)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
