@@ -9,9 +9,15 @@ from shared.schemas import Problem
 FRIDGES_SETS = tuple(fridges.SETS)
 KITCHENS_SETS = tuple(kitchens.SETS)
 PROBLEM_SETS = FRIDGES_SETS + KITCHENS_SETS
-# The sets the refiner has samplers for today: the Kitchens sets and the stapler set
-# generate and render, and plan once their domain and samplers exist (issue 16, phase 2).
-REFINABLE_SETS = ("table-to-fridge", "fridge-to-fridge")
+# The sets that plan, refine and validate end to end today (docs/kitchens.md); the other
+# Kitchens sets and the stapler set generate and render, and plan with less success.
+REFINABLE_SETS = (
+    "table-to-fridge",
+    "fridge-to-fridge",
+    "counter-to-pot",
+    "counter-to-sink",
+    "counter-to-storage",
+)
 
 
 def generate_problem(problem_set: str, seed: int) -> Problem:

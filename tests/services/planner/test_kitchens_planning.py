@@ -1,0 +1,137 @@
+"""Planning the Kitchens sets: each set's shortest plan fails for the reason the set
+promises (the lid, the crowded sink, an item held from above, shut doors), and golden
+problems, one per set, whose feasible plan the refiner refines and the validator accepts
+while their blocked plan fails."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+from services.planner.batch_sorted import validated
+from services.planner.problems import KITCHENS_SETS, generate_problem
+from services.planner.refinement.opening import shut_opening
+from services.planner.refinement.place import placement
+from services.planner.refinement.refiner import SPACE_APPROACH, Refiner
+from services.planner.validator import validate
+from shared.domain.symbolic import ground
+from shared.schemas import TaskPlan
+from shared.schemas.outcome import AttemptStatus
+from shared.schemas.solution import PlanAttempt
+from shared.world import World
+
+SEEDS = range(10)
+_generate = cache(generate_problem)
+
+
+def _naive(problem) -> TaskPlan:
+    """Pick each goal item and place it at its target, nothing else."""
+    text = " ".join(f"pick({o}) place({o}, {r})" for o, r in (lit.args for lit in problem.goal))
+    return TaskPlan.parse(text)
+
+
+@pytest.mark.parametrize(
+    ("problem_set", "cause"),
+    [
+        ("counter-to-pot", "covered"),
+        ("pot-to-storage", "covered"),
+        ("counter-to-sink", "crowded"),
+        ("sink-to-storage", "in-open"),
+    ],
+)
+def test_the_shortest_plan_is_blocked_by_the_sets_cause(problem_set, cause):
+    for seed in SEEDS:
+        problem = _generate(problem_set, seed)
+        task = ground(problem)
+        assert not task.solves(_naive(problem)), seed
+        assert any(f[0] == cause for f in task.init), seed
+
+
+@pytest.mark.parametrize("problem_set", ["counter-to-storage", "pot-to-storage", "sink-to-storage"])
+def test_storage_targets_are_shut_by_their_doors_often(problem_set):
+    """Before any sampling, the opening check finds the target's doors shutting the way for
+    the goal item (held from the side) in a good share of the problems."""
+    shut = 0
+    for seed in SEEDS:
+        problem = _generate(problem_set, seed)
+        targets = {r for _, r in (lit.args for lit in problem.goal)}
+        bodies = {problem.scene.region(t).body for t in targets}
+        rng = np.random.default_rng(seed)
+        with World(problem.scene) as world:
+            found = shut_opening(
+                world,
+                list(_naive(problem).actions),
+                lambda o, r, rng=rng, p=problem: placement(p.scene, o, r, rng),
+                SPACE_APPROACH,
+            )
+        if found is not None and any(d.split("::")[0] in bodies for d in found.doors):
+            shut += 1
+    # The rest are partly open: whether the item gets past is for sampling to find out.
+    assert shut >= len(SEEDS) / 3
+
+
+def test_every_set_has_a_kitchen_domain():
+    from shared.domain.pddl import domain_path
+
+    for problem_set in KITCHENS_SETS:
+        assert domain_path(generate_problem(problem_set, 0)).name == "kitchens.pddl"
+
+
+# --- golden problems: a feasible plan refines and validates, a blocked one fails ----------
+GOLDEN = {
+    "counter-to-pot": (
+        0,
+        "pick(lid1) place(lid1, counter3) pick(carton1) place(carton1, pot1::inside)",
+        "pick(carton1) place(carton1, pot1::inside)",  # under the lid
+    ),
+    "counter-to-sink": (
+        3,
+        "pick(medicine1) place(medicine1, counter2) pick(yogurt1) place(yogurt1, sink1::basin)",
+        # the obstacle, taken out from above, cannot go in through the cabinet's front
+        "pick(medicine1) place(medicine1, cabinet2::space1) pick(yogurt1) place(yogurt1, sink1::basin)",
+    ),
+    "counter-to-storage": (
+        3,
+        "pull(cabinet2::door2) pick(orange1) place(orange1, cabinet2::space1) "
+        "pull(cabinet3::door2) pick(bottle1) place(bottle1, cabinet3::space1)",
+        "pick(orange1) place(orange1, cabinet2::space1) "
+        "pick(bottle1) place(bottle1, cabinet3::space1)",  # both cabinets shut
+    ),
+}
+
+
+def _solution(problem, result):
+    record = PlanAttempt(
+        plan=result.plan.skeleton, score=1.0, status=result.status, seconds=result.seconds
+    )
+    return validated(problem, "baseline", result, record)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("problem_set", sorted(GOLDEN))
+def test_golden_feasible_plan_refines_and_validates(problem_set):
+    seed, feasible, _ = GOLDEN[problem_set]
+    problem = generate_problem(problem_set, seed)
+    assert ground(problem).solves(TaskPlan.parse(feasible))
+    with Refiner(problem) as refiner:
+        result = refiner.refine(TaskPlan.parse(feasible))
+    assert result.status == AttemptStatus.SUCCESS, result
+    solution = _solution(problem, result)
+    assert solution is not None
+    validate(solution)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("problem_set", sorted(GOLDEN))
+def test_golden_blocked_plan_fails(problem_set):
+    seed, _, blocked = GOLDEN[problem_set]
+    problem = generate_problem(problem_set, seed)
+    with Refiner(problem) as refiner:
+        result = refiner.refine(TaskPlan.parse(blocked))
+    assert result.status != AttemptStatus.SUCCESS
+    if problem_set == "counter-to-storage":  # doors stay optimistic: geometry refuses it
+        assert result.status == AttemptStatus.PRECHECK
+    else:  # the domain refuses it too: the lid, an item held from above through a front
+        assert not ground(problem).solves(TaskPlan.parse(blocked))
