@@ -5,7 +5,7 @@
 ;   the pot it covers (and, being `left` there, never put back);
 ; - (crowded ?r): the sink holds more than two objects, or the pot anything; nothing more
 ;   goes in until one is taken out (the sets never put more than three in a sink or one
-;   in a pot, so one pick clears it);
+;   in a pot, so one pick clears it; taking the lid off clears nothing);
 ;
 ; - (fronted ?r): a storage space entered through its front (a cabinet's, a fridge's), where
 ;   a hand holding an item from above cannot go: a lid (top-only: it is only ever held by
@@ -15,7 +15,7 @@
 ; Doors stay optimistic, as in the Fridges: pulling one is never required symbolically.
 (define (domain kitchens)
   (:requirements :strips :typing :negative-preconditions :existential-preconditions
-                 :disjunctive-preconditions)
+                 :disjunctive-preconditions :conditional-effects)
   (:types movable region door - object
           surface space - region)
   (:predicates
@@ -39,7 +39,8 @@
                        (handempty)
                        (or (and (at ?o ?r) (not (covered ?r))) (covers ?o ?r)))
     :effect (and (holding ?o) (left ?o ?r) (not (handempty)) (not (at ?o ?r))
-                 (not (covers ?o ?r)) (not (covered ?r)) (not (crowded ?r))))
+                 (not (covers ?o ?r)) (not (covered ?r))
+                 (when (at ?o ?r) (not (crowded ?r)))))
 
   (:action place
     :parameters (?o - movable ?r - region)

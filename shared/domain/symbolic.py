@@ -160,7 +160,8 @@ def ground(problem: Problem) -> Task:
                     pre=frozenset({("handempty",), ("covers", o, r)}),
                     neg=frozenset(),
                     add=frozenset({("holding", o), ("left", o, r)}),
-                    delete=frozenset({("handempty",), ("at", o, r), *cleared}),
+                    # taking the lid off leaves what is inside the pot where it is
+                    delete=frozenset({("handempty",), *cleared} - {("crowded", r)}),
                 )
             )
         # Into a space through its front only what the hand holds from the side.
