@@ -109,6 +109,7 @@ def _plan_config(args: argparse.Namespace):
         max_seconds=args.max_seconds,
         seed=args.refine_seed,
         precheck=args.precheck,
+        demote=args.demote,
     )
 
 
@@ -345,6 +346,13 @@ def build_parser() -> argparse.ArgumentParser:
         action=argparse.BooleanOptionalAction,
         default=None,
         help="the opening precheck before sampling (default: on, off for baseline-paper)",
+    )
+    run.add_argument(
+        "--demote",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="refine plans that start with a failed prefix after the others "
+        "(default: on, off for baseline-paper)",
     )
     run.add_argument("--refine-seed", type=non_negative, default=0)
     run.add_argument("--out", help="where to write the solution JSON")

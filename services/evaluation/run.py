@@ -49,9 +49,11 @@ class EvaluateConfig:
     )
 
     def planner_config(self, planner: str) -> PlannerConfig:
-        """The shared k, budgets and cap, with this planner's own precheck default (off for
-        baseline-paper): planners differ in what they are, never in their budgets."""
-        return replace(self.planner, precheck=PlannerName(planner).precheck)
+        """The shared k, budgets and cap, with this planner's own precheck and demotion
+        defaults (off for baseline-paper): planners differ in what they are, never in
+        their budgets."""
+        name = PlannerName(planner)
+        return replace(self.planner, precheck=name.precheck, demote=name.demotes)
 
     def seeds(self) -> list[int]:
         return [TEST_SEED_START + i for i in range(self.n)]
@@ -150,6 +152,7 @@ def _over_http(config: EvaluateConfig) -> Callable:
             threshold=p.threshold,
             refine_seed=p.seed,
             precheck=config.planner_config(planner).precheck,
+            demote=config.planner_config(planner).demote,
         )
         request = JobRequest(
             problem=problem,

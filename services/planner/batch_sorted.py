@@ -2,9 +2,13 @@
 
 A batch of k task plans from K*, scored together; plans scored below the threshold are
 set aside, the rest refined in descending score (ties: shorter first); the first plan
-that refines, and whose trajectory the validator accepts, is the solution. When a batch is used up, the next batch comes from K*; when
-K* has no more, the set-aside plans are refined too, at lower priority, so the planner
-stays complete.
+that refines, and whose trajectory the validator accepts, is the solution. When a batch is
+used up, the next batch comes from K*; when K* has no more, the set-aside plans are refined
+too, at lower priority, so the planner stays complete.
+
+Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that starts with
+actions some refinement already failed on is set aside too (`failed_prefixes.py`), and
+refined after the set-aside plans that do not.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from services.planner.failed_prefixes import FailedPrefixes
 from services.planner.refinement.outcome import Refinement
 from services.planner.refinement.refiner import Budget, Refiner
 from services.planner.remote_scorer import ScorerUnavailable
@@ -36,6 +41,7 @@ class PlannerConfig:
     rounds: int = 3  # passes over all plans, each with fresh refinement samples
     seed: int = 0
     precheck: bool = True  # the opening check before sampling (off: the paper's baseline)
+    demote: bool = True  # set aside plans that start with a failed prefix (off: the paper's)
 
     @classmethod
     def from_options(
@@ -49,10 +55,11 @@ class PlannerConfig:
         max_seconds: float | None = None,
         seed: int = 0,
         precheck: bool | None = None,
+        demote: bool | None = None,
     ) -> PlannerConfig:
         """The one place a config is built from user options (CLI, jobs, dataset
         generation, evaluation). Unset budgets take the refiner's defaults; an unset
-        `precheck` takes the planner's (off only for `baseline-paper`)."""
+        `precheck` or `demote` takes the planner's (off only for `baseline-paper`)."""
         default = Budget()
         budget = Budget(
             seconds=default.seconds if plan_seconds is None else plan_seconds,
@@ -65,6 +72,7 @@ class PlannerConfig:
             max_seconds=max_seconds,
             seed=seed,
             precheck=PlannerName(planner).precheck if precheck is None else precheck,
+            demote=PlannerName(planner).demotes if demote is None else demote,
         )
 
 
@@ -87,6 +95,7 @@ def plan(
     stats = Statistics()
     seen: set[str] = set()
     deferred: list[tuple[float, TaskPlan]] = []
+    failed = FailedPrefixes()
     with Refiner(
         problem, budget=config.budget, seed=config.seed, precheck=config.precheck
     ) as refiner:
@@ -104,6 +113,7 @@ def plan(
             if on_attempt:
                 on_attempt(record)
             if solution is None:
+                failed.record(task_plan, record.status, record.failed_action)
                 stats.infeasible_refined += 1
                 stats.prechecked += record.status == AttemptStatus.PRECHECK
                 return None
@@ -139,6 +149,10 @@ def plan(
                     if score < config.threshold:
                         deferred.append((score, task_plan))
                         continue
+                    if config.demote and failed.extends_one(task_plan):
+                        stats.demoted += 1
+                        deferred.append((score, task_plan))
+                        continue
                     if out_of_time():
                         break
                     solution = attempt(score, task_plan)
@@ -146,7 +160,12 @@ def plan(
                         return _finish(solution, stats, start)
             if found.exhausted or out_of_time():
                 break
-        for score, task_plan in sorted(deferred, key=lambda sp: (-sp[0], len(sp[1]))):
+
+        def later(sp: tuple[float, TaskPlan]) -> tuple:
+            demoted = config.demote and failed.extends_one(sp[1])
+            return (demoted, -sp[0], len(sp[1]))
+
+        for score, task_plan in sorted(deferred, key=later):
             if out_of_time():
                 break
             solution = attempt(score, task_plan)

@@ -163,6 +163,7 @@ def planner_config(request: JobRequest, payload: dict[str, Any]) -> PlannerConfi
         max_seconds=o.max_seconds or payload.get("max_seconds"),
         seed=o.refine_seed,
         precheck=o.precheck,
+        demote=o.demote,
     )
 
 

@@ -52,6 +52,12 @@ class PlannerName(StrEnum):
         """Whether this planner's default is to run the opening precheck."""
         return self != PlannerName.BASELINE_PAPER
 
+    @property
+    def demotes(self) -> bool:
+        """Whether this planner's default is to refine plans that start with a failed
+        prefix after the others (the paper's baseline keeps plain length order)."""
+        return self != PlannerName.BASELINE_PAPER
+
 
 def describe(
     status: AttemptStatus,

@@ -14,6 +14,7 @@ was noise. Candidates past the margin keep the paper's labels.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from services.planner.batch_sorted import PlannerConfig, plan, validated
 from services.planner.refinement.refiner import Refiner
@@ -58,7 +59,8 @@ def label_problem(
     problem: Problem, labels: str, config: PlannerConfig, margin: int = MARGIN
 ) -> ProblemRecord:
     start = time.perf_counter()
-    solution = plan(problem, BaselineScorer(), config)
+    # Plain length order: the paper's labels are defined by it (no failed-prefix demotion).
+    solution = plan(problem, BaselineScorer(), replace(config, demote=False))
     stats = solution.statistics
     attempts = {a.plan: a for a in stats.attempts}
     relevant = relevant_objects(problem)

@@ -6,8 +6,10 @@ from __future__ import annotations
 import pytest
 
 from services.planner.batch_sorted import PlannerConfig, plan
+from services.planner.failed_prefixes import FailedPrefixes
 from services.planner.problems import generate_problem
 from services.planner.scoring import BaselineScorer
+from shared.schemas import TaskPlan
 from shared.schemas.jobs import PlanOptions
 from shared.schemas.outcome import AttemptStatus, PlannerName
 
@@ -49,3 +51,45 @@ def test_plans_the_opening_check_refuses_are_counted_apart():
     refused = [a for a in stats.attempts if a.status == AttemptStatus.PRECHECK]
     assert refused, "this problem's shortest plans leave the goal's fridge shut"
     assert stats.prechecked == len(refused) <= stats.infeasible_refined
+
+
+@pytest.mark.parametrize("planner", list(PlannerName))
+def test_demotion_is_off_only_for_the_papers_baseline(planner):
+    assert PlannerConfig.from_options(planner=planner).demote is planner.demotes
+    assert planner.demotes is (planner != PlannerName.BASELINE_PAPER)
+    assert not PlannerConfig.from_options(planner="baseline", demote=False).demote
+
+
+def test_job_options_carry_demotion():
+    from services.planner.jobs import planner_config
+    from shared.schemas.jobs import JobRequest
+
+    request = JobRequest(problem_set="table-to-fridge", seed=0, options=PlanOptions(demote=False))
+    assert not planner_config(request, {}).demote
+    assert planner_config(JobRequest(problem_set="table-to-fridge", seed=0), {}).demote
+
+
+def test_a_failed_prefix_sets_its_extensions_aside():
+    """Refinement proper: no plan refined in the first pass starts with actions an earlier
+    plan failed on; with demotion off, the same problem refines such plans."""
+
+    def first_pass(demote: bool):
+        config = PlannerConfig.from_options(max_seconds=60.0, demote=demote)
+        stats = plan(problem, BaselineScorer(), config).statistics
+        assert stats.success
+        return stats
+
+    def extends_earlier_failure(attempts) -> int:
+        failed = FailedPrefixes()
+        count = 0
+        for a in attempts:
+            task_plan = TaskPlan.parse(a.plan)
+            count += failed.extends_one(task_plan)
+            failed.record(task_plan, a.status, a.failed_action)
+        return count
+
+    problem = generate_problem("fridge-to-fridge", 5)
+    plain, demoting = first_pass(False), first_pass(True)
+    assert plain.demoted == 0 and extends_earlier_failure(plain.attempts) > 0
+    assert demoting.demoted > 0 and extends_earlier_failure(demoting.attempts) == 0
+    assert demoting.infeasible_refined <= plain.infeasible_refined
