@@ -9,10 +9,12 @@
 ;
 ; - (fronted ?r): a storage space entered through its front (a cabinet's, a fridge's), where
 ;   a hand holding an item from above cannot go: a lid (top-only: it is only ever held by
-;   its knob), or an item taken out of a basin or a pot (in-open: the hand came down into
-;   it) until it is put down somewhere else and taken again, from the side;
+;   its knob), or an item taken out of a basin or a pot (open-top: picking from one
+;   makes it in-open, the hand came down into it) until it is put down somewhere else and
+;   taken again, from the side;
 ; - goals on two objects at once (the goal guard needs only one still unachieved).
-; Doors stay optimistic, as in the Fridges: pulling one is never required symbolically.
+; Doors stay optimistic, as in the Fridges: pulling one is never required symbolically; only
+; the doors of a body holding a goal region or a goal item are pullable (the problem says).
 (define (domain kitchens)
   (:requirements :strips :typing :negative-preconditions :existential-preconditions
                  :disjunctive-preconditions :conditional-effects)
@@ -30,6 +32,7 @@
     (covered ?r - region)
     (crowded ?r - region)
     (fronted ?r - region)
+    (open-top ?r - region)
     (top-only ?o - movable)
     (in-open ?o - movable))
 
@@ -40,7 +43,8 @@
                        (or (and (at ?o ?r) (not (covered ?r))) (covers ?o ?r)))
     :effect (and (holding ?o) (left ?o ?r) (not (handempty)) (not (at ?o ?r))
                  (not (covers ?o ?r)) (not (covered ?r))
-                 (when (at ?o ?r) (not (crowded ?r)))))
+                 (when (at ?o ?r) (not (crowded ?r)))
+                 (when (and (at ?o ?r) (open-top ?r)) (in-open ?o))))
 
   (:action place
     :parameters (?o - movable ?r - region)

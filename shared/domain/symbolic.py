@@ -92,6 +92,22 @@ def _open_top(problem: Problem) -> set[str]:
     }
 
 
+def _involved_bodies(problem: Problem) -> set[str]:
+    """The bodies whose doors a kitchen's plan may pull: those holding a goal region or a
+    goal item. A kitchen has up to 10 doors, and K* would otherwise spend its plans on
+    every order of pulls of doors no goal goes through (opening one wider never clears
+    the way into another)."""
+    scene = problem.scene
+    bodies: set[str] = set()
+    for lit in problem.goal:
+        item, target = lit.args
+        bodies.add(scene.region(target).body)
+        start = locate(scene, item)
+        if start is not None:
+            bodies.add(start.body)
+    return bodies
+
+
 def init_facts(problem: Problem) -> State:
     scene = problem.scene
     facts: set[Fact] = {("handempty",)}
@@ -113,13 +129,18 @@ def init_facts(problem: Problem) -> State:
                 facts.add(("crowded", region.name))
             if region.kind == RegionKind.SPACE and region.name not in open_top:
                 facts.add(("fronted", region.name))
+            if region.name in open_top:
+                facts.add(("open-top", region.name))
         for name in scene.movable_names():
             region = locate(scene, name)
             if scene.body(name).category == Category.LID:
                 facts.add(("top-only", name))
             elif region is not None and region.name in open_top:
                 facts.add(("in-open", name))
+    involved = _involved_bodies(problem) if is_kitchen(problem) else None
     for body in scene.bodies:
+        if involved is not None and body.name not in involved:
+            continue
         for door in body.doors:
             if door.joint.position < door.joint.upper - DOOR_FULLY_OPEN_MARGIN:
                 facts.add(("pullable", f"{body.name}::{door.name}"))
@@ -138,17 +159,20 @@ def ground(problem: Problem) -> Task:
     kitchen = is_kitchen(problem)
     init = init_facts(problem)
     fronted = {f[1] for f in init if f[0] == "fronted"}
+    open_top = {f[1] for f in init if f[0] == "open-top"}
     ops: list[Operator] = []
     for o, r in product(movables, regions):
         # A kitchen's region may be covered (by a lid) or crowded (a full sink).
         blocked = {("covered", r), ("crowded", r)} if kitchen else set()
         cleared = {("covers", o, r), ("covered", r), ("crowded", r)} if kitchen else set()
+        # Out of a basin or a pot the hand holds the item from above.
+        from_above = {("in-open", o)} if r in open_top else set()
         ops.append(
             Operator(
                 action=Action(name=ActionName.PICK, args=(o, r)),
                 pre=frozenset({("handempty",), ("at", o, r)}),
                 neg=frozenset(blocked - {("crowded", r)}),
-                add=frozenset({("holding", o), ("left", o, r)}),
+                add=frozenset({("holding", o), ("left", o, r), *from_above}),
                 delete=frozenset({("handempty",), ("at", o, r), *cleared}),
             )
         )

@@ -175,3 +175,31 @@ def test_an_object_under_the_lid_comes_out_before_the_food_goes_in():
         f"pick({food})", f"pick(medicine2) place(medicine2, {counter}) pick({food})"
     )
     assert task.solves(TaskPlan.parse(emptied))
+
+
+def test_an_item_picked_out_of_a_basin_is_held_from_above():
+    problem = _kitchen("pot-to-storage")
+    task = ground(problem)
+    food, space = problem.goal[0].args
+    basin = next(r.name for r in problem.scene.regions if r.name.endswith("::basin"))
+    counter = _counter(problem)
+    lid_off = f"pick(lid1) place(lid1, {counter}) pick({food})"
+    # put down in the sink and taken out again, it is still held from above
+    via_sink = f"{lid_off} place({food}, {basin}) pick({food}) place({food}, {space})"
+    assert not task.solves(TaskPlan.parse(via_sink))
+    via_counter = f"{lid_off} place({food}, {counter}) pick({food}) place({food}, {space})"
+    assert task.solves(TaskPlan.parse(via_counter))
+
+
+def test_only_the_doors_a_goal_goes_through_are_pullable():
+    problem = _kitchen("counter-to-storage")
+    task = ground(problem)
+    targets = {problem.scene.region(r).body for _, r in (lit.args for lit in problem.goal)}
+    pullable = {f[1].split("::")[0] for f in task.init if f[0] == "pullable"}
+    assert pullable and pullable <= targets
+    assert len(problem.scene.door_names()) > len([f for f in task.init if f[0] == "pullable"])
+    # a Fridges problem keeps every door pullable (a one-door fridge, shut)
+    fridge = one_fridge_problem()
+    assert {f[1] for f in ground(fridge).init if f[0] == "pullable"} == set(
+        fridge.scene.door_names()
+    )

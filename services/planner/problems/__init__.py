@@ -9,14 +9,16 @@ from shared.schemas import Problem
 FRIDGES_SETS = tuple(fridges.SETS)
 KITCHENS_SETS = tuple(kitchens.SETS)
 PROBLEM_SETS = FRIDGES_SETS + KITCHENS_SETS
-# The sets that plan, refine and validate end to end today (docs/kitchens.md); the other
-# Kitchens sets and the stapler set generate and render, and plan with less success.
+# The sets that plan, refine and validate end to end today (docs/kitchens.md); the
+# stapler set generates and renders, and is not benchmarked.
 REFINABLE_SETS = (
     "table-to-fridge",
     "fridge-to-fridge",
     "counter-to-pot",
     "counter-to-sink",
     "counter-to-storage",
+    "pot-to-storage",
+    "sink-to-storage",
 )
 
 

@@ -99,6 +99,19 @@ GOLDEN = {
         "pick(orange1) place(orange1, cabinet2::space1) "
         "pick(bottle1) place(bottle1, cabinet3::space1)",  # both cabinets shut
     ),
+    "pot-to-storage": (
+        3,
+        "pick(lid1) place(lid1, counter3) pick(cheese1) place(cheese1, counter5) "
+        "pull(cabinet2::door1) pick(cheese1) place(cheese1, cabinet2::space1)",
+        # taken out of the pot from above, it cannot go in through the cabinet's front
+        "pick(lid1) place(lid1, counter3) pick(cheese1) place(cheese1, cabinet2::space1)",
+    ),
+    "sink-to-storage": (
+        3,
+        "pick(carton1) place(carton1, counter4) pull(cabinet4::door2) "
+        "pick(carton1) place(carton1, cabinet4::space1)",
+        "pick(carton1) place(carton1, cabinet4::space1)",  # held from above, out of the sink
+    ),
 }
 
 
