@@ -47,6 +47,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import httpx
+from bench_output import emit
 
 from services.client import PlannerClient, ServiceError
 from services.stack.stack import (
@@ -527,10 +528,7 @@ def main() -> None:
         before = json.loads(Path(args.before).read_text())
         out["load_before"] = {**before["load"], "commit": before.get("commit")}
     out["commit"] = _commit()
-    text = json.dumps(out, indent=1)
-    print(text)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(text + "\n")
+    emit(out, args.out, indent=1)
 
 
 if __name__ == "__main__":

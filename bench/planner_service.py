@@ -13,7 +13,6 @@ the output records the CPU count and the load average at the start.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -23,6 +22,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench_output import emit
 
 from services.client import PlannerClient
 from services.stack.stack import StackConfig, down, up
@@ -122,10 +123,7 @@ def main() -> None:
             f"{os.cpu_count()} CPUs, load {load[0]:.1f} at the start: the ratio is bounded by "
             "free cores, not by the service"
         )
-    text = json.dumps(out, indent=1)
-    print(text)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(text + "\n")
+    emit(out, args.out, indent=1)
 
 
 if __name__ == "__main__":

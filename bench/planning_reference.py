@@ -21,6 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from bench_output import emit
 from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -127,9 +128,7 @@ def main() -> None:
             for ps in sets
         },
     }
-    text = json.dumps(results, indent=2)
-    print(text)
-    args.out.write_text(text + "\n")
+    emit(results, args.out)
 
 
 if __name__ == "__main__":

@@ -7,7 +7,6 @@ each problem is rebuilt from its JSON in a fresh World, per problem set.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import sys
@@ -15,6 +14,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench_output import emit
 
 from services.planner.problems import PROBLEM_SETS, SamplingFailed, generate_problem
 from shared.schemas import Problem
@@ -69,11 +70,7 @@ def main() -> None:
         "seeds": args.seeds,
         "sets": {s: measure(s, range(args.seeds)) for s in sets},
     }
-    text = json.dumps(results, indent=2)
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+    emit(results, args.out)
 
 
 if __name__ == "__main__":

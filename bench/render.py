@@ -24,6 +24,8 @@ import platform
 import time
 from pathlib import Path
 
+from bench_output import emit
+
 from services.planner.problems import generate_problem
 from services.renderer import Renderer, cameras_for
 from services.renderer.crops import DEFAULT_CROP
@@ -142,9 +144,7 @@ def main() -> None:
         )
     if "replay" in cases:
         report["replay"] = replay_row("table-to-fridge", 100001)
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(report, indent=1) + "\n")
-    print(json.dumps(report, indent=1))
+    emit(report, RESULTS, indent=1)
 
 
 if __name__ == "__main__":

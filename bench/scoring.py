@@ -30,6 +30,7 @@ from pathlib import Path
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 import torch
+from bench_output import emit
 from planning_reference import checkout  # bench/ is this script's directory
 
 from services.planner.batch_sorted import PlannerConfig, plan
@@ -255,10 +256,7 @@ def main() -> None:
         "scoring per problem (first batch waited)": "< 0.15 s mean",
         "batched 100 plans": "< 0.1 s on CPU after images are in hand",
     }
-    text = json.dumps(result, indent=2)
-    print(text)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(text + "\n")
+    emit(result, args.out)
 
 
 if __name__ == "__main__":
