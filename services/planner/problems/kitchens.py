@@ -50,7 +50,7 @@ from shared.assets.pot import PotAsset
 from shared.assets.sampling import uniform
 from shared.schemas import AABB, Body, Literal, Pose, Problem, Region, RobotConfig, Scene
 from shared.world import World
-from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM
+from shared.world.robot import HAND_HALF_WIDTH, PALM_DEPTH, TUCKED_ARM
 
 KITCHEN_BOUNDS = AABB(lower=(-2.5, -3.2, 0.0), upper=(2.0, 3.2, 2.6))
 UNIT_TYPES = ("sink", "cabinet", "dishwasher", "oven", "tall", "fridge")
@@ -98,6 +98,14 @@ MAX_LEVEL_Z = 1.55  # items stand on levels no higher than this (the arm's reach
 SINK_OBJECTS = 3  # the sink sets: "obstacles in the sink until it holds more than two"
 POT_OBJECT_CHANCE = 0.5  # counter-to-pot: an object under the lid
 FIT_MARGIN = 0.01  # an item's footprint clears its region's sides by this much
+# What the hand can reach in a pot, held from above (1.5 cm below the item's top, as the
+# refiner grips it; its palm PALM_DEPTH above that): a pot this wide inside (radius) takes
+# the hand down into it; in a narrower one the hand dips at most HAND_DIP below the rim
+# (measured: the 30 counter-to-pot seeds refined every item whose palm stays within 4 cm of
+# the rim, and none in a stock pot under 10.5 cm with its palm 7-11 cm down).
+HAND_IN_POT = 0.105
+HAND_DIP = 0.04
+TOP_GRIP_DEPTH = 0.015
 PLACE_TRIES = 30  # poses tried per item against the items already in its region
 
 
@@ -590,9 +598,13 @@ def _level_for(storage: Storage, item: Item) -> tuple[float, float, float, float
 
 
 def _fits_pot(pot: PotOnHob, asset: ItemAsset, params: dict, under_lid: bool) -> bool:
-    """Whether an item stands inside the pot's wall (and, under_lid, below its rim)."""
+    """Whether an item stands inside the pot's wall (and, under_lid, below its rim), where
+    a hand from above can put it or take it out."""
     p = pot.body.asset.params
     if asset.footprint_radius(params) + FIT_MARGIN > p["radius"]:
+        return False
+    palm = asset.height(params) - TOP_GRIP_DEPTH + PALM_DEPTH
+    if p["radius"] < HAND_IN_POT and palm < p["depth"] - HAND_DIP:
         return False
     return not under_lid or asset.height(params) < p["depth"] - 0.005
 

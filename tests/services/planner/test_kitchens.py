@@ -231,3 +231,26 @@ def test_job_api_accepts_the_new_sets(redis_url):
     for problem_set in ("counter-to-pot", "fridge-to-fridge-stapler"):
         r = client.post("/v1/jobs", json={"problem_set": problem_set, "seed": 1})
         assert r.status_code == 202, r.text
+
+
+@pytest.mark.parametrize("problem_set", ["counter-to-pot", "pot-to-storage"])
+def test_what_goes_into_or_out_of_a_narrow_pot_the_hand_reaches_from_above(problem_set):
+    """A pot narrower than the hand takes only items whose top stands near its rim (the
+    palm, above the grip, stays within HAND_DIP of it): no problem asks for the
+    impossible, a pill box on the floor of a deep stock pot."""
+    from services.planner.problems.kitchens import HAND_DIP, HAND_IN_POT, TOP_GRIP_DEPTH
+    from shared.world.robot import PALM_DEPTH
+
+    for seed in range(20):
+        p = problem(problem_set, seed)
+        pot = next(b for b in p.scene.bodies if b.category == Category.POT)
+        radius, depth = pot.asset.params["radius"], pot.asset.params["depth"]
+        located = {n: locate(p.scene, n) for n in p.scene.movable_names()}
+        items = {p.goal[0].args[0]} | {
+            n for n, r in located.items() if r is not None and r.name == f"{pot.name}::inside"
+        }
+        for name in items:
+            body = p.scene.body(name)
+            height = ITEMS[body.asset.id].height(body.asset.params)
+            palm = height - TOP_GRIP_DEPTH + PALM_DEPTH
+            assert radius >= HAND_IN_POT or palm >= depth - HAND_DIP, (seed, name)
