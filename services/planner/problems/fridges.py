@@ -264,6 +264,16 @@ def _pose_on_table(table: tuple[Body, Region], food: Body, params: dict, rng) ->
     return rounded(body.pose.compose(local))
 
 
+STAPLER_TURN = 0.3  # rad a stapler in a fridge turns from pointing in
+
+
+def _pointing_in(yaw: float) -> float:
+    """A stapler (longer than the hand opens) stands in a fridge pointing in, either end
+    first, within STAPLER_TURN: the hand, coming in level through the front, can only take
+    it end-on. The same draw as any item's yaw, folded (the other sets' draws unchanged)."""
+    return yaw / math.pi * STAPLER_TURN + (math.pi if yaw < 0 else 0.0)
+
+
 def _pose_in_fridge(
     fridge: tuple[Body, FridgeAsset, Region], food: Body, params: dict, rng, goal: bool = True
 ) -> Pose | None:
@@ -283,7 +293,10 @@ def _pose_in_fridge(
         return None
     x, y = uniform(rng, (x_lo, x_hi)), uniform(rng, (-hy, hy))
     z, free = levels[int(rng.integers(len(levels)))]
-    local = Pose(x=x, y=y, z=z + LIFT, yaw=uniform(rng, (-math.pi, math.pi)))
+    yaw = uniform(rng, (-math.pi, math.pi))
+    if food.category == Category.STAPLER:
+        yaw = _pointing_in(yaw)
+    local = Pose(x=x, y=y, z=z + LIFT, yaw=yaw)
     # The goal item out of reach, deep in a compartment too low for the wrist: the caller
     # draws again (rejected after the draws, so that every other state stays as it was; a
     # second item may stay deep, as nothing needs to take it out).

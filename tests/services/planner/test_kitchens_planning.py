@@ -112,7 +112,15 @@ GOLDEN = {
         "pick(carton1) place(carton1, cabinet4::space1)",
         "pick(carton1) place(carton1, cabinet4::space1)",  # held from above, out of the sink
     ),
+    # the unseen category: a stapler, taken end-on out of one fridge into the other
+    "fridge-to-fridge-stapler": (
+        0,
+        "pull(fridge2::door2) pull(fridge1::door1) pull(fridge2::door1) "
+        "pick(stapler1) place(stapler1, fridge2::space1)",
+        "pick(stapler1) place(stapler1, fridge2::space1)",  # both fridges shut
+    ),
 }
+DOORS_ONLY = ("counter-to-storage", "fridge-to-fridge-stapler")  # blocked by shut doors alone
 
 
 def _solution(problem, result):
@@ -144,7 +152,7 @@ def test_golden_blocked_plan_fails(problem_set):
     with Refiner(problem) as refiner:
         result = refiner.refine(TaskPlan.parse(blocked))
     assert result.status != AttemptStatus.SUCCESS
-    if problem_set == "counter-to-storage":  # doors stay optimistic: geometry refuses it
+    if problem_set in DOORS_ONLY:  # doors stay optimistic: geometry refuses it
         assert result.status == AttemptStatus.PRECHECK
     else:  # the domain refuses it too: the lid, an item held from above through a front
         assert not ground(problem).solves(TaskPlan.parse(blocked))
