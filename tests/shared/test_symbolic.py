@@ -164,7 +164,7 @@ def test_what_is_held_from_above_goes_through_no_front():
 def test_an_object_under_the_lid_comes_out_before_the_food_goes_in():
     from services.planner.problems import generate_problem
 
-    problem = generate_problem("counter-to-pot", 5)  # medicine2 under the lid
+    problem = generate_problem("counter-to-pot", 1)  # medicine1 under the lid
     task = ground(problem)
     food, pot = problem.goal[0].args
     counter = _counter(problem)
@@ -172,7 +172,7 @@ def test_an_object_under_the_lid_comes_out_before_the_food_goes_in():
     lid_off = f"pick(lid1) place(lid1, {counter}) pick({food}) place({food}, {pot})"
     assert not task.solves(TaskPlan.parse(lid_off))
     emptied = lid_off.replace(
-        f"pick({food})", f"pick(medicine2) place(medicine2, {counter}) pick({food})"
+        f"pick({food})", f"pick(medicine1) place(medicine1, {counter}) pick({food})"
     )
     assert task.solves(TaskPlan.parse(emptied))
 
