@@ -72,7 +72,14 @@ def _plain_crops(problem) -> dict[str, list[np.ndarray]]:
 def _plain_scores(scorer: Scorer, problem, plans: list[TaskPlan]) -> list[float]:
     """Today's path: plain crops, features, and one `collate` item per plan."""
     c = scorer.model.config
-    feats = featurize(problem, _plain_crops(problem), scorer.vocab, parents=c.part_parents)
+    feats = featurize(
+        problem,
+        _plain_crops(problem),
+        scorer.vocab,
+        parents=c.part_parents,
+        door_poses=c.door_poses,
+        plan_values=c.plan_values,
+    )
     with torch.no_grad():
         objects = scorer.model.encode_objects(collate([Item(feats, [])]))
         items = [Item(feats, plan_tokens(p, scorer.vocab, feats)) for p in plans]
