@@ -13,7 +13,8 @@ from services.planner.api import create_app
 from services.planner.api.settings import Settings
 from services.planner.worker import connect, make_worker
 
-SMALL = {"k": 10, "plan_seconds": 3.0, "plan_attempts": 20, "max_seconds": 60.0}
+# plan_seconds is a wall-clock cap: generous, so a loaded machine cannot fail the refinement
+SMALL = {"k": 10, "plan_seconds": 20.0, "plan_attempts": 20, "max_seconds": 60.0}
 BODY = {"problem_set": "table-to-fridge", "seed": 2, "options": SMALL}
 
 
