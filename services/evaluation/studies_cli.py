@@ -21,6 +21,10 @@ def _study(args: argparse.Namespace):
         threads=args.threads,
         max_len=args.max_len,
         irrelevant_per_problem=args.irrelevant_per_problem,
+        select=args.select,
+        loss=args.loss,
+        batch_problems=args.batch_problems,
+        model={"door_poses": args.door_poses, "plan_values": args.plan_values},
     )
     return Study(
         datasets=tuple(args.dataset),
@@ -59,6 +63,8 @@ def _generalisation(args: argparse.Namespace) -> None:
 
 def _common(p: argparse.ArgumentParser) -> None:
     from services.evaluation.study import Budget
+    from services.scorer.losses import LOSSES
+    from services.scorer.metrics import SELECTABLE
 
     b = Budget()
     p.add_argument("--dataset", action="append", required=True, help="dataset dir (repeat)")
@@ -71,6 +77,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--threads", type=positive, help="torch CPU threads")
     p.add_argument("--max-len", type=positive, default=b.max_len)
     p.add_argument("--irrelevant-per-problem", type=non_negative, default=b.irrelevant_per_problem)
+    p.add_argument("--select", choices=list(SELECTABLE), default=b.select,
+                   help="validation metric that keeps each model's checkpoint")  # fmt: skip
+    p.add_argument("--loss", choices=LOSSES, default=b.loss)
+    p.add_argument("--batch-problems", type=positive, default=b.batch_problems)
+    p.add_argument("--door-poses", action="store_true", help="as pigi train (every model)")
+    p.add_argument("--plan-values", action="store_true", help="as pigi train (every model)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 

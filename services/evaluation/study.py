@@ -27,6 +27,8 @@ class Budget:
     max_len: int = 48
     irrelevant_per_problem: int | None = 16
     select: str = "balanced_accuracy"
+    loss: str = "bce"
+    batch_problems: int = 8
     model: dict = field(default_factory=dict)  # PigiConfig overrides shared by every model
 
     def train_config(self, datasets: list[str], out: Path, model: dict, progress: bool):
@@ -40,6 +42,8 @@ class Budget:
             seed=self.seed,
             threads=self.threads,
             select=self.select,
+            loss=self.loss,
+            batch_problems=self.batch_problems,
             irrelevant_per_problem=self.irrelevant_per_problem,
             progress=progress,
             model={"max_len": self.max_len, **self.model, **model},
