@@ -85,7 +85,7 @@ def explain(summary: dict) -> list[str]:
         lines.append(
             f"- Unsolved: {cases}. A baseline or Oracle miss is refinement's (the time cap, or "
             "a feasible plan whose samplers ran out), not the model's: more refinement success "
-            "(issue 3) or a larger cap closes it. A PIGI-only miss is the model's ordering."
+            "or a larger cap closes it. A PIGI-only miss is the model's ordering."
         )
     if d.get("not_valid"):
         cases = ", ".join(
@@ -113,8 +113,8 @@ def explain(summary: dict) -> list[str]:
             f"- On {len(pigi['deferred_seeds'])} problems ({_seeds(pigi['deferred_seeds'])}) "
             f"PIGI scored the plan that refined below {THRESHOLD}, so it refined every plan "
             f"above it first; they take {100 * pigi['deferred_time_share']:.0f}% of PIGI's "
-            "time. That is the model's recall on feasible plans: more positives (more "
-            "problems, or refined labels instead of the paper's) would close it."
+            "time. That is the model's recall on feasible plans at the set-aside threshold "
+            "(its validation metrics: docs/model.md)."
         )
     lines.append(
         f"- PIGI's three slowest problems ({_seeds(pigi['worst_seeds'])}) take "
