@@ -14,7 +14,7 @@ VARIANTS: dict[str, dict] = {
     "no-init": {"use_init": False},
     "no-values": {"use_values": False},
 }
-METRICS = ("accuracy", "balanced_accuracy", "auroc")
+METRICS = ("top1", "accuracy", "balanced_accuracy", "auroc")  # top-1 first: the planner's metric
 
 
 def run_ablations(study: Study, variants: list[str] | None = None) -> list[dict]:
@@ -53,7 +53,7 @@ def plot(rows: list[dict], path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, ax = plt.subplots(figsize=(7, 3.8))
+    fig, ax = plt.subplots(figsize=(8, 3.8))
     x = np.arange(len(rows))
     width = 0.8 / len(METRICS)
     for i, metric in enumerate(METRICS):

@@ -59,11 +59,29 @@ def spawn(proc: Proc, env: dict[str, str] | None = None) -> subprocess.Popen:
     log.parent.mkdir(parents=True, exist_ok=True)
     with open(log, "ab") as out:
         popen = subprocess.Popen(
-            proc.cmd, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True
+            proc.cmd,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            env=env,
+            start_new_session=True,
+            preexec_fn=_lower_priority(proc.nice) if proc.nice else None,
         )
     proc.pid = popen.pid
     proc.started = start_time(popen.pid) or "?"
     return popen
+
+
+def _lower_priority(nice: int):
+    """Run in the child before exec, after it leads its new session: lower its priority.
+    Linux schedules a session as one autogroup, and a plain nice only counts within it, so
+    the autogroup's nice is set too (best effort: absent without autogroups)."""
+
+    def lower() -> None:
+        os.nice(nice)
+        with contextlib.suppress(OSError):
+            Path("/proc/self/autogroup").write_text(str(nice))
+
+    return lower
 
 
 def tail(path: str, lines: int = 15) -> str:

@@ -100,13 +100,19 @@ class StackConfig:
         return port or free_port()
 
 
+WORKER_NICE = 10  # planning yields the CPU to the services' answers (docs/service.md)
+
+
 def _plan(config: StackConfig, directory: Path, env: dict[str, str]) -> StackState:
     """The processes to run, in start order; fills in the URLs each needs in `env`."""
     logs = directory / "logs"
     procs: list[Proc] = []
 
-    def add(name: str, cmd: list[str], url: str | None = None, ready: str | None = None):
-        procs.append(Proc(name=name, cmd=cmd, log=str(logs / f"{name}.log"), url=url, ready=ready))
+    def add(
+        name: str, cmd: list[str], url: str | None = None, ready: str | None = None, nice: int = 0
+    ):
+        log = str(logs / f"{name}.log")
+        procs.append(Proc(name=name, cmd=cmd, log=log, url=url, ready=ready, nice=nice))
 
     if config.redis_url:
         redis_url = config.redis_url
@@ -138,7 +144,7 @@ def _plan(config: StackConfig, directory: Path, env: dict[str, str]) -> StackSta
     planner_url = f"http://{config.host}:{port}"
     add("planner", commands.planner_command(config.host, port), planner_url, "/healthz")
     for i in range(config.workers):
-        add(f"worker-{i + 1}", commands.worker_command())
+        add(f"worker-{i + 1}", commands.worker_command(), nice=WORKER_NICE)
     return StackState(
         dir=str(directory),
         redis_url=redis_url,

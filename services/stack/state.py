@@ -59,6 +59,9 @@ class Proc:
     url: str | None = None
     # how the supervisor knows it started: "redis", an HTTP path on `url`, or None
     ready: str | None = None
+    # CPU priority (nice, also of its session's autogroup): the workers plan at a lower one
+    # than the services, so a planning pool never starves the API's answers
+    nice: int = 0
     pid: int = 0
     started: str = ""  # /proc start time of `pid`, to recognise the same process later
     state: str = "starting"  # starting, up, backoff, gave-up, held
