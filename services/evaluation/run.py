@@ -144,6 +144,7 @@ def _over_http(config: EvaluateConfig) -> Callable:
     p = config.planner
 
     def run(problem: Problem, planner: str, labels: dict[str, float] | None) -> Solution:
+        own = config.planner_config(planner)
         options = PlanOptions(
             k=p.k,
             plan_seconds=p.budget.seconds,
@@ -151,8 +152,8 @@ def _over_http(config: EvaluateConfig) -> Callable:
             max_seconds=p.max_seconds,
             threshold=p.threshold,
             refine_seed=p.seed,
-            precheck=config.planner_config(planner).precheck,
-            demote=config.planner_config(planner).demote,
+            precheck=own.precheck,
+            demote=own.demote,
         )
         request = JobRequest(
             problem=problem,
