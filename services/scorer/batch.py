@@ -21,7 +21,7 @@ class Item:
     feats: ProblemFeatures
     plan: list[list[Element]]
     label: float | None = None
-    prechecked: bool = False  # validation: the opening check refused it (costs nothing)
+    prechecked: bool = False  # the opening check refused it (costs the planner nothing)
 
 
 def _keep_init(n_init: int, budget: int, generator: torch.Generator | None) -> list[int]:

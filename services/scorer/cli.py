@@ -55,6 +55,7 @@ def _train(args: argparse.Namespace) -> None:
         select=args.select,
         loss=args.loss,
         rank_weight=args.rank_weight,
+        rank_sampled=args.rank_sampled,
         irrelevant_per_problem=args.irrelevant_per_problem,
         model=model,
     )
@@ -108,6 +109,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         type=float,
         default=1.0,
         help="the ranking term's weight in bce+pairwise / bce+listwise",
+    )
+    p.add_argument(
+        "--rank-sampled",
+        action="store_true",
+        help="leave the plans the opening check refuses (they cost the planner nothing) out "
+        "of the ranking term",
     )
     p.add_argument(
         "--irrelevant-per-problem",

@@ -65,6 +65,9 @@ class TrainConfig:
     select: str = "top1"
     loss: str = "bce"  # or a ranking loss over each problem's plans (losses.LOSSES)
     rank_weight: float = 1.0  # the ranking term's weight in "bce+<ranking>"
+    # Leave the plans the opening check refuses (no sampling, no cost to the planner) out of
+    # the ranking term, so it ranks feasible plans above the infeasible ones that cost time.
+    rank_sampled: bool = False
     # Keep at most this many "irrelevant object" negatives per training problem (None: all,
     # as the paper). Validation always keeps every label.
     irrelevant_per_problem: int | None = None
@@ -264,7 +267,14 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
                 batch["crops"] = flat.reshape(crops_t.shape)
             logits, bce = model(batch, batch["labels"], pos_weight)
             sizes = [len(train_groups[j]) for j in chosen]
-            loss = total_loss(cfg.loss, logits, batch["labels"], sizes, bce, cfg.rank_weight)
+            exclude = (
+                torch.tensor([it.prechecked for it in items], device=device)
+                if cfg.rank_sampled
+                else None
+            )
+            loss = total_loss(
+                cfg.loss, logits, batch["labels"], sizes, bce, cfg.rank_weight, exclude
+            )
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)

@@ -91,3 +91,21 @@ def test_selection_prefers_the_planners_metric_then_fewer_infeasible_plans():
     )
     nan = {**base, "top1": float("nan")}
     assert selection_key(base, "top1") > selection_key(nan, "top1")
+
+
+@pytest.mark.parametrize("kind", ["pairwise", "listwise"])
+def test_excluded_plans_leave_the_ranking_term_but_not_bce(kind):
+    # problem 1: a feasible plan, a precheck-refused negative scored above it, a sampled
+    # negative; problem 2: only a precheck-refused negative beside its feasible plan
+    logits = torch.tensor([0.5, 3.0, -1.0, 0.0, 2.0], requires_grad=True)
+    labels = torch.tensor([1.0, 0.0, 0.0, 1.0, 0.0])
+    exclude = torch.tensor([False, True, False, False, True])
+    kept = ranking_loss(kind, logits, labels, [3, 2], exclude)
+    alone = ranking_loss(kind, torch.tensor([0.5, -1.0]), torch.tensor([1.0, 0.0]), [2])
+    assert kept.item() == pytest.approx(alone.item())  # problem 2 has nothing left to rank
+    kept.backward()
+    assert logits.grad[1] == 0 and logits.grad[4] == 0
+    bce = torch.tensor(0.7)
+    both = total_loss(f"bce+{kind}", logits, labels, [3, 2], bce, exclude=exclude)
+    assert both.item() == pytest.approx(0.7 + alone.item())
+    assert ranking_loss(kind, logits, labels, [3, 2]) > kept  # the excluded plan counted
