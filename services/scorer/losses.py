@@ -34,10 +34,7 @@ def ranking_loss(
 ) -> torch.Tensor:
     """The mean over problems (consecutive runs of `sizes` plans) of the `kind` loss, over
     the plans `exclude` (a bool per plan) does not leave out."""
-    if exclude is not None:
-        keep = ~exclude.bool()
-    else:
-        keep = torch.ones_like(labels, dtype=torch.bool)
+    keep = torch.ones_like(labels, dtype=torch.bool) if exclude is None else ~exclude.bool()
     terms = []
     groups = zip(
         torch.split(logits, sizes),
