@@ -36,6 +36,8 @@ def _train(args: argparse.Namespace) -> None:
         model["object_ids"] = True
     if args.door_poses:
         model["door_poses"] = True
+    if args.shuts:
+        model["shuts"] = True
     if args.plan_values:
         model["plan_values"] = True
     if args.max_len:
@@ -142,6 +144,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         "--door-poses",
         action="store_true",
         help="init literals place each door's panel (docs/model.md)",
+    )
+    p.add_argument(
+        "--shuts",
+        action="store_true",
+        help="init literals name the doors that, shut, close the goal item's way "
+        "(Shuts(door, space); docs/model.md)",
     )
     p.add_argument(
         "--plan-values",

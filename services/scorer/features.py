@@ -131,14 +131,15 @@ def featurize(
     parents: bool = False,
     door_poses: bool = False,
     plan_values: bool = False,
+    shuts: bool = False,
 ) -> ProblemFeatures:
     """The object, value and token tables of one problem; `crops` maps name -> per-camera;
     `parents` as in `part_body`, `door_poses` as in `init_literals` (the model's config
-    says which it was trained with); `plan_values` as in `ProblemFeatures`."""
+    says which it was trained with, as `shuts`); `plan_values` as in `ProblemFeatures`."""
     objects: dict[str, int] = {}  # first appearance in goal then init: crop-independent
     values: list[np.ndarray] = []
     goal = _literal_tokens(list(problem.goal), vocab, objects, values, problem, parents)
-    literals = init_literals(problem, door_poses)
+    literals = init_literals(problem, door_poses, shuts)
     owned: dict[str, list[int]] = {}
     init = _literal_tokens(literals, vocab, objects, values, problem, parents, owned)
     for name in crops:

@@ -102,6 +102,7 @@ class Scorer:
             parents=self.model.config.part_parents,
             door_poses=self.model.config.door_poses,
             plan_values=self.model.config.plan_values,
+            shuts=self.model.config.shuts,
         )
 
     @torch.no_grad()

@@ -42,6 +42,7 @@ class PigiConfig:
     part_parents: bool = False  # a door's or space's tokens carry its body (features.py)
     door_poses: bool = False  # init literals place each shut door's panel (literals.py)
     plan_values: bool = False  # plan tokens carry their objects' values (features.py)
+    shuts: bool = False  # init literals name the doors in the goal item's way (passages.py)
     # Each object's image embedding plus an identity tag: two doors that look alike stay
     # two objects. Tags are shuffled per problem in training (`shuffled_tags`), so a tag
     # means "the same object as elsewhere in this sequence", never a particular object.
@@ -61,6 +62,7 @@ class PigiConfig:
         d.setdefault("object_ids", False)
         d.setdefault("door_poses", False)
         d.setdefault("plan_values", False)
+        d.setdefault("shuts", False)
         d["cnn_channels"] = tuple(d.get("cnn_channels", (32, 64, 96, 128)))
         return cls(**d)
 

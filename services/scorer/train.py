@@ -171,6 +171,7 @@ def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) 
                 c.part_parents,
                 c.door_poses,
                 c.plan_values,
+                c.shuts,
             ),
             vocab,
         )
@@ -209,6 +210,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             model_cfg.part_parents,
             model_cfg.door_poses,
             model_cfg.plan_values,
+            model_cfg.shuts,
         )
         for e in examples
     }

@@ -34,6 +34,7 @@ PHRASES: dict[str, str] = {
     "Surface": "this is a surface to put things on",
     "Space": "this is a storage space to put things in",
     "IsPartOf": "this is a part of that object",
+    "Shuts": "this door when shut closes that space where the item passes",
     # goal predicates
     "In": "this object should be inside that space",
     "On": "this object should be on that surface",

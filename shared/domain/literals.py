@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 
+from shared.domain.passages import shut_passages
 from shared.domain.relations import holds, locate
 from shared.schemas import Category, Literal, Pose, Problem, RegionKind, Value, ValueKind
 from shared.schemas.scene import Body, Link
@@ -26,11 +27,15 @@ class _Values:
         return Value(id=f"{_PREFIX[kind]}{index}", kind=kind, values=values)
 
 
-def init_literals(problem: Problem, door_poses: bool = False) -> list[Literal]:
+def init_literals(
+    problem: Problem, door_poses: bool = False, shuts: bool = False
+) -> list[Literal]:
     """The literals of the problem's initial state. With `door_poses`, each door also gets
     `AtPose(door, p)`: where its panel's centre is when shut (see `door_frame`), so a
     door can be told from its neighbours by where it covers the front (left or right,
-    lower or upper) without reading that off its image."""
+    lower or upper) without reading that off its image. With `shuts`, `Shuts(door,
+    space)` names each door that, shut, covers the front of a space the goal's item goes
+    into or comes out of, where it passes (`passages.py`)."""
     scene = problem.scene
     values = _Values()
     out: list[Literal] = [Literal(predicate="HandEmpty")]
@@ -67,6 +72,8 @@ def init_literals(problem: Problem, door_poses: bool = False) -> list[Literal]:
         else:
             out.append(Literal(predicate="Space", args=(region.name,)))
             out.append(Literal(predicate="IsPartOf", args=(region.name, region.body)))
+    if shuts:
+        out += [Literal(predicate="Shuts", args=pair) for pair in shut_passages(problem)]
     return out
 
 
