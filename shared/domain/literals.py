@@ -27,9 +27,7 @@ class _Values:
         return Value(id=f"{_PREFIX[kind]}{index}", kind=kind, values=values)
 
 
-def init_literals(
-    problem: Problem, door_poses: bool = False, shuts: bool = False
-) -> list[Literal]:
+def init_literals(problem: Problem, door_poses: bool = False, shuts: bool = False) -> list[Literal]:
     """The literals of the problem's initial state. With `door_poses`, each door also gets
     `AtPose(door, p)`: where its panel's centre is when shut (see `door_frame`), so a
     door can be told from its neighbours by where it covers the front (left or right,
