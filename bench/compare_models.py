@@ -1,0 +1,99 @@
+"""Two PIGI models planning the same problems: paired, per problem, from two evaluation
+directories (`pigi evaluate --planners pigi` with each `--model`, one after the other on
+the same machine, so their absolute times compare; rows from another day do not).
+
+Prints JSON (means, medians, per-problem wins, infeasible plans refined) and draws a paired
+scatter of total seconds per problem.
+
+    python bench/compare_models.py --a build/eval/shipped --b build/eval/c2 \\
+        --label-a shipped --label-b rank-sampled --out docs/results/model_pair.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_output import emit  # noqa: E402
+
+SETS = ("table-to-fridge", "fridge-to-fridge")
+FIELDS = ("total_seconds", "refinement_seconds", "scoring_seconds", "infeasible_sampled")
+
+
+def pigi_rows(directory: Path, problem_set: str) -> dict[int, dict]:
+    path = directory / problem_set / "results.jsonl"
+    if not path.exists():
+        return {}
+    rows = (json.loads(line) for line in path.read_text().splitlines() if line.strip())
+    return {r["seed"]: r for r in rows if r["planner"] == "pigi"}
+
+
+def compare(a: dict[int, dict], b: dict[int, dict]) -> dict:
+    seeds = sorted(set(a) & set(b))
+    out: dict = {"problems": len(seeds), "seeds": [seeds[0], seeds[-1]] if seeds else []}
+    if not seeds:
+        return out
+    for field in FIELDS:
+        for tag, rows in (("a", a), ("b", b)):
+            # an unsolved problem has no count of plans before its (missing) solution
+            values = [float(rows[s][field]) for s in seeds if rows[s][field] is not None]
+            out[f"{tag}_{field}_mean"] = statistics.mean(values) if values else None
+            out[f"{tag}_{field}_median"] = statistics.median(values) if values else None
+    out["b_faster"] = sum(b[s]["total_seconds"] < a[s]["total_seconds"] for s in seeds)
+    out["success"] = {t: sum(bool(r[s]["success"]) for s in seeds) for t, r in (("a", a), ("b", b))}
+    out["valid"] = {t: sum(bool(r[s]["valid"]) for s in seeds) for t, r in (("a", a), ("b", b))}
+    return out
+
+
+def draw(pairs: dict[str, tuple[dict, dict]], labels: tuple[str, str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(pairs), figsize=(5 * len(pairs), 4.6), squeeze=False)
+    for ax, (name, (a, b)) in zip(axes[0], pairs.items(), strict=True):
+        seeds = sorted(set(a) & set(b))
+        xs = [a[s]["total_seconds"] for s in seeds]
+        ys = [b[s]["total_seconds"] for s in seeds]
+        if seeds:
+            top = max(xs + ys) * 1.2
+            ax.plot([0.1, top], [0.1, top], color="grey", lw=1, ls="--")
+        ax.scatter(xs, ys, s=18, alpha=0.8)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(f"{labels[0]}: total s")
+        ax.set_ylabel(f"{labels[1]}: total s")
+        ax.set_title(f"{name} ({len(seeds)} problems; below the line: {labels[1]} faster)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--a", required=True, type=Path, help="evaluation dir of model a")
+    parser.add_argument("--b", required=True, type=Path, help="evaluation dir of model b")
+    parser.add_argument("--label-a", default="a")
+    parser.add_argument("--label-b", default="b")
+    parser.add_argument("--out", help="JSON to write; the figure goes beside it (.png)")
+    args = parser.parse_args(argv)
+    pairs = {s: (pigi_rows(args.a, s), pigi_rows(args.b, s)) for s in SETS}
+    result = {
+        "bench": "compare_models",
+        "a": {"label": args.label_a, "dir": str(args.a)},
+        "b": {"label": args.label_b, "dir": str(args.b)},
+        "sets": {s: compare(a, b) for s, (a, b) in pairs.items()},
+    }
+    emit(result, args.out)
+    if args.out:
+        draw(pairs, (args.label_a, args.label_b), Path(args.out).with_suffix(".png"))
+
+
+if __name__ == "__main__":
+    main()
