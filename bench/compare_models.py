@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_output import emit  # noqa: E402
+from bench_output import emit
 
 SETS = ("table-to-fridge", "fridge-to-fridge")
 FIELDS = ("total_seconds", "refinement_seconds", "scoring_seconds", "infeasible_sampled")
@@ -69,7 +69,9 @@ def draw(pairs: dict[str, tuple[dict, dict]], labels: tuple[str, str], path: Pat
         ax.set_yscale("log")
         ax.set_xlabel(f"{labels[0]}: total s")
         ax.set_ylabel(f"{labels[1]}: total s")
-        ax.set_title(f"{name} ({len(seeds)} problems; below the line: {labels[1]} faster)")
+        ax.set_title(
+            f"{name}, {len(seeds)} problems\nbelow the line: {labels[1]} faster", fontsize=10
+        )
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
