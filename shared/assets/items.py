@@ -8,6 +8,7 @@ and grasp samplers ask of any movable, whatever its category.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -147,6 +148,14 @@ class ItemAsset:
             kx, ky = _BOXY[self.form]
             return float(2 * (p[kx] * abs(np.cos(angle)) + p[ky] * abs(np.sin(angle))))
         return 2 * self.footprint_radius(p)
+
+    def narrowest_across(self, p: dict, lo: float, hi: float) -> float:
+        """The least `width_across` over directions from `lo` to `hi` rad: between multiples
+        of a quarter turn the width is concave in the angle, so the least is at an end of
+        the range or at a quarter turn inside it."""
+        quarter = math.pi / 2
+        turns = range(math.ceil(lo / quarter), math.floor(hi / quarter) + 1)
+        return min(self.width_across(p, a) for a in (lo, hi, *(k * quarter for k in turns)))
 
     def footprint_radius(self, p: dict) -> float:
         """Radius of the circle that contains the item seen from above."""

@@ -185,3 +185,16 @@ def test_appliances_are_fixed_fronts_within_their_unit(asset_id):
         lo, hi = world.client.getAABB(world.body_ids["unit1"])
     assert hi[1] - lo[1] <= params["width"] + 1e-3 and hi[2] <= params["height"] + 1e-3
     assert hi[0] - params["depth"] / 2 < 0.08  # what stands proud of the front: panel, handle
+
+
+def test_narrowest_across_finds_the_least_width_inside_a_range_of_directions():
+    from shared.assets import ITEMS
+
+    cheese = ITEMS["food-05"]
+    params = {"label": "cheese", "x": 0.045, "y": 0.025, "z": 0.015}
+    # across its short side (a quarter turn from its x axis) inside the range
+    assert cheese.narrowest_across(params, 1.2, 1.9) == pytest.approx(0.05)
+    # a range that holds no quarter turn: the least is at one of its ends
+    ends = min(cheese.width_across(params, 0.2), cheese.width_across(params, 0.5))
+    assert cheese.narrowest_across(params, 0.2, 0.5) == pytest.approx(ends)
+    assert cheese.narrowest_across(params, -0.3, 0.3) == pytest.approx(0.09)

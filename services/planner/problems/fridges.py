@@ -19,6 +19,7 @@ import numpy as np
 
 from services.planner.problems.errors import SamplingFailed
 from services.planner.problems.state import item_names, label_stem, rounded, with_state
+from services.planner.refinement.grasp import front_graspable
 from shared.assets import FOODS, FRIDGES, ITEMS, STAPLERS, TABLES
 from shared.assets.fridge import WALL, FridgeAsset
 from shared.assets.sampling import uniform
@@ -301,6 +302,11 @@ def _pose_in_fridge(
     # draws again (rejected after the draws, so that every other state stays as it was; a
     # second item may stay deep, as nothing needs to take it out).
     if goal and free < LOW_COMPARTMENT and p["depth"] / 2 - x > SHALLOW_REACH:
+        return None
+    # The goal item lying with a side too wide for the fingers to the front and too far
+    # round to be taken end-on: no grasp could take it out (the hand comes in level
+    # through the front, the body frame's +x end, heading -x). Drawn again, as above.
+    if goal and not front_graspable(food_asset, params, yaw, math.pi):
         return None
     return rounded(body.pose.compose(local))
 

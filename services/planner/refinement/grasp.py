@@ -11,6 +11,7 @@ import numpy as np
 from services.planner.refinement.context import Context
 from shared.assets import ITEMS
 from shared.assets.food import MAX_GRASP_WIDTH
+from shared.assets.items import ItemAsset
 from shared.domain.relations import locate
 from shared.schemas import ActionName, Category, Region, RegionKind, Scene
 from shared.schemas.outcome import Sampler
@@ -20,6 +21,7 @@ SIDE_GRASP_CLEARANCE = 0.03  # grip at least this high on an item
 SIDE_GRASP_TILT = (0.0, 0.9)  # rad below horizontal
 SIDE_GRASP_SPREAD = 0.6  # rad around +x (from the room side) for items on tables
 END_ON_EXTRA = 0.6  # rad further round that an end-on grasp of a long item may come from
+END_ON_JITTER = 0.1  # rad an end-on grasp's heading is drawn around the item's axis
 TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
 SPACE_GRASP_SPREAD = 0.25  # rad around a storage space's inward axis, for items inside
 SPACE_GRASP_TILT = (0.0, 0.35)  # rad below horizontal, under shelves and ceilings
@@ -71,6 +73,20 @@ def fronted(scene: Scene, region: Region | None) -> bool:
     """Whether a region is a storage space reached through its open front (a fridge's, a
     cabinet's)."""
     return region is not None and region.kind == RegionKind.SPACE and not open_top(scene, region)
+
+
+def front_graspable(asset: ItemAsset, params: dict, yaw: float, heading: float) -> bool:
+    """Whether `grasps` can draw a grasp of an item standing at `yaw` inside a storage
+    space entered along `heading`: a level side grasp within SPACE_GRASP_SPREAD of
+    straight in whose fingers span the item, or, for a long item, an end-on one from its
+    nearer end within SPACE_GRASP_SPREAD + END_ON_EXTRA of straight in (the draw's jitter
+    included)."""
+    across = heading + math.pi / 2 - yaw  # the fingers' closing direction, coming straight in
+    spread = SPACE_GRASP_SPREAD
+    if asset.narrowest_across(params, across - spread, across + spread) <= MAX_GRASP_WIDTH:
+        return True
+    off = min(abs(math.remainder(yaw + k * math.pi - heading, 2 * math.pi)) for k in (0, 1))
+    return off - END_ON_JITTER <= spread + END_ON_EXTRA
 
 
 def inward_heading(scene: Scene, region_name: str) -> float:
@@ -176,7 +192,8 @@ def grasps(
         if not fits(theta + math.pi / 2):
             # A long item is taken end-on: come in along its long axis, from the end
             # nearer the usual heading, when that is not too far round.
-            ends = (pose.yaw + k * math.pi + rng.uniform(-0.1, 0.1) for k in (0, 1))
+            jitter = END_ON_JITTER
+            ends = (pose.yaw + k * math.pi + rng.uniform(-jitter, jitter) for k in (0, 1))
             theta = min(ends, key=off)
             if off(theta) > spread + END_ON_EXTRA:
                 ctx.fail(index, Sampler.GRASP_WIDTH)
