@@ -27,6 +27,6 @@ def test_shuts_names_the_doors_of_the_spaces_the_goal_item_leaves_and_enters():
     assert {space for _, space in pairs} == {"fridge1::space1", "fridge2::space1"}
     plain = init_literals(problem, door_poses=True)
     assert not any(lit.predicate == "Shuts" for lit in plain)
-    shuts = [lit for lit in init_literals(problem, door_poses=True, shuts=True)]
+    shuts = init_literals(problem, door_poses=True, shuts=True)
     assert [tuple(lit.args) for lit in shuts if lit.predicate == "Shuts"] == pairs
     assert shuts[: len(plain)] == plain  # added after every other literal

@@ -75,6 +75,11 @@ def fronted(scene: Scene, region: Region | None) -> bool:
     return region is not None and region.kind == RegionKind.SPACE and not open_top(scene, region)
 
 
+def _turn(t: float, heading: float) -> float:
+    """How far round (rad, 0 to pi) the direction `t` is from `heading`."""
+    return abs(math.remainder(t - heading, 2 * math.pi))
+
+
 def front_graspable(asset: ItemAsset, params: dict, yaw: float, heading: float) -> bool:
     """Whether `grasps` can draw a grasp of an item standing at `yaw` inside a storage
     space entered along `heading`: a level side grasp within SPACE_GRASP_SPREAD of
@@ -85,8 +90,8 @@ def front_graspable(asset: ItemAsset, params: dict, yaw: float, heading: float) 
     spread = SPACE_GRASP_SPREAD
     if asset.narrowest_across(params, across - spread, across + spread) <= MAX_GRASP_WIDTH:
         return True
-    off = min(abs(math.remainder(yaw + k * math.pi - heading, 2 * math.pi)) for k in (0, 1))
-    return off - END_ON_JITTER <= spread + END_ON_EXTRA
+    nearer_end = min(_turn(yaw + k * math.pi, heading) for k in (0, 1))
+    return nearer_end - END_ON_JITTER <= spread + END_ON_EXTRA
 
 
 def inward_heading(scene: Scene, region_name: str) -> float:
@@ -157,7 +162,7 @@ def grasps(
         return asset.width_across(params, opening_yaw - pose.yaw) <= MAX_GRASP_WIDTH
 
     def off(t: float) -> float:
-        return abs(math.remainder(t - heading, 2 * math.pi))
+        return _turn(t, heading)
 
     for _ in range(GRASP_DRAWS):
         if rng.random() < top:
@@ -192,8 +197,9 @@ def grasps(
         if not fits(theta + math.pi / 2):
             # A long item is taken end-on: come in along its long axis, from the end
             # nearer the usual heading, when that is not too far round.
-            jitter = END_ON_JITTER
-            ends = (pose.yaw + k * math.pi + rng.uniform(-jitter, jitter) for k in (0, 1))
+            ends = (
+                pose.yaw + k * math.pi + rng.uniform(-END_ON_JITTER, END_ON_JITTER) for k in (0, 1)
+            )
             theta = min(ends, key=off)
             if off(theta) > spread + END_ON_EXTRA:
                 ctx.fail(index, Sampler.GRASP_WIDTH)
