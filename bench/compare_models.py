@@ -18,8 +18,11 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench_output import emit
+
+from services.planner.dataset.generate import code_version
 
 SETS = ("table-to-fridge", "fridge-to-fridge")
 FIELDS = ("total_seconds", "refinement_seconds", "scoring_seconds", "infeasible_sampled")
@@ -44,6 +47,8 @@ def compare(a: dict[int, dict], b: dict[int, dict]) -> dict:
             values = [float(rows[s][field]) for s in seeds if rows[s][field] is not None]
             out[f"{tag}_{field}_mean"] = statistics.mean(values) if values else None
             out[f"{tag}_{field}_median"] = statistics.median(values) if values else None
+    # the code versions that planned the rows (each row records its own)
+    out["rows_code"] = {t: sorted({r[s]["code"] for s in seeds}) for t, r in (("a", a), ("b", b))}
     out["b_faster"] = sum(b[s]["total_seconds"] < a[s]["total_seconds"] for s in seeds)
     out["success"] = {t: sum(bool(r[s]["success"]) for s in seeds) for t, r in (("a", a), ("b", b))}
     out["valid"] = {t: sum(bool(r[s]["valid"]) for s in seeds) for t, r in (("a", a), ("b", b))}
@@ -88,6 +93,7 @@ def main(argv: list[str] | None = None) -> None:
     pairs = {s: (pigi_rows(args.a, s), pigi_rows(args.b, s)) for s in SETS}
     result = {
         "bench": "compare_models",
+        "code": code_version(),
         "a": {"label": args.label_a, "dir": str(args.a)},
         "b": {"label": args.label_b, "dir": str(args.b)},
         "sets": {s: compare(a, b) for s, (a, b) in pairs.items()},

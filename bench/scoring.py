@@ -34,6 +34,7 @@ from bench_output import emit
 from planning_reference import checkout  # bench/ is this script's directory
 
 from services.planner.batch_sorted import PlannerConfig, plan
+from services.planner.dataset.generate import code_version
 from services.planner.problems import generate_problem
 from services.planner.scoring import Preparation
 from services.planner.task_planning import plan_topk
@@ -226,6 +227,7 @@ def main() -> None:
         reference.close()
     result = {
         "bench": "scoring",
+        "code": code_version(),  # the version measured as "new"
         "device": str(device),
         "cpu": platform.processor() or platform.machine(),
         "torch_threads": torch.get_num_threads(),
