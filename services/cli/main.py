@@ -351,8 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--demote",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="refine plans that start with a failed prefix after the others "
-        "(default: on, off for baseline-paper)",
+        help="refine plans that take a step (an action from a symbolic state) that "
+        "failed after the others (default: on, off for baseline-paper)",
     )
     run.add_argument("--refine-seed", type=non_negative, default=0)
     run.add_argument("--out", help="where to write the solution JSON")

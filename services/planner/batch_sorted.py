@@ -6,9 +6,9 @@ that refines, and whose trajectory the validator accepts, is the solution. When 
 used up, the next batch comes from K*; when K* has no more, the set-aside plans are refined
 too, at lower priority, so the planner stays complete.
 
-Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that starts with
-actions some refinement already failed on is set aside too (`failed_prefixes.py`), and
-refined after the set-aside plans that do not.
+Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that takes an
+action from a symbolic state where some refinement already failed to take it is set aside
+too (`failed_steps.py`), and refined after the set-aside plans that do not.
 """
 
 from __future__ import annotations
@@ -17,13 +17,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from services.planner.failed_prefixes import FailedPrefixes
+from services.planner.failed_steps import FailedSteps
 from services.planner.refinement.outcome import Refinement
 from services.planner.refinement.refiner import Budget, Refiner
 from services.planner.remote_scorer import ScorerUnavailable
 from services.planner.scoring import Preparation, Scorer
 from services.planner.task_planning import plan_topk
 from services.planner.validator import Violation, validate
+from shared.domain.symbolic import ground
 from shared.schemas import Problem, TaskPlan
 from shared.schemas.outcome import AttemptStatus, PlannerName
 from shared.schemas.solution import PlanAttempt, Solution, Statistics
@@ -41,7 +42,7 @@ class PlannerConfig:
     rounds: int = 3  # passes over all plans, each with fresh refinement samples
     seed: int = 0
     precheck: bool = True  # the opening check before sampling (off: the paper's baseline)
-    demote: bool = True  # set aside plans that start with a failed prefix (off: the paper's)
+    demote: bool = True  # set aside plans that take a step that failed (off: the paper's)
 
     @classmethod
     def from_options(
@@ -95,7 +96,7 @@ def plan(
     stats = Statistics()
     seen: set[str] = set()
     deferred: list[tuple[float, TaskPlan]] = []
-    failed = FailedPrefixes()
+    failed = FailedSteps(ground(problem))
     with Refiner(
         problem, budget=config.budget, seed=config.seed, precheck=config.precheck
     ) as refiner:
@@ -149,7 +150,7 @@ def plan(
                     if score < config.threshold:
                         deferred.append((score, task_plan))
                         continue
-                    if config.demote and failed.extends_one(task_plan):
+                    if config.demote and failed.covers(task_plan):
                         stats.demoted += 1
                         deferred.append((score, task_plan))
                         continue
@@ -162,12 +163,16 @@ def plan(
                 break
 
         def later(sp: tuple[float, TaskPlan]) -> tuple:
-            demoted = config.demote and failed.extends_one(sp[1])
+            demoted = failed.failures(sp[1]) if config.demote else 0
             return (demoted, -sp[0], len(sp[1]))
 
-        for score, task_plan in sorted(deferred, key=later):
-            if out_of_time():
-                break
+        # Each set-aside plan's place is decided when its turn comes: a failure among them
+        # demotes the plans that take the same step, as in the first pass, and a step that
+        # failed more often goes later.
+        while deferred and not out_of_time():
+            score, task_plan = deferred.pop(
+                min(range(len(deferred)), key=lambda i: later(deferred[i]))
+            )
             solution = attempt(score, task_plan)
             if solution is not None:
                 return _finish(solution, stats, start)

@@ -35,6 +35,7 @@ class LabelledPlan(BaseModel):
     # How its refinement ended (older datasets hold only success, failure or timeout).
     outcome: AttemptStatus | None = None
     reason: str | None = None  # why refinement failed, as a person reads it
+    failed_action: int | None = None  # the action `reason` names (older datasets: None)
 
 
 class RecordStatus(StrEnum):

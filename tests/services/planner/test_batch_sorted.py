@@ -6,9 +6,10 @@ from __future__ import annotations
 import pytest
 
 from services.planner.batch_sorted import PlannerConfig, plan
-from services.planner.failed_prefixes import FailedPrefixes
+from services.planner.failed_steps import FailedSteps
 from services.planner.problems import generate_problem
 from services.planner.scoring import BaselineScorer
+from shared.domain.symbolic import ground
 from shared.schemas import TaskPlan
 from shared.schemas.jobs import PlanOptions
 from shared.schemas.outcome import AttemptStatus, PlannerName
@@ -69,9 +70,10 @@ def test_job_options_carry_demotion():
     assert planner_config(JobRequest(problem_set="table-to-fridge", seed=0), {}).demote
 
 
-def test_a_failed_prefix_sets_its_extensions_aside():
-    """Refinement proper: no plan refined in the first pass starts with actions an earlier
-    plan failed on; with demotion off, the same problem refines such plans."""
+def test_a_failed_step_sets_the_plans_that_take_it_aside():
+    """Refinement proper: no plan refined in the first pass takes a step (an action from a
+    symbolic state) an earlier plan failed at; with demotion off, the same problem refines
+    such plans."""
 
     def first_pass(demote: bool):
         config = PlannerConfig.from_options(max_seconds=60.0, demote=demote)
@@ -80,11 +82,11 @@ def test_a_failed_prefix_sets_its_extensions_aside():
         return stats
 
     def extends_earlier_failure(attempts) -> int:
-        failed = FailedPrefixes()
+        failed = FailedSteps(ground(problem))
         count = 0
         for a in attempts:
             task_plan = TaskPlan.parse(a.plan)
-            count += failed.extends_one(task_plan)
+            count += failed.covers(task_plan)
             failed.record(task_plan, a.status, a.failed_action)
         return count
 

@@ -1,0 +1,140 @@
+"""What demoting plans after a refinement failure is worth, measured on labelled datasets.
+
+Two rules, compared on the same plans in one run, both `FailedSteps` from the planner:
+- `prefix`: a plan is demoted when it starts with the actions up to one that failed (the
+  rule before, `FailedSteps()` without a task);
+- `step`: when it takes an action from a symbolic state where that action failed, however
+  the state was reached (`FailedSteps(ground(problem))`, the planner's rule now).
+
+Each solved problem's clean-labelled plans are walked in the length-order baseline's order,
+each failure recorded as it comes. Per rule: the plans it covers, how many of those have a
+feasible label (the price of demoting), and the labelled refinement seconds of the covered
+infeasible plans (what it can save). Then a replay of the baseline's first pass: plans in
+length order, demoted ones after the rest, until the first feasible label; the seconds are
+the labels' refinement seconds (`none` is no demotion). Datasets older than the
+`failed_action` field give the failed action only in the failure's text; it is read from
+there (`action N (...)`).
+
+    python bench/failed_steps.py --out bench/results/failed_steps.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import statistics
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from bench_output import emit
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from services.planner.dataset.store import read
+from services.planner.failed_steps import FailedSteps
+from shared.domain.symbolic import ground
+from shared.schemas import TaskPlan
+from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, RecordStatus
+from shared.schemas.outcome import AttemptStatus
+
+SETS = ("table-to-fridge", "fridge-to-fridge")
+RULES: dict[str, Callable[[ProblemRecord], FailedSteps | None]] = {
+    "none": lambda record: None,
+    "prefix": lambda record: FailedSteps(),
+    "step": lambda record: FailedSteps(ground(record.problem)),
+}
+_ACTION = re.compile(r"\w+: action (\d+) ")
+
+
+def failed_action(entry: LabelledPlan) -> int | None:
+    if entry.failed_action is not None:
+        return entry.failed_action
+    match = _ACTION.match(entry.reason or "")
+    return int(match.group(1)) if match else None
+
+
+def labelled(record: ProblemRecord) -> list[tuple[TaskPlan, LabelledPlan]]:
+    """The clean-labelled plans, in the length-order baseline's order."""
+    sources = (LabelSource.REFINED, LabelSource.SOLUTION)
+    plans = [(TaskPlan.parse(e.plan), e) for e in record.plans if e.source in sources]
+    return sorted(plans, key=lambda pe: len(pe[0]))  # stable: the record's order in a length
+
+
+def record_failure(failed: FailedSteps, task_plan: TaskPlan, entry: LabelledPlan) -> None:
+    if entry.label == 0:
+        failed.record(task_plan, entry.outcome or AttemptStatus.FAILURE, failed_action(entry))
+
+
+def coverage(record: ProblemRecord, failed: FailedSteps) -> dict:
+    covered = positives = 0
+    seconds = 0.0
+    for task_plan, entry in labelled(record):
+        if failed.covers(task_plan):
+            covered += 1
+            positives += entry.label == 1
+            seconds += (entry.refinement_seconds or 0.0) * (entry.label == 0)
+        record_failure(failed, task_plan, entry)
+    return {"covered": covered, "covered_feasible": positives, "covered_infeasible_s": seconds}
+
+
+def first_pass(record: ProblemRecord, failed: FailedSteps | None) -> float:
+    """Labelled seconds refined until the first feasible plan, demoted plans last."""
+    seconds, deferred = 0.0, []
+    for task_plan, entry in labelled(record):
+        if failed is not None and failed.covers(task_plan):
+            deferred.append((task_plan, entry))
+            continue
+        seconds += entry.refinement_seconds or 0.0
+        if entry.label == 1:
+            return seconds
+        if failed is not None:
+            record_failure(failed, task_plan, entry)
+    for _, entry in deferred:
+        seconds += entry.refinement_seconds or 0.0
+        if entry.label == 1:
+            return seconds
+    return seconds
+
+
+def measure(path: Path) -> dict:
+    records = [r for r in read(path) if r.status == RecordStatus.SOLVED and r.problem]
+    rules: dict[str, dict] = {}
+    for name, make in RULES.items():
+        times, totals = [], {"covered": 0, "covered_feasible": 0, "covered_infeasible_s": 0.0}
+        for record in tqdm(records, desc=f"{path.name} {name}", leave=False):
+            times.append(first_pass(record, make(record)))
+            failed = make(record)
+            if failed is not None:
+                for key, value in coverage(record, failed).items():
+                    totals[key] += value
+        entry = {
+            "first_pass_mean_s": round(statistics.mean(times), 3),
+            "first_pass_median_s": round(statistics.median(times), 3),
+        }
+        if name != "none":
+            entry |= {
+                "covered": totals["covered"],
+                "covered_feasible": totals["covered_feasible"],
+                "covered_feasible_share": round(
+                    totals["covered_feasible"] / max(totals["covered"], 1), 4
+                ),
+                "covered_infeasible_s": round(totals["covered_infeasible_s"], 1),
+            }
+        rules[name] = entry
+    plans = sum(len(labelled(r)) for r in records)
+    return {"problems": len(records), "labelled_plans": plans, "rules": rules}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", default="data", help="folder holding one dataset folder per set")
+    parser.add_argument("--out", help="where to write the JSON")
+    args = parser.parse_args()
+    sets = {name: measure(Path(args.data) / name) for name in SETS}
+    emit({"sets": sets}, args.out)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,89 @@
+"""`FailedSteps`: which plans take an action from a symbolic state where a refinement
+already failed to take it."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.planner.failed_steps import FailedSteps
+from services.planner.problems import generate_problem
+from shared.domain.symbolic import ground
+from shared.schemas import TaskPlan
+from shared.schemas.outcome import AttemptStatus
+
+
+def plan(text: str) -> TaskPlan:
+    return TaskPlan.parse(text)
+
+
+# table-to-fridge 0: orange1 on table1 goes into fridge2::space1; two fridges, two doors each.
+GOAL = "pick(orange1) place(orange1, fridge2::space1)"
+BOTH_DOORS = plan(f"pull(fridge2::door1) pull(fridge2::door2) {GOAL}")
+
+
+@pytest.fixture(scope="module")
+def task():
+    return ground(generate_problem("table-to-fridge", 0))
+
+
+def test_the_same_pulls_in_another_order_reach_the_failed_step(task):
+    failed = FailedSteps(task)
+    failed.record(BOTH_DOORS, AttemptStatus.TIMEOUT, 2)  # the pick, with both doors pulled
+    assert failed.covers(BOTH_DOORS)
+    assert failed.covers(plan(f"pull(fridge2::door2) pull(fridge2::door1) {GOAL}"))
+    # Another set of pulled doors is another state: not covered.
+    assert not failed.covers(plan(f"pull(fridge2::door1) {GOAL}"))
+    assert not failed.covers(plan(f"pull(fridge2::door1) pull(fridge1::door1) {GOAL}"))
+    assert not failed.covers(
+        plan(f"pull(fridge2::door2) pull(fridge2::door1) pull(fridge1::door1) {GOAL}")
+    )
+
+
+def test_a_failed_pull_covers_only_plans_that_pull_it_from_the_same_state(task):
+    """Pull orders matter geometrically (a partly open door can block its neighbour), and
+    the state before a pull says which doors were already pulled."""
+    failed = FailedSteps(task)
+    failed.record(BOTH_DOORS, AttemptStatus.FAILURE, 1)  # pull(fridge2::door2) after door1
+    assert failed.covers(
+        plan(f"pull(fridge2::door1) pull(fridge2::door2) pull(fridge1::door1) {GOAL}")
+    )
+    assert not failed.covers(plan(f"pull(fridge2::door2) pull(fridge2::door1) {GOAL}"))
+    assert not failed.covers(plan(f"pull(fridge2::door1) {GOAL}"))
+
+
+def test_without_a_task_a_step_is_the_prefix():
+    failed = FailedSteps()
+    failed.record(BOTH_DOORS, AttemptStatus.FAILURE, 0)
+    assert failed.covers(plan("pull(fridge2::door1) pull(fridge1::door1)"))
+    assert not failed.covers(plan("pull(fridge2::door2) pull(fridge2::door1)"))
+    failed = FailedSteps()
+    failed.record(BOTH_DOORS, AttemptStatus.TIMEOUT, 2)
+    assert not failed.covers(plan(f"pull(fridge2::door2) pull(fridge2::door1) {GOAL}"))
+
+
+def test_a_plan_the_task_cannot_run_falls_back_to_its_prefix(task):
+    failed = FailedSteps(task)
+    bad = plan("place(orange1, table2) pick(orange1)")  # nothing held: not applicable
+    failed.record(bad, AttemptStatus.FAILURE, 0)
+    assert failed.covers(plan("place(orange1, table2) place(orange1, table1)"))
+    assert not failed.covers(plan(GOAL))
+
+
+def test_outcomes_that_name_no_failed_step_teach_nothing(task):
+    failed = FailedSteps(task)
+    failed.record(BOTH_DOORS, AttemptStatus.INVALID, None)
+    failed.record(BOTH_DOORS, AttemptStatus.SUCCESS, None)
+    failed.record(BOTH_DOORS, AttemptStatus.FAILURE, None)
+    assert len(failed) == 0 and not failed.covers(BOTH_DOORS)
+
+
+def test_a_step_that_failed_more_often_counts_more(task):
+    failed = FailedSteps(task)
+    other = plan(f"pull(fridge2::door1) {GOAL}")
+    failed.record(BOTH_DOORS, AttemptStatus.TIMEOUT, 2)
+    failed.record(
+        plan(f"pull(fridge2::door2) pull(fridge2::door1) {GOAL}"), AttemptStatus.TIMEOUT, 2
+    )
+    failed.record(other, AttemptStatus.FAILURE, 2)
+    assert failed.failures(BOTH_DOORS) == 2 and failed.failures(other) == 1
+    assert failed.failures(plan(f"pull(fridge1::door1) {GOAL}")) == 0
