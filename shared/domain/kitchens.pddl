@@ -12,7 +12,11 @@
 ;   its knob), or an item taken out of a basin or a pot (open-top: picking from one
 ;   makes it in-open, the hand came down into it) until it is put down somewhere else and
 ;   taken again, from the side;
-; - goals on two objects at once (the goal guard needs only one still unachieved).
+; - goals on two objects at once (the goal guard, as in the Fridges: the first goal still
+;   unachieved, or the second with the first achieved, so one binding holds at a time);
+; - each disjunction's cases exclude each other (a place into a fronted space says so),
+;   so no two grounded operators of one action apply in the same state: K* would find a
+;   plan once per applicable copy.
 ; Doors stay optimistic, as in the Fridges: pulling one is never required symbolically; only
 ; the doors of a body holding a goal region or a goal item are pullable (the problem says).
 (define (domain kitchens)
@@ -27,7 +31,10 @@
     (left ?o - movable ?r - region)
     (pullable ?d - door)
     (pulled ?d - door)
+    (goal-first ?o - movable ?r - region)
+    (goal-after ?o - movable ?r - region ?po - movable ?pr - region)
     (goal-at ?o - movable ?r - region)
+    (achieved ?o - movable ?r - region)
     (covers ?l - movable ?r - region)
     (covered ?r - region)
     (crowded ?r - region)
@@ -38,23 +45,30 @@
 
   (:action pick
     :parameters (?o - movable ?r - region)
-    :precondition (and (exists (?go - movable ?gr - region) (and (goal-at ?go ?gr) (not (at ?go ?gr))))
+    :precondition (and (or (exists (?go - movable ?gr - region) (and (goal-first ?go ?gr) (not (achieved ?go ?gr))))
+                           (exists (?go - movable ?gr - region ?po - movable ?pr - region)
+                                   (and (goal-after ?go ?gr ?po ?pr) (achieved ?po ?pr) (not (achieved ?go ?gr)))))
                        (handempty)
                        (or (and (at ?o ?r) (not (covered ?r))) (covers ?o ?r)))
-    :effect (and (holding ?o) (left ?o ?r) (not (handempty)) (not (at ?o ?r))
+    :effect (and (holding ?o) (left ?o ?r) (not (handempty)) (not (at ?o ?r)) (not (achieved ?o ?r))
                  (not (covers ?o ?r)) (not (covered ?r))
                  (when (at ?o ?r) (not (crowded ?r)))
                  (when (and (at ?o ?r) (open-top ?r)) (in-open ?o))))
 
   (:action place
     :parameters (?o - movable ?r - region)
-    :precondition (and (exists (?go - movable ?gr - region) (and (goal-at ?go ?gr) (not (at ?go ?gr))))
+    :precondition (and (or (exists (?go - movable ?gr - region) (and (goal-first ?go ?gr) (not (achieved ?go ?gr))))
+                           (exists (?go - movable ?gr - region ?po - movable ?pr - region)
+                                   (and (goal-after ?go ?gr ?po ?pr) (achieved ?po ?pr) (not (achieved ?go ?gr)))))
                        (holding ?o) (not (left ?o ?r)) (not (covered ?r)) (not (crowded ?r))
-                       (or (not (fronted ?r)) (and (not (top-only ?o)) (not (in-open ?o)))))
-    :effect (and (at ?o ?r) (handempty) (not (holding ?o)) (not (in-open ?o))))
+                       (or (not (fronted ?r)) (and (fronted ?r) (not (top-only ?o)) (not (in-open ?o)))))
+    :effect (and (at ?o ?r) (handempty) (not (holding ?o)) (not (in-open ?o))
+                 (when (goal-at ?o ?r) (achieved ?o ?r))))
 
   (:action pull
     :parameters (?d - door)
-    :precondition (and (exists (?go - movable ?gr - region) (and (goal-at ?go ?gr) (not (at ?go ?gr))))
+    :precondition (and (or (exists (?go - movable ?gr - region) (and (goal-first ?go ?gr) (not (achieved ?go ?gr))))
+                           (exists (?go - movable ?gr - region ?po - movable ?pr - region)
+                                   (and (goal-after ?go ?gr ?po ?pr) (achieved ?po ?pr) (not (achieved ?go ?gr)))))
                        (handempty) (pullable ?d) (not (pulled ?d)))
     :effect (pulled ?d)))

@@ -9,7 +9,7 @@ preconditions and effects; `applicable` is a subset test and `apply` is
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import product
+from itertools import pairwise, product
 
 from shared.domain.relations import covered_space, locate
 from shared.schemas import Action, ActionName, Category, Problem, RegionKind, TaskPlan
@@ -144,7 +144,13 @@ def init_facts(problem: Problem) -> State:
         for door in body.doors:
             if door.joint.position < door.joint.upper - DOOR_FULLY_OPEN_MARGIN:
                 facts.add(("pullable", f"{body.name}::{door.name}"))
-    facts |= {("goal-at", *lit.args) for lit in problem.goal}
+    # The domains' goal guard: the goals, the first one and each later one with the one
+    # before it, and those already achieved.
+    goals = [lit.args for lit in problem.goal]
+    facts |= {("goal-at", *goal) for goal in goals}
+    facts |= {("achieved", *goal) for goal in goals if ("at", *goal) in facts}
+    facts.add(("goal-first", *goals[0]))
+    facts |= {("goal-after", *goal, *before) for before, goal in pairwise(goals)}
     return frozenset(facts)
 
 

@@ -1,7 +1,10 @@
 """Top-k task planning with IBM's K* planner (the `kstar-planner` wheel).
 
 K* enumerates plans in ascending cost. We deduplicate, check every plan against the Python
-grounding, and keep the first k (asking for more when duplicates leave fewer). Orders of
+grounding, and keep the first k (asking for more when duplicates leave fewer). The domains
+are written so that no two grounded operators of one action apply in the same state (their
+goal guard and disjunctions exclude each other), so K* finds each skeleton once and k are
+asked for. Orders of
 consecutive pulls are kept apart: they commute symbolically but not geometrically (a partly
 open door can block its neighbour's handle). `canonical` sorts such runs, for callers that
 want one skeleton per set of pulls.
@@ -25,7 +28,7 @@ from shared.domain.symbolic import ground
 from shared.domain.symbols import from_pddl
 from shared.schemas import Action, ActionName, Problem, TaskPlan
 
-OVERSAMPLE = 3
+OVERSAMPLE = 1  # plans asked of K* per plan wanted; more only if duplicates appear
 TIMEOUT_CODES = {
     returncodes.SEARCH_PLAN_FOUND_AND_OUT_OF_TIME,
     returncodes.SEARCH_PLAN_FOUND_AND_OUT_OF_MEMORY_AND_TIME,

@@ -63,3 +63,35 @@ def test_pull_orders_stay_apart():
     }
     assert any("pull(fridge1::door2) pull(fridge1::door1)" in s for s in skeletons)
     assert any("pull(fridge1::door1) pull(fridge1::door2)" in s for s in skeletons)
+
+
+@pytest.mark.parametrize("problem_set", ["counter-to-storage", "counter-to-pot"])
+def test_k_star_finds_each_plan_once(problem_set, tmp_path):
+    """Two goals (counter-to-storage) and places into fronted spaces (counter-to-pot) once
+    gave K* several grounded copies of one action applicable in one state, so it returned
+    each plan up to eight times. The domain's guard and disjunctions exclude each other."""
+    from services.planner.task_planning.kstar import _action, _run_kstar
+    from shared.domain.pddl import domain_path, problem_to_pddl
+
+    problem = generate_problem(problem_set, 0)
+    (tmp_path / "problem.pddl").write_text(problem_to_pddl(problem))
+    raw, _ = _run_kstar(domain_path(problem), tmp_path / "problem.pddl", 60, 60.0, tmp_path)
+    texts = [" ".join(entry["actions"]) for entry in raw]
+    skeletons = {" ".join(str(_action(a)) for a in entry["actions"]) for entry in raw}
+    assert len(raw) == 60 and len(set(texts)) == 60 and len(skeletons) == 60
+
+
+def test_a_goal_that_already_holds_leaves_the_other_to_plan():
+    """The guard is on while any goal is open, whichever holds already: here the first."""
+    from shared.domain.relations import locate
+
+    problem = generate_problem("counter-to-storage", 0)
+    first, second = problem.goal
+    item = first.args[0]
+    where = locate(problem.scene, item).name
+    stays = first.model_copy(update={"args": (item, where)})  # holds from the start
+    problem = problem.model_copy(update={"goal": [stays, second]})
+    task = ground(problem)
+    plans = plan_topk(problem, k=10).plans
+    assert len(plans) == 10 and all(task.solves(p) for p in plans)
+    assert all(p.actions[-1].args == second.args for p in plans)
