@@ -244,8 +244,8 @@ def _generate(args: argparse.Namespace) -> None:
         margin=MARGIN if args.margin is None else args.margin,
         workers=args.workers,
     )
-    retry = frozenset(RecordStatus(status) for status in args.retry or ())
-    summary = generate(config, seeds, args.out, retry=retry)
+    retry = frozenset(RecordStatus(s) for s in args.retry or () if s != STALE)
+    summary = generate(config, seeds, args.out, retry=retry, stale=STALE in (args.retry or ()))
     print(
         json.dumps(
             {
@@ -264,6 +264,7 @@ def _generate(args: argparse.Namespace) -> None:
 
 
 SERVICES = ("renderer", "scorer", "planner")
+STALE = "stale"  # `generate --retry stale`: records whose problem the generator no longer makes
 DEFAULT_PORTS = {"renderer": 8003, "scorer": 8004, "planner": 8002}
 
 
@@ -404,8 +405,9 @@ def build_parser() -> argparse.ArgumentParser:
     gen_data.add_argument(
         "--retry",
         action="append",
-        choices=["timeout", "crashed"],
-        help="label again the seeds recorded with this status (repeatable)",
+        choices=["timeout", "crashed", STALE],
+        help="label again the seeds recorded with this status, or (stale) whose stored "
+        "problem is no longer the one the generator makes (repeatable)",
     )
     gen_data.set_defaults(run=_generate)
 

@@ -55,6 +55,13 @@ def label_one(config: GenerateConfig, seed: int) -> ProblemRecord:
     return record.model_copy(update={"code_version": code_version()})
 
 
+def is_stale(record: ProblemRecord) -> bool:
+    """Whether the record's problem differs from the one its seed generates today."""
+    if record.problem is None:
+        return False
+    return record.problem != generate_problem(record.problem_set, record.seed)
+
+
 def code_version() -> str:
     try:
         done = subprocess.run(
@@ -75,18 +82,23 @@ def generate(
     out: Path,
     progress: bool = True,
     retry: frozenset[RecordStatus] = frozenset(),
+    stale: bool = False,
 ) -> dict:
     """Label the seeds not yet in `out`. Seeds whose record has a status in `retry` (a
-    timeout under a loaded machine, a crash) are taken out of the file and labelled again."""
+    timeout under a loaded machine, a crash) are taken out of the file and labelled again;
+    with `stale`, so are those whose stored problem is no longer the one the generator
+    makes for the seed (the generator changed since)."""
     out = Path(out)
     records = list(store.read(out))
-    if retry:
+    if retry or stale:
         again = set(seeds)
-        keep = [
-            r
-            for r in records
-            if not (r.problem_set == config.problem_set and r.seed in again and r.status in retry)
-        ]
+
+        def relabel(r: ProblemRecord) -> bool:
+            if r.problem_set != config.problem_set or r.seed not in again:
+                return False
+            return r.status in retry or (stale and is_stale(r))
+
+        keep = [r for r in records if not relabel(r)]
         if len(keep) < len(records):
             store.rewrite(out, keep)
         records = keep

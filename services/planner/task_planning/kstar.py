@@ -126,7 +126,8 @@ def plan_topk(problem: Problem, k: int = 100, timeout: float | None = 30.0) -> T
                 domain_path(problem), problem_file, asked, timeout, Path(tmp)
             )
             plans = _distinct(raw, task)
-            exhausted = len(raw) < asked and not timed_out
+            # No more plans than these: K* gave fewer than asked, and none is cut off below.
+            exhausted = len(raw) < asked and not timed_out and len(plans) <= k
             if len(plans) >= k or exhausted or timed_out:
                 break
             asked *= 2

@@ -169,7 +169,7 @@ def test_a_jobs_replay_is_404_409_then_a_gif_drawn_once(client, settings):
     r = client.get("/v1/jobs/no-such-job/replay.gif")
     assert r.status_code == 404 and "no-such-job" in r.json()["detail"]
     solved = client.post("/v1/jobs", json=_inline()).json()
-    unsolved = client.post("/v1/jobs", json=_inline(k=1)).json()  # pick, place: door shut
+    unsolved = client.post("/v1/jobs", json=_inline(plan_seconds=0.001)).json()  # no time to refine
     r = client.get(f"{solved['url']}/replay.gif")
     assert r.status_code == 409 and r.headers["content-type"] == "application/json"
     assert r.json()["detail"] == f"job {solved['id']} is queued"

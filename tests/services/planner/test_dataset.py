@@ -132,6 +132,30 @@ def test_retry_labels_timed_out_seeds_again_and_keeps_the_rest(tmp_path):
     assert records[1].status == RecordStatus.UNSOLVED and records[1].problem is None
 
 
+def test_stale_records_are_labelled_again_and_current_ones_kept(tmp_path):
+    """A record whose problem the generator no longer makes for its seed (the generator
+    changed since) is labelled again with `stale`; one it still makes stays."""
+    current = generate_problem("table-to-fridge", 0)
+    old = generate_problem("table-to-fridge", 3).model_copy(update={"seed": 1})
+    for seed, problem in ((0, current), (1, old)):
+        store.append(
+            tmp_path,
+            ProblemRecord(
+                problem_set="table-to-fridge",
+                seed=seed,
+                labels="paper",
+                status=RecordStatus.UNSOLVED,
+                problem=problem,
+            ),
+        )
+    config = GenerateConfig(problem_set="table-to-fridge", planner=QUICK, workers=0)
+    generate(config, [0, 1], tmp_path, progress=False, stale=True)
+    records = list(store.read(tmp_path))
+    assert [r.seed for r in records] == [0, 1]
+    assert records[0].status == RecordStatus.UNSOLVED  # kept as it was
+    assert records[1].problem == generate_problem("table-to-fridge", 1)
+
+
 def test_a_cut_off_last_record_is_skipped(tmp_path):
     for seed in range(3):
         record = ProblemRecord(
