@@ -35,6 +35,7 @@ format: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/task_planning.py --out bench/results/task_planning.json
 	$(PY) bench/planning_baseline.py --seeds 20 --out bench/results/planning_baseline.json
+	$(PY) bench/failed_steps.py --out bench/results/failed_steps.json
 	$(PY) bench/render.py
 	$(PY) bench/scoring.py --model models/fridges.pt
 	$(PY) bench/planner_service.py --seeds 0:24 --max-seconds 60
