@@ -90,8 +90,12 @@ def render_crops(problem: Problem, renderer) -> dict[str, list[np.ndarray]]:
 def cached_crops(
     dataset: str | Path, examples: list[Example], crop_size: int = 64, progress: bool = False
 ) -> dict[str, dict[str, list[np.ndarray]]]:
-    """Each example's crops by key, rendering only those not yet in the dataset's cache."""
+    """Each example's crops by key, rendering only those not yet in the dataset's cache.
+    A cached entry is kept only for the problem it was rendered from (its digest is stored
+    beside it): a seed whose problem changed, or a cache from before digests, is rendered
+    again."""
     from services.renderer import Renderer
+    from services.scorer.prepared import problem_digest
 
     file = Path(dataset) / "cache" / f"scorer-crops-{crop_size}.npz"
     stored: dict[str, np.ndarray] = {}
@@ -99,10 +103,15 @@ def cached_crops(
         with np.load(file) as npz:
             stored = {k: npz[k] for k in npz.files}
     out: dict[str, dict[str, list[np.ndarray]]] = {}
+    digests: dict[str, str] = {}
     for k, arr in stored.items():
+        if k.startswith(_DIGEST):
+            digests[k.removeprefix(_DIGEST)] = str(arr)
+            continue
         key, name = k.split("|", 1)
         out.setdefault(key, {})[name] = list(arr)
-    missing = [e for e in examples if e.key not in out]
+    wanted = {e.key: problem_digest(e.problem) for e in examples}
+    missing = [e for e in examples if e.key not in out or digests.get(e.key) != wanted[e.key]]
     if missing:
         renderer = Renderer(crop_size=crop_size)
         iterator = missing
@@ -112,12 +121,17 @@ def cached_crops(
             iterator = tqdm(missing, desc="rendering crops", unit="problem")
         for ex in iterator:
             out[ex.key] = render_crops(ex.problem, renderer)
+            digests[ex.key] = wanted[ex.key]
         arrays = {f"{k}|{n}": np.stack(v) for k, objs in out.items() for n, v in objs.items()}
+        arrays |= {f"{_DIGEST}{k}": np.array(d) for k, d in digests.items() if k in out}
         file.parent.mkdir(parents=True, exist_ok=True)
         tmp = file.with_suffix(".tmp.npz")
         np.savez_compressed(tmp, **arrays)
         tmp.replace(file)
     return out
+
+
+_DIGEST = "digest|"  # cache entries holding the problem digest each key was rendered from
 
 
 def split_by_problem(

@@ -31,6 +31,31 @@ def test_crops_are_cached(tiny_dataset):
     assert (tiny_dataset / "cache" / "scorer-crops-64.npz").exists()
 
 
+def test_a_cached_seed_whose_problem_changed_is_rendered_again(tiny_dataset, tmp_path, monkeypatch):
+    """The cache is keyed by set and seed; a regenerated problem must not get the crops of
+    the one it replaced."""
+    import dataclasses
+
+    from services.scorer import data
+
+    examples = examples_from_records(read_records(tiny_dataset))[:1]  # cached in tmp_path
+    rendered: list[int] = []
+    real = data.render_crops
+
+    def counting(problem, renderer):
+        rendered.append(problem.seed)
+        return real(problem, renderer)
+
+    monkeypatch.setattr(data, "render_crops", counting)
+    cached_crops(tmp_path, examples)
+    cached_crops(tmp_path, examples)
+    assert len(rendered) == 1  # the second call found it cached
+    regenerated = examples[0].problem.model_copy(update={"seed": examples[0].problem.seed + 1})
+    changed = [dataclasses.replace(examples[0], problem=regenerated)]  # same key
+    cached_crops(tmp_path, changed)
+    assert len(rendered) == 2
+
+
 @pytest.mark.slow
 def test_training_loss_falls(trained):
     _, progress = trained
