@@ -34,3 +34,14 @@ positive = bounded_int(1)
 non_negative = bounded_int(0)
 port = bounded_int(1, 65535, "a port number")
 port_or_any = bounded_int(0, 65535, "a port number")  # 0: let the system pick a free one
+
+
+def unit_interval(text: str) -> float:
+    """A number from 0 to 1 (a score threshold)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is not between 0 and 1")
+    return value

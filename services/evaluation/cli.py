@@ -6,13 +6,13 @@ import argparse
 import shlex
 from pathlib import Path
 
-from services.cli.arguments import CliError, positive, positive_float
+from services.cli.arguments import CliError, positive, positive_float, unit_interval
 
 
 def _evaluate(args: argparse.Namespace) -> None:
     from services.evaluation.report import write
     from services.evaluation.run import MAX_SECONDS, EvaluateConfig, evaluate
-    from services.planner.batch_sorted import PlannerConfig
+    from services.planner.batch_sorted import THRESHOLD, PlannerConfig
     from services.planner.problems import PROBLEM_SETS
     from shared.schemas.outcome import PlannerName
 
@@ -43,7 +43,10 @@ def _evaluate(args: argparse.Namespace) -> None:
         via=args.via,
         planner_url=args.planner_url,
         workers=args.workers,
-        planner=PlannerConfig.from_options(max_seconds=args.max_seconds or MAX_SECONDS),
+        planner=PlannerConfig.from_options(
+            max_seconds=args.max_seconds or MAX_SECONDS,
+            threshold=THRESHOLD if args.threshold is None else args.threshold,
+        ),
     )
     from services.planner.dataset.generate import code_version
 
@@ -67,6 +70,8 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--workers", str(args.workers)]
     if args.max_seconds:
         words += ["--max-seconds", str(args.max_seconds)]
+    if args.threshold is not None:
+        words += ["--threshold", str(args.threshold)]
     return shlex.join(words)
 
 
@@ -89,6 +94,12 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--planner-url", help="--via http: the planner API, e.g. http://127.0.0.1:8002")
     p.add_argument("--workers", type=positive, default=1, help="problems evaluated at once")
     p.add_argument("--max-seconds", type=positive_float, help="cap per problem and planner")
+    p.add_argument(
+        "--threshold",
+        type=unit_interval,
+        help="scores below it are set aside until the batches run out (default: the "
+        "planner's, 0.5)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_evaluate)
     return p

@@ -321,6 +321,25 @@ def test_cli_refuses_bad_input(capsys):
                  "baseline-paper,nope", "--out", "x"]) == 2  # fmt: skip
     err = capsys.readouterr().err
     assert "'nope'" in err and "baseline-paper" in err
+    with pytest.raises(SystemExit) as done:  # argparse's own exit, status 2
+        main(["evaluate", "--problem-set", "table-to-fridge", "--threshold", "1.5", "--out", "x"])
+    assert (
+        done.value.code == 2
+        and "--threshold: 1.5 is not between 0 and 1" in capsys.readouterr().err
+    )
+
+
+def test_the_reproduce_command_carries_a_threshold_that_was_set():
+    import argparse
+
+    from services.evaluation.cli import _command
+
+    args = argparse.Namespace(problem_set="fridge-to-fridge", n=5, planners="pigi", out="o",
+                              model="m.pt", via="process", workers=1, max_seconds=None,
+                              threshold=None)  # fmt: skip
+    assert "--threshold" not in _command(args)
+    args.threshold = 0.0
+    assert _command(args).endswith("--threshold 0.0")
 
 
 def test_each_planner_runs_with_its_own_precheck_and_the_shared_budgets(tmp_path):
