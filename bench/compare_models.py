@@ -61,14 +61,16 @@ def draw(pairs: dict[str, tuple[dict, dict]], labels: tuple[str, str], path: Pat
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    pairs = {name: ab for name, ab in pairs.items() if set(ab[0]) & set(ab[1])}
+    if not pairs:  # no set with rows in both: nothing to draw
+        return
     fig, axes = plt.subplots(1, len(pairs), figsize=(5 * len(pairs), 4.6), squeeze=False)
     for ax, (name, (a, b)) in zip(axes[0], pairs.items(), strict=True):
         seeds = sorted(set(a) & set(b))
         xs = [a[s]["total_seconds"] for s in seeds]
         ys = [b[s]["total_seconds"] for s in seeds]
-        if seeds:
-            top = max(xs + ys) * 1.2
-            ax.plot([0.1, top], [0.1, top], color="grey", lw=1, ls="--")
+        top = max(xs + ys) * 1.2
+        ax.plot([0.1, top], [0.1, top], color="grey", lw=1, ls="--")
         ax.scatter(xs, ys, s=18, alpha=0.8)
         ax.set_xscale("log")
         ax.set_yscale("log")
