@@ -95,13 +95,22 @@ def test_clean_labels_refine_every_plan_up_to_the_solution_rank_plus_the_margin(
     assert all(p.label == p.paper_label for p in record.plans[reach:])
 
 
-def test_a_crash_is_recorded_and_the_rest_goes_on(tmp_path, monkeypatch):
-    real = generation.label_problem
+def _solved(problem, labels, *args, **kwargs) -> ProblemRecord:
+    """A stand-in for `label_problem` in tests of which seeds get labelled (not how)."""
+    return ProblemRecord(
+        problem_set=problem.problem_set,
+        seed=problem.seed,
+        labels=labels,
+        status=RecordStatus.SOLVED,
+        problem=problem,
+    )
 
+
+def test_a_crash_is_recorded_and_the_rest_goes_on(tmp_path, monkeypatch):
     def flaky(problem, *args, **kwargs):
         if problem.seed == 1:
             raise RuntimeError("simulated sampler bug")
-        return real(problem, *args, **kwargs)
+        return _solved(problem, *args, **kwargs)
 
     monkeypatch.setattr(generation, "label_problem", flaky)
     config = GenerateConfig(problem_set="table-to-fridge", planner=QUICK, workers=0)
@@ -113,7 +122,9 @@ def test_a_crash_is_recorded_and_the_rest_goes_on(tmp_path, monkeypatch):
     assert records[0].status != RecordStatus.CRASHED
 
 
-def test_retry_labels_timed_out_seeds_again_and_keeps_the_rest(tmp_path):
+def test_retry_labels_timed_out_seeds_again_and_keeps_the_rest(tmp_path, monkeypatch):
+    monkeypatch.setattr(generation, "label_problem", _solved)
+
     def record(seed, status):
         return ProblemRecord(
             problem_set="table-to-fridge", seed=seed, labels="paper", status=status
@@ -132,9 +143,10 @@ def test_retry_labels_timed_out_seeds_again_and_keeps_the_rest(tmp_path):
     assert records[1].status == RecordStatus.UNSOLVED and records[1].problem is None
 
 
-def test_stale_records_are_labelled_again_and_current_ones_kept(tmp_path):
+def test_stale_records_are_labelled_again_and_current_ones_kept(tmp_path, monkeypatch):
     """A record whose problem the generator no longer makes for its seed (the generator
     changed since) is labelled again with `stale`; one it still makes stays."""
+    monkeypatch.setattr(generation, "label_problem", _solved)
     current = generate_problem("table-to-fridge", 0)
     old = generate_problem("table-to-fridge", 3).model_copy(update={"seed": 1})
     for seed, problem in ((0, current), (1, old)):
@@ -153,7 +165,8 @@ def test_stale_records_are_labelled_again_and_current_ones_kept(tmp_path):
     records = list(store.read(tmp_path))
     assert [r.seed for r in records] == [0, 1]
     assert records[0].status == RecordStatus.UNSOLVED  # kept as it was
-    assert records[1].problem == generate_problem("table-to-fridge", 1)
+    assert records[1].status == RecordStatus.SOLVED  # labelled again,
+    assert records[1].problem == generate_problem("table-to-fridge", 1)  # for today's problem
 
 
 def test_a_cut_off_last_record_is_skipped(tmp_path):
