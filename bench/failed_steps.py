@@ -34,17 +34,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from services.planner.dataset.store import read
 from services.planner.failed_steps import FailedSteps
-from shared.domain.symbolic import ground
+from shared.domain.symbolic import Task, ground
 from shared.schemas import TaskPlan
 from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, RecordStatus
 from shared.schemas.outcome import AttemptStatus
 
 SETS = ("table-to-fridge", "fridge-to-fridge")
-RULES: dict[str, Callable[[ProblemRecord], FailedSteps | None]] = {
-    "none": lambda record: None,
-    "prefix": lambda record: FailedSteps(),
-    "step": lambda record: FailedSteps(ground(record.problem)),
+RULES: dict[str, Callable[[Task], FailedSteps | None]] = {
+    "none": lambda task: None,
+    "prefix": lambda task: FailedSteps(),
+    "step": lambda task: FailedSteps(task),
 }
+Walk = list[tuple[TaskPlan, LabelledPlan]]
 _ACTION = re.compile(r"\w+: action (\d+) ")
 
 
@@ -55,7 +56,7 @@ def failed_action(entry: LabelledPlan) -> int | None:
     return int(match.group(1)) if match else None
 
 
-def labelled(record: ProblemRecord) -> list[tuple[TaskPlan, LabelledPlan]]:
+def labelled(record: ProblemRecord) -> Walk:
     """The clean-labelled plans, in the length-order baseline's order."""
     sources = (LabelSource.REFINED, LabelSource.SOLUTION)
     plans = [(TaskPlan.parse(e.plan), e) for e in record.plans if e.source in sources]
@@ -67,10 +68,10 @@ def record_failure(failed: FailedSteps, task_plan: TaskPlan, entry: LabelledPlan
         failed.record(task_plan, entry.outcome or AttemptStatus.FAILURE, failed_action(entry))
 
 
-def coverage(record: ProblemRecord, failed: FailedSteps) -> dict:
+def coverage(walk: Walk, failed: FailedSteps) -> dict:
     covered = positives = 0
     seconds = 0.0
-    for task_plan, entry in labelled(record):
+    for task_plan, entry in walk:
         if failed.covers(task_plan):
             covered += 1
             positives += entry.label == 1
@@ -79,10 +80,10 @@ def coverage(record: ProblemRecord, failed: FailedSteps) -> dict:
     return {"covered": covered, "covered_feasible": positives, "covered_infeasible_s": seconds}
 
 
-def first_pass(record: ProblemRecord, failed: FailedSteps | None) -> float:
+def first_pass(walk: Walk, failed: FailedSteps | None) -> float:
     """Labelled seconds refined until the first feasible plan, demoted plans last."""
     seconds, deferred = 0.0, []
-    for task_plan, entry in labelled(record):
+    for task_plan, entry in walk:
         if failed is not None and failed.covers(task_plan):
             deferred.append((task_plan, entry))
             continue
@@ -100,14 +101,19 @@ def first_pass(record: ProblemRecord, failed: FailedSteps | None) -> float:
 
 def measure(path: Path) -> dict:
     records = [r for r in read(path) if r.status == RecordStatus.SOLVED and r.problem]
+    # Each problem's plans and grounding, once for every rule (each rule walks twice, on
+    # fresh FailedSteps: its first pass and its coverage).
+    problems = [
+        (labelled(r), ground(r.problem)) for r in tqdm(records, desc=path.name, leave=False)
+    ]
     rules: dict[str, dict] = {}
     for name, make in RULES.items():
         times, totals = [], {"covered": 0, "covered_feasible": 0, "covered_infeasible_s": 0.0}
-        for record in tqdm(records, desc=f"{path.name} {name}", leave=False):
-            times.append(first_pass(record, make(record)))
-            failed = make(record)
+        for walk, task in problems:
+            times.append(first_pass(walk, make(task)))
+            failed = make(task)
             if failed is not None:
-                for key, value in coverage(record, failed).items():
+                for key, value in coverage(walk, failed).items():
                     totals[key] += value
         entry = {
             "first_pass_mean_s": round(statistics.mean(times), 3),
@@ -123,7 +129,7 @@ def measure(path: Path) -> dict:
                 "covered_infeasible_s": round(totals["covered_infeasible_s"], 1),
             }
         rules[name] = entry
-    plans = sum(len(labelled(r)) for r in records)
+    plans = sum(len(walk) for walk, _ in problems)
     return {"problems": len(records), "labelled_plans": plans, "rules": rules}
 
 

@@ -4,9 +4,8 @@ A refinement that fails at action i failed to take that action from the symbolic
 actions before it reach. Every other candidate that takes the same action from the same
 symbolic state meets the same geometry there (the same door that will not swing, the same
 item out of reach), however it got there: the same actions, or the same pulls in another
-order. The planner refines such plans later,
-after the plans that reach no failed step. Demoted, never dropped: the planner stays
-complete.
+order. The planner refines such plans later, after the plans that reach no failed step.
+Demoted, never dropped: the planner stays complete.
 
 Measured on the clean Fridges datasets in length order (`bench/failed_steps.py`): a failed
 step covers about three times as many candidates as the identical prefix alone (the rule

@@ -4,9 +4,8 @@ K* enumerates plans in ascending cost. We deduplicate, check every plan against 
 grounding, and keep the first k (asking for more when duplicates leave fewer). The domains
 are written so that no two grounded operators of one action apply in the same state (their
 goal guard and disjunctions exclude each other), so K* finds each skeleton once and k are
-asked for. Orders of
-consecutive pulls are kept apart: they commute symbolically but not geometrically (a partly
-open door can block its neighbour's handle). `canonical` sorts such runs, for callers that
+asked for. Orders of consecutive pulls are kept apart: they commute symbolically but not
+geometrically (a partly open door can block its neighbour's handle). `canonical` sorts such runs, for callers that
 want one skeleton per set of pulls.
 """
 

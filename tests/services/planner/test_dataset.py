@@ -149,17 +149,9 @@ def test_stale_records_are_labelled_again_and_current_ones_kept(tmp_path, monkey
     monkeypatch.setattr(generation, "label_problem", _solved)
     current = generate_problem("table-to-fridge", 0)
     old = generate_problem("table-to-fridge", 3).model_copy(update={"seed": 1})
-    for seed, problem in ((0, current), (1, old)):
-        store.append(
-            tmp_path,
-            ProblemRecord(
-                problem_set="table-to-fridge",
-                seed=seed,
-                labels="paper",
-                status=RecordStatus.UNSOLVED,
-                problem=problem,
-            ),
-        )
+    for problem in (current, old):
+        unsolved = _solved(problem, "paper").model_copy(update={"status": RecordStatus.UNSOLVED})
+        store.append(tmp_path, unsolved)
     config = GenerateConfig(problem_set="table-to-fridge", planner=QUICK, workers=0)
     generate(config, [0, 1], tmp_path, progress=False, stale=True)
     records = list(store.read(tmp_path))
