@@ -1,10 +1,12 @@
 """What demoting plans after a refinement failure is worth, measured on labelled datasets.
 
-Two rules, compared on the same plans in one run, both `FailedSteps` from the planner:
+Three rules, compared on the same plans in one run, all `FailedSteps` from the planner:
 - `prefix`: a plan is demoted when it starts with the actions up to one that failed (the
-  rule before, `FailedSteps()` without a task);
+  first rule, `FailedSteps()` without a task);
 - `step`: when it takes an action from a symbolic state where that action failed, however
-  the state was reached (`FailedSteps(ground(problem))`, the planner's rule now).
+  the state was reached (`FailedSteps(task, blame=False)`, the rule before blame);
+- `blame`: when it takes the failed action with the doors and items the failure blamed as
+  they were then (the whole state where it blamed none), the planner's rule now.
 
 Each solved problem's clean-labelled plans are walked in the length-order baseline's order,
 each failure recorded as it comes. Per rule: the plans it covers, how many of those have a
@@ -13,7 +15,8 @@ infeasible plans (what it can save). Then a replay of the baseline's first pass:
 length order, demoted ones after the rest, until the first feasible label; the seconds are
 the labels' refinement seconds (`none` is no demotion). Datasets older than the
 `failed_action` field give the failed action only in the failure's text; it is read from
-there (`action N (...)`).
+there (`action N (...)`), and the blamed parts from its `collisions with ...` or
+`shut by ...`.
 
     python bench/failed_steps.py --out bench/results/failed_steps.json
 """
@@ -43,10 +46,12 @@ SETS = ("table-to-fridge", "fridge-to-fridge")
 RULES: dict[str, Callable[[Task], FailedSteps | None]] = {
     "none": lambda task: None,
     "prefix": lambda task: FailedSteps(),
-    "step": lambda task: FailedSteps(task),
+    "step": lambda task: FailedSteps(task, blame=False),
+    "blame": lambda task: FailedSteps(task),
 }
 Walk = list[tuple[TaskPlan, LabelledPlan]]
 _ACTION = re.compile(r"\w+: action (\d+) ")
+_PARTS = re.compile(r"(?:collisions with|shut by) ([\w:, ]+)")
 
 
 def failed_action(entry: LabelledPlan) -> int | None:
@@ -54,6 +59,13 @@ def failed_action(entry: LabelledPlan) -> int | None:
         return entry.failed_action
     match = _ACTION.match(entry.reason or "")
     return int(match.group(1)) if match else None
+
+
+def colliding(entry: LabelledPlan) -> list[str]:
+    if entry.colliding:
+        return entry.colliding
+    match = _PARTS.search(entry.reason or "")
+    return [part.strip() for part in match.group(1).split(",")] if match else []
 
 
 def labelled(record: ProblemRecord) -> Walk:
@@ -65,7 +77,8 @@ def labelled(record: ProblemRecord) -> Walk:
 
 def record_failure(failed: FailedSteps, task_plan: TaskPlan, entry: LabelledPlan) -> None:
     if entry.label == 0:
-        failed.record(task_plan, entry.outcome or AttemptStatus.FAILURE, failed_action(entry))
+        status = entry.outcome or AttemptStatus.FAILURE
+        failed.record(task_plan, status, failed_action(entry), colliding(entry))
 
 
 def coverage(walk: Walk, failed: FailedSteps) -> dict:
@@ -80,22 +93,37 @@ def coverage(walk: Walk, failed: FailedSteps) -> dict:
     return {"covered": covered, "covered_feasible": positives, "covered_infeasible_s": seconds}
 
 
+def sum_until_feasible(walk: Walk) -> float:
+    seconds = 0.0
+    for _, entry in walk:
+        seconds += entry.refinement_seconds or 0.0
+        if entry.label == 1:
+            break
+    return seconds
+
+
 def first_pass(walk: Walk, failed: FailedSteps | None) -> float:
     """Labelled seconds refined until the first feasible plan, demoted plans last."""
+    if failed is None:
+        return sum_until_feasible(walk)
     seconds, deferred = 0.0, []
     for task_plan, entry in walk:
-        if failed is not None and failed.covers(task_plan):
+        if failed.covers(task_plan):
             deferred.append((task_plan, entry))
             continue
         seconds += entry.refinement_seconds or 0.0
         if entry.label == 1:
             return seconds
-        if failed is not None:
-            record_failure(failed, task_plan, entry)
-    for _, entry in deferred:
+        record_failure(failed, task_plan, entry)
+    # The set-aside plans as the planner takes them: each one's place decided when its turn
+    # comes, the fewest failures met first.
+    while deferred:
+        i = min(range(len(deferred)), key=lambda j: (failed.failures(deferred[j][0]), j))
+        task_plan, entry = deferred.pop(i)
         seconds += entry.refinement_seconds or 0.0
         if entry.label == 1:
             return seconds
+        record_failure(failed, task_plan, entry)
     return seconds
 
 

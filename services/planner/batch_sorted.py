@@ -6,9 +6,10 @@ that refines, and whose trajectory the validator accepts, is the solution. When 
 used up, the next batch comes from K*; when K* has no more, the set-aside plans are refined
 too, at lower priority, so the planner stays complete.
 
-Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that takes an
-action from a symbolic state where some refinement already failed to take it is set aside
-too (`failed_steps.py`), and refined after the set-aside plans that do not.
+Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that would meet
+a failure again (the same action from the same symbolic state, or with the doors and items
+the failure blamed as they were) is set aside too (`failed_steps.py`), and refined after
+the set-aside plans that meet none.
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ def plan(
             if on_attempt:
                 on_attempt(record)
             if solution is None:
-                failed.record(task_plan, record.status, record.failed_action)
+                failed.record(task_plan, record.status, record.failed_action, record.colliding)
                 stats.infeasible_refined += 1
                 stats.prechecked += record.status == AttemptStatus.PRECHECK
                 return None

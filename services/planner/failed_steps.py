@@ -4,70 +4,152 @@ A refinement that fails at action i failed to take that action from the symbolic
 actions before it reach. Every other candidate that takes the same action from the same
 symbolic state meets the same geometry there (the same door that will not swing, the same
 item out of reach), however it got there: the same actions, or the same pulls in another
-order. The planner refines such plans later, after the plans that reach no failed step.
-Demoted, never dropped: the planner stays complete.
+order.
 
-Measured on the clean Fridges datasets in length order (`bench/failed_steps.py`): a failed
-step covers about three times as many candidates as the identical prefix alone (the rule
-before it), and few of them refine (docs/architecture.md).
+A failure also names what its samplers kept hitting (`PlanAttempt.colliding`: the doors
+in the way, an item on the path). When some of those are things a plan can change (a door
+it can pull, an item it can move), the step that failed is the action with *those* parts as
+they were: a plan that takes the same action with the blamed doors and items as they were
+meets the same obstacle, whatever else it pulled first; one that pulled a blamed door is a
+new try. Without such parts, the whole symbolic state counts.
+
+The planner refines plans that meet a failure later, after the plans that meet none, and
+among them the ones that meet fewer first. Demoted, never dropped: the planner stays
+complete. Measured on the clean Fridges datasets (`bench/failed_steps.py`,
+docs/architecture.md).
 """
 
 from __future__ import annotations
 
-from collections import Counter
+from collections.abc import Collection
+from contextlib import suppress
+from dataclasses import dataclass, field
+from functools import cached_property
 
-from shared.domain.symbolic import State, Task
+from shared.domain.symbolic import Fact, State, Task
 from shared.schemas import TaskPlan
 from shared.schemas.outcome import AttemptStatus
-from shared.schemas.plan import Action
+from shared.schemas.plan import Action, ActionName
 
 # Outcomes that name the action the samplers gave up on. An `invalid` refinement reached
 # the end, so it says nothing about a step.
 _EVIDENCE = frozenset({AttemptStatus.FAILURE, AttemptStatus.TIMEOUT, AttemptStatus.PRECHECK})
+_ACTING = (ActionName.PICK, ActionName.PULL)  # what makes a part one a plan can change
 
-Step = tuple[State, Action] | tuple[Action, ...]
+Parts = frozenset[str]
 
 
+@dataclass(frozen=True)
+class _Step:
+    """One action of a plan, with the symbolic state it is taken from (None when there is
+    no task, or the task cannot run the plan: then the actions before it stand for it)."""
+
+    action: Action
+    prefix: tuple[Action, ...]  # the actions up to and including this one
+    state: State | None
+
+    @cached_property
+    def _facts_of(self) -> dict[str, frozenset[Fact]]:
+        facts: dict[str, set[Fact]] = {}
+        for fact in self.state or ():
+            if len(fact) > 1:
+                facts.setdefault(fact[1], set()).add(fact)
+        return {name: frozenset(f) for name, f in facts.items()}
+
+    def about(self, parts: Parts) -> tuple[frozenset[Fact], ...]:
+        """The state's facts about each of `parts` (a door pulled, where an item is)."""
+        return tuple(self._facts_of.get(name, frozenset()) for name in sorted(parts))
+
+
+@dataclass(frozen=True)
+class _Failure:
+    step: _Step
+    parts: Parts  # the blamed parts a plan can change; empty: the whole state counts
+
+    @cached_property
+    def _facts(self) -> tuple[frozenset[Fact], ...]:
+        return self.step.about(self.parts)
+
+    def met_by(self, step: _Step) -> bool:
+        if self.step.state is None or step.state is None:
+            return (
+                self.step.state is None and step.state is None and step.prefix == self.step.prefix
+            )
+        if step.action != self.step.action:
+            return False
+        if not self.parts:
+            return step.state == self.step.state
+        return step.about(self.parts) == self._facts
+
+
+@dataclass
+class _Plan:
+    steps: list[_Step]
+    checked: int = 0  # failures looked at so far
+    met: int = 0  # of them, the ones this plan meets
+
+
+@dataclass
 class FailedSteps:
-    """The steps (a symbolic state and the action taken from it) refinement has failed at,
-    in one problem. Without a `task`, or for a plan the task cannot run, a step is the
-    plan's prefix up to the action: the same actions from the same initial state."""
+    """The failures refinement has met in one problem, and which plans would meet them
+    again. `blame=False` keys every failure on the whole state (the rule before blame)."""
 
-    def __init__(self, task: Task | None = None) -> None:
-        self._task = task
-        self._failed: Counter[Step] = Counter()
-        self._steps_of: dict[str, list[Step]] = {}  # by skeleton: a plan is asked about often
+    task: Task | None = None
+    blame: bool = True
+    _failures: list[_Failure] = field(default_factory=list)
+    _plans: dict[str, _Plan] = field(default_factory=dict)  # by skeleton: asked about often
+
+    def __post_init__(self) -> None:
+        operators = self.task.operators if self.task is not None else ()
+        self._changeable = frozenset(
+            op.action.args[0] for op in operators if op.action.name in _ACTING
+        )
 
     def __len__(self) -> int:
-        return len(self._failed)
+        return len(self._failures)
 
-    def record(self, task_plan: TaskPlan, status: AttemptStatus, failed_action: int | None) -> None:
-        if status in _EVIDENCE and failed_action is not None:
-            self._failed[self._steps(task_plan)[failed_action]] += 1
+    def record(
+        self,
+        task_plan: TaskPlan,
+        status: AttemptStatus,
+        failed_action: int | None,
+        colliding: Collection[str] = (),
+    ) -> None:
+        if status not in _EVIDENCE or failed_action is None:
+            return
+        step = self._plan(task_plan).steps[failed_action]
+        # The parts the failure blames that a plan can change, the acted-on ones aside (an
+        # item picked always meets itself).
+        parts = frozenset(colliding) & self._changeable if self.blame else frozenset()
+        self._failures.append(_Failure(step, parts - set(step.action.args)))
 
     def covers(self, task_plan: TaskPlan) -> bool:
-        """Whether the plan takes a step that has failed (the plan itself included)."""
+        """Whether the plan would meet a failure again (the failed plan itself included)."""
         return self.failures(task_plan) > 0
 
     def failures(self, task_plan: TaskPlan) -> int:
-        """How often the most-failed step the plan takes has failed: among demoted plans,
-        one whose step failed once goes before one whose step failed twice (refinement
-        samples, so a step can fail once and still be feasible)."""
-        return max((self._failed[step] for step in self._steps(task_plan)), default=0)
+        """How many recorded failures the plan would meet again: among demoted plans, one
+        that meets one failure goes before one that meets two (refinement samples, so a
+        step can fail once and still be feasible)."""
+        plan = self._plan(task_plan)
+        for failure in self._failures[plan.checked :]:
+            plan.met += any(failure.met_by(step) for step in plan.steps)
+        plan.checked = len(self._failures)
+        return plan.met
 
-    def _steps(self, task_plan: TaskPlan) -> list[Step]:
+    def _plan(self, task_plan: TaskPlan) -> _Plan:
         key = task_plan.skeleton
-        if key not in self._steps_of:
-            self._steps_of[key] = self._run(task_plan)
-        return self._steps_of[key]
+        if key not in self._plans:
+            self._plans[key] = _Plan(self._steps(task_plan))
+        return self._plans[key]
 
-    def _run(self, task_plan: TaskPlan) -> list[Step]:
-        actions = task_plan.actions
-        if self._task is not None:
-            try:
-                states = self._task.run(task_plan)
-            except ValueError:
-                pass
-            else:
-                return list(zip(states, actions, strict=False))
-        return [actions[: i + 1] for i in range(len(actions))]
+    def _steps(self, task_plan: TaskPlan) -> list[_Step]:
+        actions = tuple(task_plan.actions)
+        states: list[State | None] = [None] * len(actions)
+        if self.task is not None:
+            with suppress(ValueError):  # a plan the task cannot run keeps its prefixes
+                states = self.task.run(task_plan)[: len(actions)]
+        return [
+            _Step(a, actions[: i + 1], s)
+            for i, (a, s) in enumerate(zip(actions, states, strict=True))
+        ]

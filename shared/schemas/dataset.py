@@ -36,6 +36,7 @@ class LabelledPlan(BaseModel):
     outcome: AttemptStatus | None = None
     reason: str | None = None  # why refinement failed, as a person reads it
     failed_action: int | None = None  # the action `reason` names (older datasets: None)
+    colliding: list[str] = []  # the parts the failure blames (older datasets: in `reason`)
 
 
 class RecordStatus(StrEnum):

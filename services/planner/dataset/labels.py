@@ -81,6 +81,7 @@ def label_problem(
             entry.outcome = attempt.status
             entry.reason = None if attempt.success else attempt.reason
             entry.failed_action = None if attempt.success else attempt.failed_action
+            entry.colliding = [] if attempt.success else attempt.colliding
         entry.paper_label = entry.label
         out.append(entry)
     if labels == "refined" and solution.plan is not None:
@@ -134,6 +135,7 @@ def _refine_each(problem: Problem, plans: list[LabelledPlan], config: PlannerCon
                 entry.outcome = record.status
             entry.refinement_seconds = (entry.refinement_seconds or 0.0) + result.seconds
             if own:
-                entry.reason, entry.failed_action = None, None
+                entry.reason, entry.failed_action, entry.colliding = None, None, []
             elif entry.reason is None:
                 entry.reason, entry.failed_action = record.reason, record.failed_action
+                entry.colliding = record.colliding

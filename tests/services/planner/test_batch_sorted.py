@@ -87,7 +87,7 @@ def test_a_failed_step_sets_the_plans_that_take_it_aside():
         for a in attempts:
             task_plan = TaskPlan.parse(a.plan)
             count += failed.covers(task_plan)
-            failed.record(task_plan, a.status, a.failed_action)
+            failed.record(task_plan, a.status, a.failed_action, a.colliding)
         return count
 
     problem = generate_problem("fridge-to-fridge", 5)

@@ -91,6 +91,11 @@ def test_clean_labels_refine_every_plan_up_to_the_solution_rank_plus_the_margin(
         assert entry.source == LabelSource.REFINED
         assert entry.label == (1 if entry.outcome == AttemptStatus.SUCCESS else 0)
         assert entry.label == 1 or entry.reason
+    # What each failure blamed is kept as a value beside its text (the planner's demotion).
+    failures = [p for p in record.plans[:reach] if p.label == 0 and p.outcome != "success"]
+    assert failures and all(p.colliding == [] or p.failed_action is not None for p in failures)
+    assert any(p.colliding for p in failures)
+    assert all(not p.colliding for p in record.plans if p.label == 1)
     assert all(p.source != LabelSource.REFINED for p in record.plans[reach:])
     assert all(p.label == p.paper_label for p in record.plans[reach:])
 

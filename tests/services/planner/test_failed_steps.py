@@ -87,3 +87,47 @@ def test_a_step_that_failed_more_often_counts_more(task):
     failed.record(other, AttemptStatus.FAILURE, 2)
     assert failed.failures(BOTH_DOORS) == 2 and failed.failures(other) == 1
     assert failed.failures(plan(f"pull(fridge1::door1) {GOAL}")) == 0
+
+
+def test_a_blamed_door_left_as_it_was_meets_the_failure_again(task):
+    """The place failed with fridge2::door2 in the way: any plan that places there with
+    that door as it was meets it again, whatever else it pulled; pulling it is a new try."""
+    failed = FailedSteps(task)
+    failed.record(
+        plan(f"pull(fridge2::door1) {GOAL}"), AttemptStatus.TIMEOUT, 2, ["fridge2::door2"]
+    )
+    assert failed.covers(plan(GOAL))
+    assert failed.covers(plan(f"pull(fridge1::door1) pull(fridge2::door1) {GOAL}"))
+    assert not failed.covers(plan(f"pull(fridge2::door2) {GOAL}"))
+    assert not failed.covers(BOTH_DOORS)
+    # Another action is another step.
+    assert not failed.covers(plan("pick(orange1) place(orange1, fridge2::space2)"))
+    # Without blame the same failure covers its own state only.
+    plain = FailedSteps(task, blame=False)
+    plain.record(plan(f"pull(fridge2::door1) {GOAL}"), AttemptStatus.TIMEOUT, 2, ["fridge2::door2"])
+    assert plain.covers(plan(f"pull(fridge2::door1) {GOAL}")) and not plain.covers(plan(GOAL))
+
+
+def test_parts_no_plan_can_change_leave_the_whole_state_as_the_step(task):
+    """A table, a fridge body and the item being moved are not things another plan can
+    change before the step: blamed alone, the failure keys on the whole state."""
+    failed = FailedSteps(task)
+    failed.record(
+        plan(f"pull(fridge2::door1) {GOAL}"),
+        AttemptStatus.FAILURE,
+        2,
+        ["table1", "fridge2", "orange1", "robot"],
+    )
+    assert failed.covers(plan(f"pull(fridge2::door1) {GOAL}"))
+    assert not failed.covers(plan(GOAL))
+    assert not failed.covers(plan(f"pull(fridge1::door1) pull(fridge2::door1) {GOAL}"))
+
+
+def test_failures_met_are_counted_once_each_as_they_come(task):
+    failed = FailedSteps(task)
+    blocked = plan(f"pull(fridge1::door1) {GOAL}")
+    failed.record(plan(GOAL), AttemptStatus.PRECHECK, 1, ["fridge2::door1", "fridge2::door2"])
+    assert failed.failures(blocked) == 1
+    failed.record(blocked, AttemptStatus.TIMEOUT, 1, ["fridge1::door2"])
+    assert failed.failures(blocked) == 2  # the new failure is looked at on the next ask
+    assert failed.failures(plan(f"pull(fridge2::door1) {GOAL}")) == 1
