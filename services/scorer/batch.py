@@ -22,6 +22,7 @@ class Item:
     plan: list[list[Element]]
     label: float | None = None
     prechecked: bool = False  # the opening check refused it (costs the planner nothing)
+    seconds: float | None = None  # what its refinement took, where it was refined
 
 
 def _keep_init(n_init: int, budget: int, generator: torch.Generator | None) -> list[int]:

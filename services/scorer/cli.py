@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from services.cli.arguments import non_negative, positive
+from services.cli.arguments import non_negative, non_negative_float, positive
 from services.scorer.inference import Scorer
 from services.scorer.inference import load_scorer as _load
 
@@ -58,6 +58,7 @@ def _train(args: argparse.Namespace) -> None:
         loss=args.loss,
         rank_weight=args.rank_weight,
         rank_sampled=args.rank_sampled,
+        cost_power=args.cost_power,
         irrelevant_per_problem=args.irrelevant_per_problem,
         model=model,
     )
@@ -117,6 +118,13 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="leave the plans the opening check refuses (they cost the planner nothing) out "
         "of the ranking term",
+    )
+    p.add_argument(
+        "--cost-power",
+        type=non_negative_float,
+        default=0.0,
+        help="make the ranking term prefer the feasible plans that refine fastest: each "
+        "counts (fastest seconds / its seconds) ** P (default 0: all feasible plans alike)",
     )
     p.add_argument(
         "--irrelevant-per-problem",

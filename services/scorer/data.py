@@ -29,6 +29,8 @@ class Example:
     sources: list[str] = field(default_factory=list)  # LabelSource per plan, when known
     # Per plan: stopped by the opening check before any sampling (costs the planner nothing)
     prechecked: list[bool] = field(default_factory=list)
+    # Per plan: the seconds its refinement took (None where it was never refined)
+    seconds: list[float | None] = field(default_factory=list)
 
     def thinned(self, irrelevant: int, rng: np.random.Generator) -> Example:
         """At most `irrelevant` of the plans labelled negative only for touching an object
@@ -45,6 +47,7 @@ class Example:
             labels=[self.labels[i] for i in keep],
             sources=[self.sources[i] for i in keep],
             prechecked=[self.prechecked[i] for i in keep] if self.prechecked else [],
+            seconds=[self.seconds[i] for i in keep] if self.seconds else [],
         )
 
 
@@ -77,6 +80,7 @@ def examples_from_records(records: list[ProblemRecord], tag: str = "") -> list[E
                 labels=[int(p.label) for p in labelled],
                 sources=[str(p.source) for p in labelled],
                 prechecked=[p.outcome == AttemptStatus.PRECHECK for p in labelled],
+                seconds=[p.refinement_seconds for p in labelled],
             )
         )
     return out

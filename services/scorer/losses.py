@@ -9,6 +9,11 @@ with no feasible or no infeasible plan add nothing to a ranking loss.
 A ranking loss can leave out plans the planner pays nothing for (`exclude`: the opening
 check refuses them in milliseconds, before any sampling), so it ranks the feasible plans
 above the infeasible ones that cost sampling time, the planner's real objective.
+
+It can also prefer the feasible plans that refine fastest (`gain`, from `cost_gains`): a
+plan that opens one more door is often feasible at a fraction of the shortest's time, and
+the planner's time is what a score is for. `listwise` then maximises the gain-weighted
+probability of drawing a feasible plan first; `pairwise` weights each feasible plan's pairs.
 """
 
 from __future__ import annotations
@@ -25,32 +30,56 @@ def check(loss: str) -> None:
         raise ValueError(f"loss: unknown loss {loss!r}; choose one of {', '.join(LOSSES)}")
 
 
+def cost_gains(
+    seconds: list[float | None], labels: list[int], sizes: list[int], power: float
+) -> list[float]:
+    """Per plan, how much a ranking loss wants it first among its problem's (consecutive
+    runs of `sizes`) feasible plans: (the fastest feasible plan's seconds / its own) **
+    `power`; 1 for infeasible plans and where seconds are unknown."""
+    gains = [1.0] * len(labels)
+    start = 0
+    for size in sizes:
+        idx = range(start, start + size)
+        known = [i for i in idx if labels[i] == 1 and seconds[i] is not None and seconds[i] > 0]
+        if known:
+            fastest = min(seconds[i] for i in known)
+            for i in known:
+                gains[i] = (fastest / seconds[i]) ** power
+        start += size
+    return gains
+
+
 def ranking_loss(
     kind: str,
     logits: torch.Tensor,
     labels: torch.Tensor,
     sizes: list[int],
     exclude: torch.Tensor | None = None,
+    gain: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """The mean over problems (consecutive runs of `sizes` plans) of the `kind` loss, over
-    the plans `exclude` (a bool per plan) does not leave out."""
+    the plans `exclude` (a bool per plan) does not leave out, feasible plans weighted by
+    `gain` (in (0, 1] per plan; None: all 1)."""
     keep = torch.ones_like(labels, dtype=torch.bool) if exclude is None else ~exclude.bool()
+    gain = torch.ones_like(logits) if gain is None else gain.to(logits.dtype)
     terms = []
     groups = zip(
         torch.split(logits, sizes),
         torch.split(labels, sizes),
         torch.split(keep, sizes),
+        torch.split(gain, sizes),
         strict=True,
     )
-    for s, y, k in groups:
-        s, y = s[k], y[k]
-        pos, neg = s[y > 0.5], s[y < 0.5]
+    for s, y, k, g in groups:
+        s, y, g = s[k], y[k], g[k]
+        pos, neg, w = s[y > 0.5], s[y < 0.5], g[y > 0.5]
         if len(pos) == 0 or len(neg) == 0:
             continue
         if kind == "pairwise":
-            terms.append(F.softplus(neg[None, :] - pos[:, None]).mean())
+            pairs = F.softplus(neg[None, :] - pos[:, None]).mean(1)
+            terms.append((w * pairs).sum() / w.sum())
         elif kind == "listwise":
-            terms.append(torch.logsumexp(s, 0) - torch.logsumexp(pos, 0))
+            terms.append(torch.logsumexp(s, 0) - torch.logsumexp(pos + torch.log(w), 0))
         else:
             raise ValueError(f"loss: unknown ranking loss {kind!r}")
     if not terms:
@@ -66,12 +95,13 @@ def total_loss(
     bce: torch.Tensor,
     rank_weight: float = 1.0,
     exclude: torch.Tensor | None = None,
+    gain: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """`loss` as named in LOSSES, given the model's (positive-weighted) BCE; `exclude`
-    leaves plans out of the ranking term only (BCE still sees every plan)."""
+    and `gain` shape the ranking term only (BCE still sees every plan alike)."""
     head, _, rank = loss.partition("+")
     if head in RANKING:
-        return ranking_loss(head, logits, labels, sizes, exclude)
+        return ranking_loss(head, logits, labels, sizes, exclude, gain)
     if not rank:
         return bce
-    return bce + rank_weight * ranking_loss(rank, logits, labels, sizes, exclude)
+    return bce + rank_weight * ranking_loss(rank, logits, labels, sizes, exclude, gain)

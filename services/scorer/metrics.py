@@ -1,5 +1,6 @@
 """Validation metrics: the planner's (how many infeasible plans it would refine before a
-feasible one, in the model's order), and binary classification at 0.5 with AUROC."""
+feasible one, in the model's order, and the labelled seconds that refining them and it
+takes), and binary classification at 0.5 with AUROC."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ SELECTABLE = {
     "infeasible_before_mean": False,
     "sampled_top1": True,
     "sampled_infeasible_before_mean": False,
+    "refine_seconds_mean": False,
     "balanced_accuracy": True,
     "auroc": True,
     "accuracy": True,
@@ -31,6 +33,7 @@ class Ranked:
     labels: list[int]
     lengths: list[int]
     prechecked: list[bool] = field(default_factory=list)
+    seconds: list[float | None] = field(default_factory=list)  # refinement's, when known
 
     def order(self) -> list[int]:
         """The planner's order: score descending, ties shorter first (as
@@ -95,11 +98,31 @@ def infeasible_before(group: Ranked, sampled_only: bool = False) -> int | None:
     return None
 
 
+def refine_seconds(group: Ranked) -> float | None:
+    """The labelled refinement seconds of the plans the planner refines in the model's order,
+    up to and including the first feasible one: its first pass, in the labels' times. A
+    plan never refined (a label without a refinement) counts as the problem's mean refined
+    infeasible plan. None when no plan is feasible or no seconds are known."""
+    if not group.seconds or 1 not in group.labels:
+        return None
+    failed = [
+        s for s, y in zip(group.seconds, group.labels, strict=True) if s is not None and not y
+    ]
+    unknown = float(np.mean(failed)) if failed else 0.0
+    total = 0.0
+    for i in group.order():
+        total += unknown if group.seconds[i] is None else group.seconds[i]
+        if group.labels[i] == 1:
+            return total
+    return None
+
+
 def planning(groups: list[Ranked]) -> dict[str, float]:
     """Over the problems with a feasible labelled plan: top-1 (the first plan refined is
     feasible), the mean and median count of infeasible plans refined before one is, and
     the same for the plans that reach sampling (`sampled_*`: the planner's real cost, as
-    the opening check refuses the others in milliseconds)."""
+    the opening check refuses the others in milliseconds), and the seconds of refinement
+    that order takes (`refine_seconds_*`, a feasible plan's own time included)."""
     out: dict[str, float] = {}
     nan = float("nan")
     for prefix, sampled in (("", False), ("sampled_", True)):
@@ -107,4 +130,7 @@ def planning(groups: list[Ranked]) -> dict[str, float]:
         out[f"{prefix}top1"] = float(np.mean([c == 0 for c in counts])) if counts else nan
         out[f"{prefix}infeasible_before_mean"] = float(np.mean(counts)) if counts else nan
         out[f"{prefix}infeasible_before_median"] = float(np.median(counts)) if counts else nan
+    seconds = [s for g in groups if (s := refine_seconds(g)) is not None]
+    out["refine_seconds_mean"] = float(np.mean(seconds)) if seconds else nan
+    out["refine_seconds_median"] = float(np.median(seconds)) if seconds else nan
     return out

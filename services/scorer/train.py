@@ -30,7 +30,7 @@ from services.scorer.data import (
 )
 from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
 from services.scorer.losses import check as check_loss
-from services.scorer.losses import total_loss
+from services.scorer.losses import cost_gains, total_loss
 from services.scorer.metrics import SELECTABLE, Ranked, classification, planning
 from services.scorer.model import PigiConfig, PigiNet, shuffled_tags
 from services.scorer.vocab import sentence_embeddings
@@ -68,6 +68,9 @@ class TrainConfig:
     # Leave the plans the opening check refuses (no sampling, no cost to the planner) out of
     # the ranking term, so it ranks feasible plans above the infeasible ones that cost time.
     rank_sampled: bool = False
+    # Ask the ranking term for the feasible plans that refine fastest: each feasible plan of
+    # a problem counts (fastest seconds / its seconds) ** cost_power (0: all alike).
+    cost_power: float = 0.0
     # Keep at most this many "irrelevant object" negatives per training problem (None: all,
     # as the paper). Validation always keeps every label.
     irrelevant_per_problem: int | None = None
@@ -87,10 +90,15 @@ def load_examples(
 
 def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]:
     prechecked = ex.prechecked or [False] * len(ex.plans)
+    seconds = ex.seconds or [None] * len(ex.plans)
     return [
-        Item(feats, plan_tokens(p, vocab, feats), float(lab), pre)
-        for p, lab, pre in zip(ex.plans, ex.labels, prechecked, strict=True)
+        Item(feats, plan_tokens(p, vocab, feats), float(lab), pre, sec)
+        for p, lab, pre, sec in zip(ex.plans, ex.labels, prechecked, seconds, strict=True)
     ]
+
+
+def items_labels(items: list[Item]) -> list[int]:
+    return [int(it.label or 0) for it in items]
 
 
 def _by_dataset(examples: list[Example], groups: list, datasets: list[str]) -> dict[str, list]:
@@ -128,6 +136,7 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
                     labels=chunk_labels[start:end],
                     lengths=[len(it.plan) for it in grp],
                     prechecked=[it.prechecked for it in grp],
+                    seconds=[it.seconds for it in grp],
                 )
             )
             start = end
@@ -274,8 +283,18 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
                 if cfg.rank_sampled
                 else None
             )
+            gain = (
+                torch.tensor(
+                    cost_gains(
+                        [it.seconds for it in items], items_labels(items), sizes, cfg.cost_power
+                    ),
+                    device=device,
+                )
+                if cfg.cost_power
+                else None
+            )
             loss = total_loss(
-                cfg.loss, logits, batch["labels"], sizes, bce, cfg.rank_weight, exclude
+                cfg.loss, logits, batch["labels"], sizes, bce, cfg.rank_weight, exclude, gain
             )
             opt.zero_grad(set_to_none=True)
             loss.backward()

@@ -7,8 +7,8 @@ import math
 import pytest
 import torch
 
-from services.scorer.losses import LOSSES, check, ranking_loss, total_loss
-from services.scorer.metrics import Ranked, infeasible_before, planning
+from services.scorer.losses import LOSSES, check, cost_gains, ranking_loss, total_loss
+from services.scorer.metrics import Ranked, infeasible_before, planning, refine_seconds
 from services.scorer.train import selection_key
 
 
@@ -109,3 +109,36 @@ def test_excluded_plans_leave_the_ranking_term_but_not_bce(kind):
     both = total_loss(f"bce+{kind}", logits, labels, [3, 2], bce, exclude=exclude)
     assert both.item() == pytest.approx(0.7 + alone.item())
     assert ranking_loss(kind, logits, labels, [3, 2]) > kept  # the excluded plan counted
+
+
+def test_refine_seconds_adds_the_plans_refined_up_to_the_first_feasible():
+    group = Ranked(
+        scores=[0.9, 0.8, 0.7, 0.1],
+        labels=[0, 0, 1, 0],
+        lengths=[2, 2, 3, 2],
+        seconds=[4.0, None, 1.5, 2.0],
+    )
+    # 4 s, then a plan never refined (the mean failed plan: 3 s), then the feasible 1.5 s.
+    assert refine_seconds(group) == pytest.approx(8.5)
+    assert refine_seconds(Ranked([0.5], [0], [2], seconds=[1.0])) is None
+    assert planning([group])["refine_seconds_mean"] == pytest.approx(8.5)
+
+
+def test_cost_gains_prefer_the_fastest_feasible_plan_of_each_problem():
+    seconds = [2.0, 1.0, 5.0, None, 3.0, 6.0]
+    labels = [1, 1, 0, 1, 1, 1]
+    gains = cost_gains(seconds, labels, [4, 2], power=1.0)
+    assert gains == pytest.approx([0.5, 1.0, 1.0, 1.0, 1.0, 0.5])
+    assert cost_gains(seconds, labels, [4, 2], power=0.0) == [1.0] * 6
+
+
+@pytest.mark.parametrize("kind", ["listwise", "pairwise"])
+def test_gains_make_a_ranking_loss_prefer_the_cheaper_feasible_plan(kind):
+    labels = torch.tensor([1.0, 1.0, 0.0])
+    gain = torch.tensor([1.0, 0.1, 1.0])  # the first feasible plan refines 10x faster
+    cheap_first = torch.tensor([2.0, 0.0, -1.0])
+    dear_first = torch.tensor([0.0, 2.0, -1.0])
+    plain = [ranking_loss(kind, s, labels, [3]) for s in (cheap_first, dear_first)]
+    weighted = [ranking_loss(kind, s, labels, [3], gain=gain) for s in (cheap_first, dear_first)]
+    assert plain[0] == pytest.approx(float(plain[1]))  # alike without gains
+    assert weighted[0] < weighted[1]
