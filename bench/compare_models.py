@@ -1,6 +1,7 @@
-"""Two PIGI models planning the same problems: paired, per problem, from two evaluation
-directories (`pigi evaluate --planners pigi` with each `--model`, one after the other on
-the same machine, so their absolute times compare; rows from another day do not).
+"""Two PIGI models (or two versions of any planner) on the same problems: paired, per
+problem, from two evaluation directories (`pigi evaluate --planners pigi` with each
+`--model`, or one code version each, on the same machine at the same time, so their
+absolute times compare; rows from another day do not). `--planner` picks whose rows.
 
 Prints JSON (means, medians, per-problem wins, infeasible plans refined) and draws a paired
 scatter of total seconds per problem.
@@ -28,12 +29,12 @@ SETS = ("table-to-fridge", "fridge-to-fridge")
 FIELDS = ("total_seconds", "refinement_seconds", "scoring_seconds", "infeasible_sampled")
 
 
-def pigi_rows(directory: Path, problem_set: str) -> dict[int, dict]:
+def planner_rows(directory: Path, problem_set: str, planner: str = "pigi") -> dict[int, dict]:
     path = directory / problem_set / "results.jsonl"
     if not path.exists():
         return {}
     rows = (json.loads(line) for line in path.read_text().splitlines() if line.strip())
-    return {r["seed"]: r for r in rows if r["planner"] == "pigi"}
+    return {r["seed"]: r for r in rows if r["planner"] == planner}
 
 
 def compare(a: dict[int, dict], b: dict[int, dict]) -> dict:
@@ -91,13 +92,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--label-a", default="a")
     parser.add_argument("--label-b", default="b")
     parser.add_argument("--out", help="JSON to write; the figure goes beside it (.png)")
+    parser.add_argument(
+        "--planner", default="pigi", help="whose rows to pair (default pigi; any planner)"
+    )
     args = parser.parse_args(argv)
-    pairs = {s: (pigi_rows(args.a, s), pigi_rows(args.b, s)) for s in SETS}
+    pairs = {s: tuple(planner_rows(d, s, args.planner) for d in (args.a, args.b)) for s in SETS}
     result = {
         "bench": "compare_models",
         "code": code_version(),
         "a": {"label": args.label_a, "dir": str(args.a)},
         "b": {"label": args.label_b, "dir": str(args.b)},
+        "planner": args.planner,
         "sets": {s: compare(a, b) for s, (a, b) in pairs.items()},
     }
     emit(result, args.out)
