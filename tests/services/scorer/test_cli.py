@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+import pytest
+
 from services.scorer.checkpoint import read_checkpoint
 from services.scorer.cli import add_train_parser, load_scorer
 
@@ -35,3 +37,14 @@ def test_train_subcommand(tiny_dataset, tmp_path, capsys):
     assert blob["config"]["use_images"] is False and blob["config"]["use_values"] is False
     assert '"best_epoch": 1' in capsys.readouterr().out
     assert load_scorer(str(out)).name == "pigi"
+
+
+def test_train_refuses_a_cost_power_that_is_not_a_finite_non_negative_number(capsys):
+    parser = argparse.ArgumentParser(prog="pigi")
+    add_train_parser(parser.add_subparsers(dest="command"))
+    for bad in ("-1", "nan", "inf", "lots"):
+        with pytest.raises(SystemExit) as done:
+            parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--cost-power", bad])
+        assert done.value.code == 2 and "--cost-power" in capsys.readouterr().err
+    args = parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--cost-power", "1.5"])
+    assert args.cost_power == 1.5
