@@ -352,8 +352,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--demote",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="refine plans that take a step (an action from a symbolic state) that "
-        "failed after the others (default: on, off for baseline-paper)",
+        help="refine plans that would meet a failure again (its action, with the doors and "
+        "items it blamed as they were) after the others (default: on, off for baseline-paper)",
     )
     run.add_argument("--refine-seed", type=non_negative, default=0)
     run.add_argument("--out", help="where to write the solution JSON")

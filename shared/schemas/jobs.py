@@ -44,7 +44,7 @@ class PlanOptions(BaseModel):
     threshold: float = Field(0.5, ge=0.0, le=1.0)
     refine_seed: int = Field(0, ge=0, le=MAX_SEED)
     precheck: bool | None = None  # the opening precheck; None: the planner's default
-    demote: bool | None = None  # plans that take a failed step later; None: the planner's default
+    demote: bool | None = None  # plans that would meet a failure again later; None: default
     # more attempts if the job's worker dies while running it (never after an exception);
     # None: the service's `retries` setting
     retries: int | None = Field(None, ge=0, le=MAX_RETRIES)

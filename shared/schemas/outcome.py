@@ -54,8 +54,8 @@ class PlannerName(StrEnum):
 
     @property
     def demotes(self) -> bool:
-        """Whether this planner's default is to refine plans that start with a failed
-        prefix after the others (the paper's baseline keeps plain length order)."""
+        """Whether this planner's default is to refine plans that would meet a failure
+        again after the others (the paper's baseline keeps plain length order)."""
         return self != PlannerName.BASELINE_PAPER
 
 
