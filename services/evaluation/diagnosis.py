@@ -87,6 +87,14 @@ def explain(summary: dict) -> list[str]:
             "a feasible plan whose samplers ran out), not the model's: more refinement success "
             "or a larger cap closes it. A PIGI-only miss is the model's ordering."
         )
+        missed = {(u["planner"], u["seed"]) for u in d["unsolved"]}
+        blind = sorted(s for p, s in missed if p == "oracle" and ("baseline", s) in missed)
+        if blind:
+            lines.append(
+                f"- The Oracle had no feasible label on {', '.join(map(str, blind))}: the "
+                "Baseline's run, which labels its problem for it, found no plan that refines, "
+                "so the Oracle refined in length order like the Baseline."
+            )
     if d.get("not_valid"):
         cases = ", ".join(
             f"{v['planner']} on {v['seed']} ({v['violation'] or 'no verdict in the row'})"

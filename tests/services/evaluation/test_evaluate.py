@@ -134,6 +134,7 @@ def test_the_summary_and_figures_show_four_planners(tmp_path):
     assert "PIGI's mean cut against baseline-paper at least 80%: 97%: met" in text
     assert "every solution valid (replayed by the validator): 0 of 7 not valid: met" in text
     assert "Unsolved: baseline-paper on 1" in text
+    assert "no feasible label" not in text
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["summary"]["targets"] == json.loads(json.dumps(summary["targets"]))
     assert set(results["summary"]["targets"]) == {
@@ -409,3 +410,15 @@ def test_infeasible_plans_that_reached_sampling_are_reported_beside_all_of_them(
     assert base["infeasible_sampled"]["median"] == 2
     assert pigi["infeasible_sampled"]["median"] == 0
     assert "of them sampled" in markdown("table-to-fridge", summary, "pigi evaluate")
+
+
+def test_an_oracle_miss_where_the_baseline_missed_too_is_told_as_no_label():
+    rows = _rows({"baseline-paper": (40.0, 60.0), "baseline": (10.0, 30.0),
+                  "pigi": (2.0, 2.6), "oracle": (1.0, 3.0)})  # fmt: skip
+    # _rows is planner by planner: [paper 1, paper 2, baseline 1, baseline 2, ...]
+    rows[2] = _row(1, "baseline", 120.0, 300, success=False)
+    rows[6] = _row(1, "oracle", 120.0, 300, success=False)
+    why = "\n".join(explain(summarise(rows, PLANNERS)))
+    assert "The Oracle had no feasible label on 1:" in why
+    rows[2] = _row(1, "baseline", 10.0, 3)  # the Baseline solved it: a refinement miss
+    assert "no feasible label" not in "\n".join(explain(summarise(rows, PLANNERS)))
