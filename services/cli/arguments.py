@@ -36,12 +36,16 @@ port = bounded_int(1, 65535, "a port number")
 port_or_any = bounded_int(0, 65535, "a port number")  # 0: let the system pick a free one
 
 
-def non_negative_float(text: str) -> float:
-    """A finite number >= 0."""
+def _number(text: str) -> float:
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+
+
+def non_negative_float(text: str) -> float:
+    """A finite number >= 0."""
+    value = _number(text)
     if not 0.0 <= value < float("inf"):
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text}")
     return value
@@ -49,10 +53,7 @@ def non_negative_float(text: str) -> float:
 
 def unit_interval(text: str) -> float:
     """A number from 0 to 1 (a score threshold)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    value = _number(text)
     if not 0.0 <= value <= 1.0:
         raise argparse.ArgumentTypeError(f"{text} is not between 0 and 1")
     return value

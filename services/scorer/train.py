@@ -97,10 +97,6 @@ def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]
     ]
 
 
-def items_labels(items: list[Item]) -> list[int]:
-    return [int(it.label or 0) for it in items]
-
-
 def _by_dataset(examples: list[Example], groups: list, datasets: list[str]) -> dict[str, list]:
     """Validation groups per dataset (an example's key starts with its dataset's path)."""
     out: dict[str, list] = {ds: [] for ds in datasets}
@@ -286,7 +282,10 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             gain = (
                 torch.tensor(
                     cost_gains(
-                        [it.seconds for it in items], items_labels(items), sizes, cfg.cost_power
+                        [it.seconds for it in items],
+                        [int(it.label) for it in items],
+                        sizes,
+                        cfg.cost_power,
                     ),
                     device=device,
                 )
