@@ -124,6 +124,7 @@ def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path):
         device="cpu",
         select="top1",
         loss="bce+listwise",  # the ranking term's batching runs too
+        cost_power=1.0,  # and its gains from the labels' refinement seconds
         irrelevant_per_problem=2,
         model={
             "d_model": 16,
@@ -140,7 +141,13 @@ def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path):
     by = progress["metrics_by_dataset"]
     assert set(by) == {str(tiny_dataset), str(second)}
     assert sum(m.get("n", 0) for m in by.values()) == progress["metrics"]["n"]
-    for name in ("top1", "infeasible_before_mean", "balanced_accuracy", "auroc"):
+    for name in (
+        "top1",
+        "infeasible_before_mean",
+        "refine_seconds_mean",
+        "balanced_accuracy",
+        "auroc",
+    ):
         assert name in progress["metrics"]
     with pytest.raises(ValueError, match="select"):
         train(TrainConfig(datasets=cfg.datasets, out=cfg.out, select="luck"))
