@@ -13,6 +13,10 @@ full by both versions (`stats.scoring_seconds`, as the evaluation rows). Scores 
 paths are compared. Also kept from before: 100 plans batched against one at a time.
 
     .venv/bin/python bench/scoring.py --model models/fridges.pt --ref 463bad6 --plan
+
+With `--ref-model`, today's path scores with that model instead: two models on the same
+code (`--ref HEAD`) compare their `plans_s` and, with `--plan`, the planner's scoring
+seconds (both planners then prepare beside K*).
 """
 
 from __future__ import annotations
@@ -181,6 +185,11 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--model", default="models/fridges.pt")
     parser.add_argument("--ref", default="463bad6", help="today's version (a git ref)")
+    parser.add_argument(
+        "--ref-model",
+        help="the model today's path scores with (default: --model); another model makes "
+        "this a comparison of models, e.g. a context-once model against the shipped one",
+    )
     parser.add_argument("--problem-set", default="table-to-fridge")
     parser.add_argument("--seeds", type=int, nargs="*", default=list(SEEDS))
     parser.add_argument("--plan", action="store_true", help="also plan each problem in full")
@@ -192,7 +201,8 @@ def main() -> None:
     device = pick_device("cpu")
     model, _ = load_model(args.model, device)
     scorer = Scorer(model=model, device=device)
-    reference = Reference(args.ref, args.model)
+    ref_model = args.ref_model or args.model
+    reference = Reference(args.ref, ref_model)
     rows: dict[str, list[dict]] = {"today": [], "new": []}
     plans: dict[str, list[dict]] = {"today": [], "new": []}
     score_diff = 0.0
@@ -233,13 +243,15 @@ def main() -> None:
         "torch_threads": torch.get_num_threads(),
         "model": args.model,
         "ref": args.ref,
+        "ref_model": ref_model,
         "problems": [f"{args.problem_set}:{s}" for s in args.seeds],
         "plans_per_batch": K,
         "per_problem_mean": {path: summary(r) for path, r in rows.items()},
         "notes": "new: images_s and encode_s run in the background beside K*; the "
         "planner pays first_batch_waited_s (its scoring_seconds: what K* did not hide, "
         "then the plans) and later_batch_waited_s (the plans alone)",
-        "max_score_difference": score_diff,
+        # the same model on both paths must score alike; two models need not
+        "max_score_difference": score_diff if ref_model == args.model else None,
         "rows": rows,
     }
     if args.plan:

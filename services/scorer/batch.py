@@ -177,3 +177,115 @@ def collate_plans(
         "has_image": torch.from_numpy(feats.has_image),
         "values": torch.from_numpy(feats.values),
     }
+
+
+def _context_rows(
+    feats: ProblemFeatures,
+    max_len: int,
+    use_init: bool,
+    use_values: bool,
+    draw: torch.Generator | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A problem's context (goal tokens, then its init tokens, `max_len` at most in all):
+    kinds, indices (T, M) and token types (T,)."""
+    init = feats.init if use_init else []
+    init = [init[i] for i in _keep_init(len(init), max_len - len(feats.goal), draw)]
+    kinds, index = _rows(feats.goal + init, use_values)
+    ttype = np.array([GOAL] * len(feats.goal) + [INIT] * len(init), dtype=np.int64)
+    return kinds, index, ttype
+
+
+def _stack(rows: list[tuple[np.ndarray, np.ndarray]], offsets: list[tuple[int, int]]):
+    """Pad (T, M) kinds/index row blocks into (N, T, M) tensors, each block's object and
+    value indices shifted by its problem's offsets."""
+    t = max([1, *(len(k) for k, _ in rows)])
+    m = max([1, *(k.shape[1] for k, _ in rows if k.size)])
+    kinds = np.zeros((len(rows), t, m), dtype=np.int64)
+    index = np.zeros((len(rows), t, m), dtype=np.int64)
+    for i, ((k, ix), (obj, val)) in enumerate(zip(rows, offsets, strict=True)):
+        if not k.size:
+            continue
+        shift = np.where(k == OBJECT, obj, 0) + np.where(k == VALUE, val, 0)
+        kinds[i, : len(k), : k.shape[1]] = k
+        index[i, : len(k), : k.shape[1]] = ix + shift
+    return torch.from_numpy(kinds), torch.from_numpy(index)
+
+
+def collate_split(
+    items: list[Item],
+    max_len: int = 32,
+    use_init: bool = True,
+    use_values: bool = True,
+    generator: torch.Generator | None = None,
+    with_images: bool = True,
+    seed: int | None = None,
+) -> dict[str, torch.Tensor]:
+    """Batch items for a model that reads each problem's context once (`context_once`).
+
+    The context of a problem (its goal and init tokens) does not depend on the plan, so it
+    is laid out once per distinct problem (`ctx_kinds`, `ctx_index`, `ctx_ttype`: (P, Tc,
+    M)), and each plan holds its own tokens alone (`kinds`, `index`, `ttype`, `steps`:
+    (B, Tp, M)) with `problem` (B,) naming its context. `max_len` bounds a context; init
+    literals over it are dropped once per problem, with `generator` (training) or a
+    generator seeded with `seed` (scoring: a plan's tokens never depend on its batch)."""
+    problems: dict[int, int] = {}
+    feats_list: list[ProblemFeatures] = []
+    offsets: list[tuple[int, int]] = []
+    n_obj = n_val = 0
+    for item in items:
+        if id(item.feats) not in problems:
+            problems[id(item.feats)] = len(feats_list)
+            feats_list.append(item.feats)
+            offsets.append((n_obj, n_val))
+            n_obj += len(item.feats.objects)
+            n_val += len(item.feats.values)
+    contexts = []
+    for f in feats_list:
+        draw = torch.Generator().manual_seed(seed) if seed is not None else generator
+        contexts.append(_context_rows(f, max_len, use_init, use_values, draw))
+    ctx_kinds, ctx_index = _stack([(k, i) for k, i, _ in contexts], offsets)
+    ctx_ttype = torch.zeros(ctx_kinds.shape[:2], dtype=torch.int64)
+    for p, (_, _, tt) in enumerate(contexts):
+        ctx_ttype[p, : len(tt)] = torch.from_numpy(tt)
+    owner = [problems[id(item.feats)] for item in items]
+    plan_rows = [_rows(item.plan, use_values) for item in items]
+    kinds, index = _stack(plan_rows, [offsets[p] for p in owner])
+    ttype = torch.zeros(kinds.shape[:2], dtype=torch.int64)
+    steps = torch.zeros(kinds.shape[:2], dtype=torch.int64)
+    for i, item in enumerate(items):
+        ttype[i, : len(item.plan)] = PLAN
+        steps[i, : len(item.plan)] = torch.arange(len(item.plan))
+    out = {
+        "kinds": kinds,
+        "index": index,
+        "ttype": ttype,
+        "steps": steps,
+        "ctx_kinds": ctx_kinds,
+        "ctx_index": ctx_index,
+        "ctx_ttype": ctx_ttype,
+        "problem": torch.tensor(owner, dtype=torch.int64),
+    }
+    out["slots"] = torch.from_numpy(
+        np.concatenate([np.arange(len(f.objects)) for f in feats_list])
+    ).long()
+    out["has_image"] = torch.from_numpy(np.concatenate([f.has_image for f in feats_list]))
+    out["values"] = torch.from_numpy(np.concatenate([f.values for f in feats_list]))
+    if with_images:
+        out["crops"] = torch.from_numpy(np.concatenate([f.crops for f in feats_list]))
+    if all(item.label is not None for item in items):
+        out["labels"] = torch.tensor([float(item.label) for item in items])
+    return out
+
+
+def collate_for(
+    config,
+    items: list[Item],
+    generator: torch.Generator | None = None,
+    with_images: bool = True,
+    seed: int | None = None,
+) -> dict[str, torch.Tensor]:
+    """The batch layout a model with `config` (a `PigiConfig`) reads."""
+    make = collate_split if config.context_once else collate
+    return make(
+        items, config.max_len, config.use_init, config.use_values, generator, with_images, seed
+    )

@@ -40,6 +40,8 @@ def _train(args: argparse.Namespace) -> None:
         model["shuts"] = True
     if args.plan_values:
         model["plan_values"] = True
+    if args.context_once:
+        model["context_once"] = True
     if args.max_len:
         model["max_len"] = args.max_len
     cfg = TrainConfig(
@@ -163,6 +165,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         "--plan-values",
         action="store_true",
         help="plan tokens carry their objects' poses and angles (docs/model.md)",
+    )
+    p.add_argument(
+        "--context-once",
+        action="store_true",
+        help="encode each problem's goal and init once and let its plans read them "
+        "(a plan costs its own tokens only: faster scoring and training; docs/model.md)",
     )
     p.add_argument("--no-augment", action="store_true", help="no image augmentation")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

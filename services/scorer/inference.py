@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from services.scorer.batch import Item, collate, collate_plans
+from services.scorer.batch import Item, collate, collate_for, collate_plans
 from services.scorer.features import (
     ProblemFeatures,
     UnsupportedProblem,
@@ -122,7 +122,11 @@ class Scorer:
             objects = self.object_embeddings(feats)
         tokens = [plan_tokens(p, self.vocab, feats) for p in plans]
         # the same draw for every plan, so a plan's score never depends on its batch-mates
-        batch = collate_plans(feats, tokens, c.max_len, c.use_init, c.use_values, seed=0)
+        if c.context_once:
+            items = [Item(feats, t) for t in tokens]
+            batch = collate_for(c, items, with_images=False, seed=0)
+        else:
+            batch = collate_plans(feats, tokens, c.max_len, c.use_init, c.use_values, seed=0)
         batch = {k: v.to(self.device) for k, v in batch.items()}
         logits, _ = self.model(batch, objects=objects)
         return torch.sigmoid(logits).cpu().tolist()

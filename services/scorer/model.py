@@ -47,6 +47,10 @@ class PigiConfig:
     # two objects. Tags are shuffled per problem in training (`shuffled_tags`), so a tag
     # means "the same object as elsewhere in this sequence", never a particular object.
     object_ids: bool = False
+    # Each problem's context (goal and init tokens) attends to itself alone and is encoded
+    # once; plan tokens attend to their whole plan and to the context (`_prefix_layer`).
+    # A problem's hundred plans then cost a few tokens each, not a whole sequence each.
+    context_once: bool = False
     sentence_dim: int = SENTENCE_DIM
     value_dim: int = VALUE_DIM
 
@@ -63,6 +67,7 @@ class PigiConfig:
         d.setdefault("door_poses", False)
         d.setdefault("plan_values", False)
         d.setdefault("shuts", False)
+        d.setdefault("context_once", False)
         d["cnn_channels"] = tuple(d.get("cnn_channels", (32, 64, 96, 128)))
         return cls(**d)
 
@@ -155,9 +160,16 @@ class PigiNet(nn.Module):
             emb = emb + self.id_embedding(batch["slots"].clamp(max=c.max_objects - 1))
         return emb
 
-    def tokens(self, batch: dict[str, torch.Tensor], objects: torch.Tensor) -> torch.Tensor:
-        """(B, T, d_model) input tokens: mean of element embeddings + positional encoding."""
-        kinds, index = batch["kinds"], batch["index"]
+    def tokens(
+        self,
+        batch: dict[str, torch.Tensor],
+        objects: torch.Tensor,
+        prefix: str = "",
+    ) -> torch.Tensor:
+        """(B, T, d_model) input tokens: mean of element embeddings + positional encoding.
+        `prefix` picks the tensors (`ctx_`: the contexts of a `collate_split` batch)."""
+        kinds, index = batch[f"{prefix}kinds"], batch[f"{prefix}index"]
+        ttype = batch[f"{prefix}ttype"]
         d = self.config.d_model
         text = self.text_mlp(self.text_table)
         values = batch["values"]
@@ -171,11 +183,23 @@ class PigiNet(nn.Module):
         emb = emb.view(*kinds.shape, d)
         count = (kinds > 0).sum(-1, keepdim=True).clamp(min=1)
         x = emb.sum(2) / count
-        ttype = batch["ttype"]
-        pe = sinusoidal(batch["steps"], d) * (ttype == PLAN).unsqueeze(-1)
+        steps = batch.get(f"{prefix}steps")
+        pe = torch.zeros_like(x) if steps is None else sinusoidal(steps, d)
+        pe = pe * (ttype == PLAN).unsqueeze(-1)
         pe = pe + (ttype == GOAL).unsqueeze(-1) * self.pe_goal
         pe = pe + (ttype == INIT).unsqueeze(-1) * self.pe_init
         return x + pe
+
+    def encode_split(self, batch: dict[str, torch.Tensor], objects: torch.Tensor) -> torch.Tensor:
+        """(B, Tp, d_model) plan outputs of a `collate_split` batch: the contexts through
+        the layers once per problem, each plan's tokens beside its problem's context."""
+        xc = self.tokens(batch, objects, "ctx_")
+        xp = self.tokens(batch, objects)
+        ctx_real = batch["ctx_ttype"] > 0
+        plan_real = batch["ttype"] > 0
+        for layer in self.transformer.layers:
+            xc, xp = _prefix_layer(layer, xc, xp, batch["problem"], ctx_real, plan_real)
+        return self.transformer.norm(xp)
 
     def forward(
         self,
@@ -191,14 +215,62 @@ class PigiNet(nn.Module):
         """
         if objects is None:
             objects = self.encode_objects(batch)
-        x = self.tokens(batch, objects)
-        mask = attention_mask(batch["ttype"], self.config.n_head)
-        y = self.transformer(x, mask=mask)
+        if self.config.context_once:
+            y = self.encode_split(batch, objects)
+        else:
+            x = self.tokens(batch, objects)
+            mask = attention_mask(batch["ttype"], self.config.n_head)
+            y = self.transformer(x, mask=mask)
         logits = self.head(y[:, 0]).squeeze(-1)
         loss = None
         if targets is not None:
-            weight = None if pos_weight is None else torch.tensor(pos_weight, device=x.device)
+            weight = None if pos_weight is None else torch.tensor(pos_weight, device=logits.device)
             loss = F.binary_cross_entropy_with_logits(logits, targets, pos_weight=weight)
         if return_hidden:
             return logits, loss, y
         return logits, loss
+
+
+def _heads(x: torch.Tensor, n_head: int) -> torch.Tensor:
+    b, t, d = x.shape
+    return x.view(b, t, n_head, d // n_head).transpose(1, 2)
+
+
+def _merge(x: torch.Tensor) -> torch.Tensor:
+    b, h, t, e = x.shape
+    return x.transpose(1, 2).reshape(b, t, h * e)
+
+
+def _prefix_layer(
+    layer: nn.TransformerEncoderLayer,
+    xc: torch.Tensor,
+    xp: torch.Tensor,
+    problem: torch.Tensor,
+    ctx_real: torch.Tensor,
+    plan_real: torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """One pre-norm encoder layer, with `layer`'s weights, over contexts `xc` (P, Tc, d)
+    that attend to their own real tokens, and plans `xp` (B, Tp, d) that attend to their
+    problem's context and their own real tokens. Equal to `layer` on each plan's whole
+    sequence with that mask, but a context's keys and values are computed once."""
+    attn = layer.self_attn
+    n = attn.num_heads
+    w, b = attn.in_proj_weight.chunk(3), attn.in_proj_bias.chunk(3)
+    hc, hp = layer.norm1(xc), layer.norm1(xp)
+    qc, kc, vc = (_heads(F.linear(hc, wi, bi), n) for wi, bi in zip(w, b, strict=True))
+    qp, kp, vp = (_heads(F.linear(hp, wi, bi), n) for wi, bi in zip(w, b, strict=True))
+    drop = attn.dropout if layer.training else 0.0
+    ac = F.scaled_dot_product_attention(
+        qc, kc, vc, attn_mask=ctx_real[:, None, None, :], dropout_p=drop
+    )
+    keys = torch.cat([kc[problem], kp], 2)
+    vals = torch.cat([vc[problem], vp], 2)
+    allowed = torch.cat([ctx_real[problem], plan_real], 1)[:, None, None, :]
+    ap = F.scaled_dot_product_attention(qp, keys, vals, attn_mask=allowed, dropout_p=drop)
+    xc = xc + layer.dropout1(attn.out_proj(_merge(ac)))
+    xp = xp + layer.dropout1(attn.out_proj(_merge(ap)))
+    return xc + _feed_forward(layer, layer.norm2(xc)), xp + _feed_forward(layer, layer.norm2(xp))
+
+
+def _feed_forward(layer: nn.TransformerEncoderLayer, h: torch.Tensor) -> torch.Tensor:
+    return layer.dropout2(layer.linear2(layer.dropout(layer.activation(layer.linear1(h)))))

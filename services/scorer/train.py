@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from services.scorer.augment import Augment
-from services.scorer.batch import Item, collate
+from services.scorer.batch import Item, collate_for
 from services.scorer.checkpoint import save_checkpoint
 from services.scorer.data import (
     Example,
@@ -118,7 +118,7 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
     for i in range(0, len(groups), batch_problems):
         chunk = groups[i : i + batch_problems]
         items = [it for grp in chunk for it in grp]
-        batch = collate(items, c.max_len, c.use_init, c.use_values, generator=g)
+        batch = collate_for(c, items, generator=g)
         batch = {k: v.to(device) for k, v in batch.items()}
         logits, loss = model(batch, batch["labels"])
         chunk_scores = torch.sigmoid(logits).cpu().tolist()
@@ -263,7 +263,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         for i in range(0, len(order), cfg.batch_problems):
             chosen = order[i : i + cfg.batch_problems]
             items = [it for j in chosen for it in train_groups[j]]
-            batch = collate(items, model_cfg.max_len, model_cfg.use_init, model_cfg.use_values, gen)
+            batch = collate_for(model_cfg, items, generator=gen)
             if model_cfg.object_ids:
                 batch["slots"] = shuffled_tags(batch["slots"], model_cfg.max_objects, gen)
             batch = {k: v.to(device) for k, v in batch.items()}

@@ -106,8 +106,11 @@ def test_thinning_drops_only_irrelevant_negatives():
     assert ex.thinned(9, np.random.default_rng(0)) is ex
 
 
-def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path):
-    """One model for several sets: the kept epoch's validation metrics, per dataset."""
+@pytest.mark.parametrize("context_once", [False, True])
+def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path, context_once):
+    """One model for several sets: the kept epoch's validation metrics, per dataset; and
+    (context-once) a model that reads each problem's context once trains, saves, loads
+    and scores each plan as it does in a batch."""
     import shutil
 
     from services.scorer.train import TrainConfig, train
@@ -132,12 +135,20 @@ def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path):
             "cnn_channels": (4, 8, 8, 8),
             "dropout": 0.0,
             "object_ids": True,  # the training loop's tag shuffling runs too
+            "context_once": context_once,
         },
     )
     progress = train(cfg)
     from services.scorer.checkpoint import load_model
 
-    assert load_model(cfg.out, "cpu")[0].config.object_ids
+    config = load_model(cfg.out, "cpu")[0].config
+    assert config.object_ids and config.context_once == context_once
+    record = read_records(tiny_dataset)[0]
+    plans = [TaskPlan.parse(p.plan) for p in record.plans][:4]
+    scorer = load_scorer(cfg.out, device="cpu")
+    batched = scorer.score(record.problem, plans)
+    alone = [scorer.score(record.problem, [p])[0] for p in plans]
+    assert all(math.isclose(a, b, abs_tol=1e-5) for a, b in zip(alone, batched, strict=True))
     by = progress["metrics_by_dataset"]
     assert set(by) == {str(tiny_dataset), str(second)}
     assert sum(m.get("n", 0) for m in by.values()) == progress["metrics"]["n"]
