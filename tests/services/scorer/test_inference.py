@@ -16,7 +16,7 @@ from services.planner.problems import generate_problem
 from services.planner.task_planning import plan_topk
 from services.renderer import Renderer
 from services.renderer.crops import background, crop_square, segment_image
-from services.scorer.batch import Item, collate, collate_plans
+from services.scorer.batch import Item, collate, collate_for, collate_plans
 from services.scorer.checkpoint import load_model
 from services.scorer.features import Vocabulary, featurize, plan_tokens
 from services.scorer.inference import LocalImages, Scorer
@@ -83,7 +83,7 @@ def _plain_scores(scorer: Scorer, problem, plans: list[TaskPlan]) -> list[float]
     with torch.no_grad():
         objects = scorer.model.encode_objects(collate([Item(feats, [])]))
         items = [Item(feats, plan_tokens(p, scorer.vocab, feats)) for p in plans]
-        batch = collate(items, c.max_len, c.use_init, c.use_values, with_images=False, seed=0)
+        batch = collate_for(c, items, with_images=False, seed=0)
         logits, _ = scorer.model(batch, objects=objects)
     return torch.sigmoid(logits).tolist()
 
