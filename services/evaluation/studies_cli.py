@@ -24,7 +24,9 @@ def _study(args: argparse.Namespace):
         select=args.select,
         loss=args.loss,
         batch_problems=args.batch_problems,
-        model={"door_poses": args.door_poses, "plan_values": args.plan_values},
+        # context_once only when asked: rows made before the option keep their signature
+        model={"door_poses": args.door_poses, "plan_values": args.plan_values}
+        | ({"context_once": True} if args.context_once else {}),
     )
     return Study(
         datasets=tuple(args.dataset),
@@ -83,6 +85,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch-problems", type=positive, default=b.batch_problems)
     p.add_argument("--door-poses", action="store_true", help="as pigi train (every model)")
     p.add_argument("--plan-values", action="store_true", help="as pigi train (every model)")
+    p.add_argument("--context-once", action="store_true", help="as pigi train (every model)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 

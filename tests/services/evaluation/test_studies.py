@@ -105,3 +105,20 @@ def test_cli_rejects_unknown_names(dataset, tmp_path, capsys):
     assert "--assets: 'unicorn'" in capsys.readouterr().err
     assert main(["evaluate-ablations", "--dataset", str(tmp_path / "none")]) != 0
     assert "no problems.jsonl.gz" in capsys.readouterr().err
+
+
+def test_the_studies_train_with_the_shipped_models_switches(dataset):
+    """Every model of a study gets the shipped recipe's model switches; a switch left off
+    stays out of the budget, so rows made before it existed are reused on resume."""
+    import argparse
+
+    from services.evaluation.studies_cli import _study as study_of
+    from services.evaluation.studies_cli import add_study_parsers
+
+    parser = argparse.ArgumentParser()
+    add_study_parsers(parser.add_subparsers())
+    base = ["evaluate-ablations", "--dataset", str(dataset), "--door-poses", "--plan-values"]
+    with_it = study_of(parser.parse_args([*base, "--context-once"])).budget.model
+    without = study_of(parser.parse_args(base)).budget.model
+    assert with_it == {"door_poses": True, "plan_values": True, "context_once": True}
+    assert without == {"door_poses": True, "plan_values": True}
