@@ -110,6 +110,7 @@ def _plan_config(args: argparse.Namespace):
         seed=args.refine_seed,
         precheck=args.precheck,
         demote=args.demote,
+        first_draws=args.first_draws,
     )
 
 
@@ -340,6 +341,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--plan-attempts",
         type=positive,
         help="refinement sample budget per task plan (default: the refiner's, 30)",
+    )
+    run.add_argument(
+        "--first-draws",
+        type=positive,
+        help="draws for each plan's first try; a plan out of them is tried again with the "
+        "whole budget after the others of its pass (default: the whole budget at once)",
     )
     run.add_argument("--max-seconds", type=positive_float, help="overall time cap")
     run.add_argument(

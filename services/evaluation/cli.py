@@ -46,6 +46,7 @@ def _evaluate(args: argparse.Namespace) -> None:
         planner=PlannerConfig.from_options(
             max_seconds=args.max_seconds or MAX_SECONDS,
             threshold=THRESHOLD if args.threshold is None else args.threshold,
+            first_draws=args.first_draws,
         ),
     )
     from services.planner.dataset.generate import code_version
@@ -72,6 +73,8 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--max-seconds", str(args.max_seconds)]
     if args.threshold is not None:
         words += ["--threshold", str(args.threshold)]
+    if args.first_draws is not None:
+        words += ["--first-draws", str(args.first_draws)]
     return shlex.join(words)
 
 
@@ -99,6 +102,12 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
         type=unit_interval,
         help="scores below it are set aside until the batches run out (default: the "
         "planner's, 0.5)",
+    )
+    p.add_argument(
+        "--first-draws",
+        type=positive,
+        help="every planner: draws for each plan's first try, a plan out of them tried "
+        "again with the whole budget after the others of its pass (default: off)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_evaluate)

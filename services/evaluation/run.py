@@ -154,6 +154,7 @@ def _over_http(config: EvaluateConfig) -> Callable:
             refine_seed=p.seed,
             precheck=own.precheck,
             demote=own.demote,
+            first_draws=own.first_draws,
         )
         request = JobRequest(
             problem=problem,

@@ -10,13 +10,19 @@ Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that w
 a failure again (the same action from the same symbolic state, or with the doors and items
 the failure blamed as they were) is set aside too (`failed_steps.py`), and refined after
 the set-aside plans that meet none.
+
+Ours, optional (`first_draws`): a plan's first try gets fewer candidate draws than the
+budget. Most feasible plans refine within a third of the draws, while an infeasible plan
+that reaches sampling spends them all, so a plan that runs out of the fewer draws is
+tried again with the whole budget (fresh draws) once the other plans of its pass have had
+their first try: a wrong guess costs a third, a feasible plan that needs many draws waits.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from services.planner.failed_steps import FailedSteps
 from services.planner.refinement.outcome import Refinement
@@ -31,6 +37,8 @@ from shared.schemas.outcome import AttemptStatus, PlannerName
 from shared.schemas.solution import PlanAttempt, Solution, Statistics
 
 THRESHOLD = 0.5
+# The draws of a second try (`first_draws`) come from their own stream, which no round uses.
+RETRY_SEED = 7919
 
 
 @dataclass(frozen=True)
@@ -44,6 +52,15 @@ class PlannerConfig:
     seed: int = 0
     precheck: bool = True  # the opening check before sampling (off: the paper's baseline)
     demote: bool = True  # set aside plans that take a step that failed (off: the paper's)
+    # A plan's first try gets this many draws (None: the budget's); see the module doc.
+    first_draws: int | None = None
+
+    @property
+    def first_budget(self) -> Budget | None:
+        """The budget of a plan's first try, when it is smaller than the whole budget."""
+        if self.first_draws is None or self.first_draws >= self.budget.attempts:
+            return None
+        return replace(self.budget, attempts=self.first_draws)
 
     @classmethod
     def from_options(
@@ -58,6 +75,7 @@ class PlannerConfig:
         seed: int = 0,
         precheck: bool | None = None,
         demote: bool | None = None,
+        first_draws: int | None = None,
     ) -> PlannerConfig:
         """The one place a config is built from user options (CLI, jobs, dataset
         generation, evaluation). Unset budgets take the refiner's defaults; an unset
@@ -75,6 +93,7 @@ class PlannerConfig:
             seed=seed,
             precheck=PlannerName(planner).precheck if precheck is None else precheck,
             demote=PlannerName(planner).demotes if demote is None else demote,
+            first_draws=first_draws,
         )
 
 
@@ -101,11 +120,18 @@ def plan(
     with Refiner(
         problem, budget=config.budget, seed=config.seed, precheck=config.precheck
     ) as refiner:
+        first_budget = config.first_budget
+        unfinished: list[tuple[float, TaskPlan]] = []  # out of their first try's draws
 
-        def attempt(score: float, task_plan: TaskPlan) -> Solution | None:
+        def attempt(
+            score: float, task_plan: TaskPlan, first: bool = True, seed: int | None = None
+        ) -> Solution | None:
+            """Refine `task_plan`: its first try (with `first_draws`, if set), or later
+            ones with the whole budget (draws from `seed`, default the refiner's)."""
             if on_start:
                 on_start(len(stats.attempts) + 1, score, task_plan)
-            result = refiner.refine(task_plan)
+            budget = first_budget if first else None
+            result = refiner.refine(task_plan, budget, seed)
             stats.refinement_seconds += result.seconds
             record = result.attempt(score)
             t = time.perf_counter()
@@ -114,13 +140,25 @@ def plan(
             stats.attempts.append(record)
             if on_attempt:
                 on_attempt(record)
-            if solution is None:
-                failed.record(task_plan, record.status, record.failed_action, record.colliding)
-                stats.infeasible_refined += 1
-                stats.prechecked += record.status == AttemptStatus.PRECHECK
+            if solution is not None:
+                stats.success = True
+                return solution
+            if budget is not None and _out_of_draws(result, budget):
+                unfinished.append((score, task_plan))  # not a failure yet
                 return None
-            stats.success = True
-            return solution
+            failed.record(task_plan, record.status, record.failed_action, record.colliding)
+            stats.infeasible_refined += 1
+            stats.prechecked += record.status == AttemptStatus.PRECHECK
+            return None
+
+        def second_tries() -> Solution | None:
+            """The plans out of their first try's draws, in the order they were tried."""
+            while unfinished and not out_of_time():
+                score, task_plan = unfinished.pop(0)
+                solution = attempt(score, task_plan, first=False, seed=config.seed + RETRY_SEED)
+                if solution is not None:
+                    return solution
+            return None
 
         def out_of_time() -> bool:
             return config.max_seconds is not None and (
@@ -160,6 +198,9 @@ def plan(
                     solution = attempt(score, task_plan)
                     if solution is not None:
                         return _finish(solution, stats, start)
+            solution = second_tries()
+            if solution is not None:
+                return _finish(solution, stats, start)
             if found.exhausted or out_of_time():
                 break
 
@@ -177,19 +218,27 @@ def plan(
             solution = attempt(score, task_plan)
             if solution is not None:
                 return _finish(solution, stats, start)
+        solution = second_tries()
+        if solution is not None:
+            return _finish(solution, stats, start)
         # Refinement samples: a plan that failed may refine with fresh samples. Go round
         # again, in the same order, with new seeds, while rounds and time remain.
-        ranked = [(a.score, TaskPlan.parse(a.plan)) for a in stats.attempts]
+        ranked = list({a.plan: (a.score, TaskPlan.parse(a.plan)) for a in stats.attempts}.values())
         for round_ in range(1, config.rounds):
             refiner.seed = config.seed + round_
             for score, task_plan in ranked:
                 if out_of_time():
                     break
-                solution = attempt(score, task_plan)
+                solution = attempt(score, task_plan, first=False)
                 if solution is not None:
                     return _finish(solution, stats, start)
     stats.total_seconds = time.perf_counter() - start
     return Solution(problem=problem, planner=scorer.name, statistics=stats)
+
+
+def _out_of_draws(result: Refinement, budget: Budget) -> bool:
+    """The refinement ran out of `budget`'s draws (not of its time, not of candidates)."""
+    return result.status == AttemptStatus.TIMEOUT and result.attempts > budget.attempts
 
 
 def validated(

@@ -164,6 +164,7 @@ def planner_config(request: JobRequest, payload: dict[str, Any]) -> PlannerConfi
         seed=o.refine_seed,
         precheck=o.precheck,
         demote=o.demote,
+        first_draws=o.first_draws,
     )
 
 

@@ -45,6 +45,9 @@ class PlanOptions(BaseModel):
     refine_seed: int = Field(0, ge=0, le=MAX_SEED)
     precheck: bool | None = None  # the opening precheck; None: the planner's default
     demote: bool | None = None  # plans that would meet a failure again later; None: default
+    # draws for each plan's first try (a plan out of them is tried again with the whole
+    # budget after the others of its pass); None: the whole budget at once
+    first_draws: int | None = Field(None, ge=1, le=MAX_ATTEMPTS)
     # more attempts if the job's worker dies while running it (never after an exception);
     # None: the service's `retries` setting
     retries: int | None = Field(None, ge=0, le=MAX_RETRIES)

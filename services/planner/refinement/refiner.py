@@ -56,8 +56,18 @@ class Refiner:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def refine(self, plan: TaskPlan) -> Refinement:
-        ctx = Context.create(self.problem, self.world, self.budget, plan, self.seed)
+    def refine(
+        self, plan: TaskPlan, budget: Budget | None = None, seed: int | None = None
+    ) -> Refinement:
+        """Refine `plan` within `budget` (default: the refiner's) with draws from `seed`
+        (default: the refiner's)."""
+        ctx = Context.create(
+            self.problem,
+            self.world,
+            budget or self.budget,
+            plan,
+            self.seed if seed is None else seed,
+        )
         start = time.perf_counter()
         steps: list[Step] = []
         with self.world.saved():

@@ -95,3 +95,47 @@ def test_a_failed_step_sets_the_plans_that_take_it_aside():
     assert plain.demoted == 0 and extends_earlier_failure(plain.attempts) > 0
     assert demoting.demoted > 0 and extends_earlier_failure(demoting.attempts) == 0
     assert demoting.infeasible_refined <= plain.infeasible_refined
+
+
+def test_a_plan_out_of_its_first_draws_is_tried_again_with_the_whole_budget():
+    """With `first_draws` below what the solution needs (a three-action plan takes three
+    draws at least), its first try runs out of draws, is not counted as a failure, and its
+    second try, with the whole budget, refines it."""
+    from tests.builders import one_fridge_problem
+
+    problem = one_fridge_problem(door_angle=0.0)
+    config = PlannerConfig.from_options(max_seconds=60.0, first_draws=2)
+    assert config.first_budget is not None and config.first_budget.attempts == 2
+    solution = plan(problem, BaselineScorer(), config)
+    stats = solution.statistics
+    assert stats.success
+    tries = [a for a in stats.attempts if a.plan == solution.plan.skeleton]
+    assert [a.status for a in tries] == [AttemptStatus.TIMEOUT, AttemptStatus.SUCCESS]
+    assert tries[0].attempts == 3  # the draw that found the budget spent
+    failures = [a for a in stats.attempts if a.status != AttemptStatus.SUCCESS]
+    out_of_draws = [a for a in failures if a.status == AttemptStatus.TIMEOUT and a.attempts == 3]
+    assert stats.infeasible_refined == len(failures) - len(out_of_draws)
+    # the same config plans the same way again
+    again = plan(problem, BaselineScorer(), config).statistics
+    assert [(a.plan, a.status, a.attempts) for a in again.attempts] == [
+        (a.plan, a.status, a.attempts) for a in stats.attempts
+    ]
+
+
+def test_first_draws_at_or_over_the_budget_change_nothing():
+    assert PlannerConfig.from_options(first_draws=None).first_budget is None
+    assert PlannerConfig.from_options(first_draws=30, plan_attempts=30).first_budget is None
+    assert PlannerConfig.from_options(first_draws=10, plan_attempts=30).first_budget.attempts == 10
+
+
+def test_job_options_and_the_cli_carry_first_draws():
+    from services.cli.main import _plan_config, build_parser
+    from services.planner.jobs import planner_config
+    from shared.schemas.jobs import JobRequest
+
+    options = PlanOptions(first_draws=10)
+    request = JobRequest(problem_set="table-to-fridge", seed=0, options=options)
+    assert planner_config(request, {}).first_draws == 10
+    args = build_parser().parse_args(["plan", "--problem-set", "table-to-fridge", "--seed", "0",
+                                      "--first-draws", "10"])  # fmt: skip
+    assert _plan_config(args).first_draws == 10
