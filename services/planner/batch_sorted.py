@@ -151,10 +151,16 @@ def plan(
             stats.prechecked += record.status == AttemptStatus.PRECHECK
             return None
 
-        def second_tries() -> Solution | None:
-            """The plans out of their first try's draws, in the order they were tried."""
-            while unfinished and not out_of_time():
-                score, task_plan = unfinished.pop(0)
+        def second_tries(above: float | None = None) -> Solution | None:
+            """The plans out of their first try's draws, in the order they were tried:
+            those scored over `above` (all when None). Called with the next plan's score
+            before its first try, so no plan is tried before a better-scored one has had
+            the whole budget; plans scored alike (the Baseline's) take turns in the pass."""
+            while not out_of_time():
+                waiting = [i for i, (s, _) in enumerate(unfinished) if above is None or s > above]
+                if not waiting:
+                    return None
+                score, task_plan = unfinished.pop(waiting[0])
                 solution = attempt(score, task_plan, first=False, seed=config.seed + RETRY_SEED)
                 if solution is not None:
                     return solution
@@ -189,6 +195,9 @@ def plan(
                     if score < config.threshold:
                         deferred.append((score, task_plan))
                         continue
+                    solution = second_tries(above=score)  # better-scored plans first
+                    if solution is not None:
+                        return _finish(solution, stats, start)
                     if config.demote and failed.covers(task_plan):
                         stats.demoted += 1
                         deferred.append((score, task_plan))
@@ -215,7 +224,7 @@ def plan(
             score, task_plan = deferred.pop(
                 min(range(len(deferred)), key=lambda i: later(deferred[i]))
             )
-            solution = attempt(score, task_plan)
+            solution = second_tries(above=score) or attempt(score, task_plan)
             if solution is not None:
                 return _finish(solution, stats, start)
         solution = second_tries()

@@ -139,3 +139,31 @@ def test_job_options_and_the_cli_carry_first_draws():
     args = build_parser().parse_args(["plan", "--problem-set", "table-to-fridge", "--seed", "0",
                                       "--first-draws", "10"])  # fmt: skip
     assert _plan_config(args).first_draws == 10
+
+
+class _Ranked:
+    """Scores plans by a fixed table (others 0.6): a model's order, not ties."""
+
+    name = "ranked"
+
+    def __init__(self, table: dict[str, float]) -> None:
+        self.table = table
+
+    def score(self, problem, plans):
+        return [self.table.get(p.skeleton, 0.6) for p in plans]
+
+
+def test_a_better_scored_plan_out_of_its_first_draws_goes_before_worse_ones():
+    """With a model's scores, the top plan that ran out of its first draws has its second
+    try before any lower-scored plan has its first."""
+    from tests.builders import one_fridge_problem
+
+    problem = one_fridge_problem(door_angle=0.0)
+    best = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
+    config = PlannerConfig.from_options(max_seconds=60.0, first_draws=2)
+    solution = plan(problem, _Ranked({best: 0.9}), config)
+    assert solution.plan.skeleton == best
+    assert [(a.plan, a.status) for a in solution.statistics.attempts] == [
+        (best, AttemptStatus.TIMEOUT),
+        (best, AttemptStatus.SUCCESS),
+    ]
