@@ -59,8 +59,9 @@ def label_problem(
     problem: Problem, labels: str, config: PlannerConfig, margin: int = MARGIN
 ) -> ProblemRecord:
     start = time.perf_counter()
-    # Plain length order: the paper's labels are defined by it (no failed-prefix demotion).
-    solution = plan(problem, BaselineScorer(), replace(config, demote=False))
+    # Plain length order: the paper's labels are defined by it (no failed-prefix demotion),
+    # each plan with the whole budget (a plan out of a short first try is no label).
+    solution = plan(problem, BaselineScorer(), replace(config, demote=False, first_draws=None))
     stats = solution.statistics
     attempts = {a.plan: a for a in stats.attempts}
     relevant = relevant_objects(problem)

@@ -251,3 +251,13 @@ def test_label_noise_is_told_apart_by_the_papers_source():
     assert noise["refinement-failed"] == {"refined_again": 2, "feasible": 1, "share_feasible": 0.5}
     assert noise["irrelevant-object"]["share_feasible"] == 1.0
     assert noise["unattempted"] == {"refined_again": 1, "feasible": 0, "share_feasible": 0.0}
+
+
+def test_labels_take_the_whole_budget_whatever_the_planners_first_draws():
+    """A plan out of a short first try is no label: labelling ignores `first_draws`."""
+    from dataclasses import replace
+
+    problem = generate_problem("table-to-fridge", 3)
+    plain = label_problem(problem, "paper", QUICK)
+    short = label_problem(problem, "paper", replace(QUICK, first_draws=2))
+    assert [(p.plan, p.label) for p in short.plans] == [(p.plan, p.label) for p in plain.plans]
