@@ -330,17 +330,19 @@ def test_cli_refuses_bad_input(capsys):
     )
 
 
-def test_the_reproduce_command_carries_a_threshold_that_was_set():
+def test_the_reproduce_command_carries_a_threshold_and_first_draws_that_were_set():
     import argparse
 
     from services.evaluation.cli import _command
 
     args = argparse.Namespace(problem_set="fridge-to-fridge", n=5, planners="pigi", out="o",
                               model="m.pt", via="process", workers=1, max_seconds=None,
-                              threshold=None)  # fmt: skip
-    assert "--threshold" not in _command(args)
+                              threshold=None, first_draws=None)  # fmt: skip
+    assert "--threshold" not in _command(args) and "--first-draws" not in _command(args)
     args.threshold = 0.0
     assert _command(args).endswith("--threshold 0.0")
+    args.first_draws = 10
+    assert _command(args).endswith("--threshold 0.0 --first-draws 10")
 
 
 def test_each_planner_runs_with_its_own_precheck_and_the_shared_budgets(tmp_path):

@@ -94,8 +94,8 @@ def test_a_planted_violation_is_caught_and_the_search_goes_on(monkeypatch):
     real = batch_sorted.Refiner.refine
     planted = []
 
-    def buggy(self, task_plan):
-        result = real(self, task_plan)
+    def buggy(self, task_plan, *budget_and_seed):
+        result = real(self, task_plan, *budget_and_seed)
         if result.success and not planted:
             motion = max((s for s in result.segments if s.kind == "arm"), key=len)
             q = list(motion.arm[len(motion.arm) // 2])
