@@ -54,8 +54,9 @@ datasets: $(STAMP)
 # Oracle on 50 held-out problems per set (seeds 100000-100049, 120 s cap per problem and
 # planner), then the ablations and leave-one-asset-out.
 DATASETS := --dataset data/table-to-fridge --dataset data/fridge-to-fridge
-# The model studies train every model as the shipped one (docs/model.md), on a shorter budget.
-STUDY := --loss bce+listwise --select top1 --batch-problems 4 --door-poses --plan-values --max-len 56 --threads 2
+# The model studies train every model as the shipped one (docs/model.md), on a shorter budget
+# (the committed studies predate --context-once: README).
+STUDY := --loss bce+listwise --select top1 --batch-problems 4 --door-poses --plan-values --context-once --max-len 56 --threads 2
 results: $(STAMP)
 	$(PIGI) evaluate --problem-set table-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/table-to-fridge
 	$(PIGI) evaluate --problem-set fridge-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/fridge-to-fridge
