@@ -34,6 +34,44 @@ def _keep_init(n_init: int, budget: int, generator: torch.Generator | None) -> l
     return sorted(chosen.tolist())
 
 
+def _distinct_problems(
+    items: list[Item],
+) -> tuple[dict[int, int], list[ProblemFeatures], list[tuple[int, int]]]:
+    """The batch's problems, each once in order of first use: id(feats) -> problem number,
+    their features, and where each problem's objects and values start in the batch."""
+    problems: dict[int, int] = {}
+    feats_list: list[ProblemFeatures] = []
+    offsets: list[tuple[int, int]] = []
+    n_obj = n_val = 0
+    for item in items:
+        if id(item.feats) not in problems:
+            problems[id(item.feats)] = len(feats_list)
+            feats_list.append(item.feats)
+            offsets.append((n_obj, n_val))
+            n_obj += len(item.feats.objects)
+            n_val += len(item.feats.values)
+    return problems, feats_list, offsets
+
+
+def _problem_tensors(
+    feats_list: list[ProblemFeatures], items: list[Item], with_images: bool
+) -> dict[str, torch.Tensor]:
+    """What every layout shares: the problems' objects and values stacked once each, and
+    the items' labels when all have one."""
+    out = {
+        "slots": torch.from_numpy(
+            np.concatenate([np.arange(len(f.objects)) for f in feats_list])
+        ).long(),
+        "has_image": torch.from_numpy(np.concatenate([f.has_image for f in feats_list])),
+        "values": torch.from_numpy(np.concatenate([f.values for f in feats_list])),
+    }
+    if with_images:
+        out["crops"] = torch.from_numpy(np.concatenate([f.crops for f in feats_list]))
+    if all(item.label is not None for item in items):
+        out["labels"] = torch.tensor([float(item.label) for item in items])
+    return out
+
+
 def collate(
     items: list[Item],
     max_len: int = 32,
@@ -47,17 +85,7 @@ def collate(
     `generator` (training: a fresh draw each batch), or, given `seed`, with a generator
     seeded anew for each item, so a plan's tokens do not depend on the rest of the batch
     (scoring: batched and one-at-a-time scores agree)."""
-    problems: dict[int, int] = {}  # id(feats) -> problem number
-    obj_offset, val_offset, feats_list = [], [], []
-    n_obj = n_val = 0
-    for item in items:
-        if id(item.feats) not in problems:
-            problems[id(item.feats)] = len(feats_list)
-            feats_list.append(item.feats)
-            obj_offset.append(n_obj)
-            val_offset.append(n_val)
-            n_obj += len(item.feats.objects)
-            n_val += len(item.feats.values)
+    problems, feats_list, offsets = _distinct_problems(items)
     sequences = []
     for item in items:
         p = problems[id(item.feats)]
@@ -76,7 +104,8 @@ def collate(
             for kind, idx in tok:
                 if kind == VALUE and not use_values:
                     continue
-                offset = obj_offset[p] if kind == OBJECT else val_offset[p] if kind == VALUE else 0
+                obj, val = offsets[p]
+                offset = obj if kind == OBJECT else val if kind == VALUE else 0
                 els.append((kind, idx + offset))
             shifted.append((ttype, step, els))
         sequences.append(shifted)
@@ -95,16 +124,7 @@ def collate(
     kinds, index = torch.from_numpy(kinds), torch.from_numpy(index)
     ttype, steps = torch.from_numpy(ttype), torch.from_numpy(steps)
     out = {"kinds": kinds, "index": index, "ttype": ttype, "steps": steps}
-    out["slots"] = torch.from_numpy(
-        np.concatenate([np.arange(len(f.objects)) for f in feats_list])
-    ).long()
-    out["has_image"] = torch.from_numpy(np.concatenate([f.has_image for f in feats_list]))
-    out["values"] = torch.from_numpy(np.concatenate([f.values for f in feats_list]))
-    if with_images:
-        out["crops"] = torch.from_numpy(np.concatenate([f.crops for f in feats_list]))
-    if all(item.label is not None for item in items):
-        out["labels"] = torch.tensor([float(item.label) for item in items])
-    return out
+    return out | _problem_tensors(feats_list, items, with_images)
 
 
 def _rows(tokens: list[list[Element]], use_values: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -228,17 +248,7 @@ def collate_split(
     (B, Tp, M)) with `problem` (B,) naming its context. `max_len` bounds a context; init
     literals over it are dropped once per problem, with `generator` (training) or a
     generator seeded with `seed` (scoring: a plan's tokens never depend on its batch)."""
-    problems: dict[int, int] = {}
-    feats_list: list[ProblemFeatures] = []
-    offsets: list[tuple[int, int]] = []
-    n_obj = n_val = 0
-    for item in items:
-        if id(item.feats) not in problems:
-            problems[id(item.feats)] = len(feats_list)
-            feats_list.append(item.feats)
-            offsets.append((n_obj, n_val))
-            n_obj += len(item.feats.objects)
-            n_val += len(item.feats.values)
+    problems, feats_list, offsets = _distinct_problems(items)
     contexts = []
     for f in feats_list:
         draw = torch.Generator().manual_seed(seed) if seed is not None else generator
@@ -265,16 +275,7 @@ def collate_split(
         "ctx_ttype": ctx_ttype,
         "problem": torch.tensor(owner, dtype=torch.int64),
     }
-    out["slots"] = torch.from_numpy(
-        np.concatenate([np.arange(len(f.objects)) for f in feats_list])
-    ).long()
-    out["has_image"] = torch.from_numpy(np.concatenate([f.has_image for f in feats_list]))
-    out["values"] = torch.from_numpy(np.concatenate([f.values for f in feats_list]))
-    if with_images:
-        out["crops"] = torch.from_numpy(np.concatenate([f.crops for f in feats_list]))
-    if all(item.label is not None for item in items):
-        out["labels"] = torch.tensor([float(item.label) for item in items])
-    return out
+    return out | _problem_tensors(feats_list, items, with_images)
 
 
 def collate_for(
