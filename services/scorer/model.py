@@ -160,41 +160,53 @@ class PigiNet(nn.Module):
             emb = emb + self.id_embedding(batch["slots"].clamp(max=c.max_objects - 1))
         return emb
 
-    def tokens(
-        self,
-        batch: dict[str, torch.Tensor],
-        objects: torch.Tensor,
-        prefix: str = "",
-    ) -> torch.Tensor:
-        """(B, T, d_model) input tokens: mean of element embeddings + positional encoding.
-        `prefix` picks the tensors (`ctx_`: the contexts of a `collate_split` batch)."""
-        kinds, index = batch[f"{prefix}kinds"], batch[f"{prefix}index"]
-        ttype = batch[f"{prefix}ttype"]
-        d = self.config.d_model
+    def element_tables(
+        self, batch: dict[str, torch.Tensor], objects: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The embeddings a token's elements index, per kind: text, objects, values."""
         text = self.text_mlp(self.text_table)
         values = batch["values"]
+        d = self.config.d_model
         vals = self.value_mlp(values) if len(values) else values.new_zeros(0, d)
+        return text, objects, vals
+
+    def embed(
+        self,
+        kinds: torch.Tensor,
+        index: torch.Tensor,
+        ttype: torch.Tensor,
+        steps: torch.Tensor | None,
+        tables: tuple[torch.Tensor, torch.Tensor, torch.Tensor],
+    ) -> torch.Tensor:
+        """(B, T, d_model) tokens: mean of element embeddings + positional encoding (plan
+        steps sinusoidal; `steps` None for a context, which has no plan tokens)."""
+        d = self.config.d_model
         flat_k, flat_i = kinds.reshape(-1), index.reshape(-1)
         emb = torch.zeros(flat_k.shape[0], d, device=kinds.device)
-        for kind, table in ((TEXT, text), (OBJECT, objects), (VALUE, vals)):
+        for kind, table in zip((TEXT, OBJECT, VALUE), tables, strict=True):
             sel = flat_k == kind
             if sel.any():
                 emb[sel] = table[flat_i[sel]]
         emb = emb.view(*kinds.shape, d)
         count = (kinds > 0).sum(-1, keepdim=True).clamp(min=1)
         x = emb.sum(2) / count
-        steps = batch.get(f"{prefix}steps")
         pe = torch.zeros_like(x) if steps is None else sinusoidal(steps, d)
         pe = pe * (ttype == PLAN).unsqueeze(-1)
         pe = pe + (ttype == GOAL).unsqueeze(-1) * self.pe_goal
         pe = pe + (ttype == INIT).unsqueeze(-1) * self.pe_init
         return x + pe
 
+    def tokens(self, batch: dict[str, torch.Tensor], objects: torch.Tensor) -> torch.Tensor:
+        """(B, T, d_model) input tokens of a `collate` batch (its plans, or whole sequences)."""
+        tables = self.element_tables(batch, objects)
+        return self.embed(batch["kinds"], batch["index"], batch["ttype"], batch["steps"], tables)
+
     def encode_split(self, batch: dict[str, torch.Tensor], objects: torch.Tensor) -> torch.Tensor:
         """(B, Tp, d_model) plan outputs of a `collate_split` batch: the contexts through
         the layers once per problem, each plan's tokens beside its problem's context."""
-        xc = self.tokens(batch, objects, "ctx_")
-        xp = self.tokens(batch, objects)
+        tables = self.element_tables(batch, objects)
+        xc = self.embed(batch["ctx_kinds"], batch["ctx_index"], batch["ctx_ttype"], None, tables)
+        xp = self.embed(batch["kinds"], batch["index"], batch["ttype"], batch["steps"], tables)
         ctx_real = batch["ctx_ttype"] > 0
         plan_real = batch["ttype"] > 0
         for layer in self.transformer.layers:
