@@ -14,8 +14,10 @@ the set-aside plans that meet none.
 Ours, optional (`first_draws`): a plan's first try gets fewer candidate draws than the
 budget. Most feasible plans refine within a third of the draws, while an infeasible plan
 that reaches sampling spends them all, so a plan that runs out of the fewer draws is
-tried again with the whole budget (fresh draws) once the other plans of its pass have had
-their first try: a wrong guess costs a third, a feasible plan that needs many draws waits.
+tried again with the whole budget (fresh draws) before any lower-scored plan's first try;
+plans scored alike take turns in their pass first. A wrong guess costs a third; a
+feasible plan that needs many draws pays for its first try twice (measured: no gain for
+PIGI, `docs/architecture.md`).
 """
 
 from __future__ import annotations
