@@ -25,11 +25,13 @@ MAX_JOINT_JUMP = 0.6  # rad between IK waypoints 1 cm apart: more means IK chang
 
 
 def valid_fn(ctx: Context, held: Attachment | None, allowed: frozenset[str] = frozenset()):
-    """Validity of arm configurations at the current base pose (checked already)."""
+    """Validity of arm configurations at the current base pose (checked already), against
+    the bodies within the arm's reach from it."""
+    scope = ctx.checker.in_reach(held)
 
     def valid(q) -> bool:
         ctx.world.robot.set_arm(q)
-        return ctx.checker.free(held, allowed, base_moved=False)
+        return ctx.checker.free(held, allowed, base_moved=False, bodies=scope)
 
     return valid
 

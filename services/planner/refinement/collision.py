@@ -6,11 +6,13 @@ handle) are named by the caller.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import itertools
+import math
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 from shared.world import World
-from shared.world.robot import HAND_LINKS, MOUNT_LINKS
+from shared.world.robot import GRASP_LINK, HAND_LINKS, MOUNT_LINKS, TORSO_TRAVEL
 from shared.world.world import COLLISION_TOLERANCE as WORLD_TOLERANCE
 
 # Stricter than the world's (and the validator's) 1 mm: a trajectory the refiner accepts
@@ -41,10 +43,83 @@ class Attachment:
     grasp_to_body: tuple[tuple[float, float, float], tuple[float, float, float, float]]
 
 
+# Slack on the reach bound, metres: the fingers' travel and rounding.
+REACH_MARGIN = 0.05
+# The arm links whose frames stay on the mount's vertical axis: the mount, and the
+# shoulder's two joints (the first turns about that axis, the second sits on it).
+AXIS_LINKS = (0, 1, 2)
+
+
+def _corners(aabb) -> Iterator[tuple[float, float, float]]:
+    return itertools.product(*zip(*aabb, strict=True))
+
+
+def _aabb(client, body_id: int):
+    """The box around a whole body, every link included (a fridge's doors)."""
+    boxes = [client.getAABB(body_id, link) for link in range(-1, client.getNumJoints(body_id))]
+    return (
+        tuple(min(b[0][i] for b in boxes) for i in range(3)),
+        tuple(max(b[1][i] for b in boxes) for i in range(3)),
+    )
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Where the arm can be from its base pose, whatever its configuration: within `radius`
+    of its mount's vertical axis, from the mount frame at the lowest lift up to `height`
+    above it (the shoulder at the highest)."""
+
+    radius: float
+    height: float
+
+    @classmethod
+    def of(cls, world: World) -> Reach:
+        """Along the chain each link's frame sits a fixed distance from its parent's (a
+        joint turns a frame about its own origin), and each link's geometry lies within its
+        box's farthest corner of its frame. The first links' frames stay on the axis (the
+        shoulder's, AXIS_LINKS); summed from there the distances bound every pose."""
+        c, arm = world.client, world.robot.arm_id
+        frames = [c.getLinkState(arm, link)[4] for link in range(c.getNumJoints(arm))]
+        chain = dict.fromkeys(AXIS_LINKS, 0.0)
+        radius = 0.0
+        for link, frame in enumerate(frames):
+            if link not in chain:
+                parent = c.getJointInfo(arm, link)[16]
+                chain[link] = chain[parent] + math.dist(frame, frames[parent])
+            extent = max(math.dist(frame, p) for p in _corners(c.getAABB(arm, link)))
+            radius = max(radius, chain[link] + extent)
+        shoulder = frames[AXIS_LINKS[-1]][2] - frames[0][2]
+        return cls(radius + REACH_MARGIN, shoulder + TORSO_TRAVEL[1] - TORSO_TRAVEL[0])
+
+
 @dataclass
 class CollisionChecker:
     world: World
     seen: dict[str, int] = field(default_factory=dict)  # colliding parts, for failure reports
+    _reach: Reach | None = None
+
+    def in_reach(self, attachment: Attachment | None = None) -> tuple[int, ...]:
+        """The world's bodies the arm (and its held item) could touch from the current base
+        pose, in any arm configuration: those whose box comes within `Reach` of the mount's
+        axis. The others cannot meet an arm motion, so its checks skip them and give the
+        same answers."""
+        world, c, arm = self.world, self.world.client, self.world.robot.arm_id
+        if self._reach is None:
+            self._reach = Reach.of(world)
+        reach, radius = self._reach, self._reach.radius
+        if attachment is not None:
+            self.place_attached(attachment)
+            grip = c.getLinkState(arm, GRASP_LINK)[4]
+            held = _aabb(c, world.body_ids[attachment.body])
+            radius += max(math.dist(grip, p) for p in _corners(held))
+        mount = c.getLinkState(arm, 0)[4]
+        low = mount[2] - (c.getJointState(arm, 0)[0] - TORSO_TRAVEL[0])
+        span = (low, low + reach.height)
+        return tuple(
+            body_id
+            for body_id in world.body_ids.values()
+            if _axis_distance(mount[:2], span, _aabb(c, body_id)) <= radius
+        )
 
     def place_attached(self, attachment: Attachment | None) -> None:
         if attachment is None:
@@ -70,17 +145,23 @@ class CollisionChecker:
         attachment: Attachment | None = None,
         allowed: frozenset[str] = frozenset(),
         base_moved: bool = True,
+        bodies: Iterable[int] | None = None,
     ) -> bool:
         """Whether the step is valid; stops at the first collision (the motion planner's hot
         path). An arm motion passes `base_moved=False`: the platform stands where it was
-        checked already, and its checks against the world are the costliest."""
-        hit = next(self._hits(attachment, allowed, base_moved), None)
+        checked already, and its checks against the world are the costliest. `bodies`
+        limits the world's bodies checked (default all): `in_reach` at this base pose."""
+        hit = next(self._hits(attachment, allowed, base_moved, bodies), None)
         if hit is not None:
             self.seen[hit] = self.seen.get(hit, 0) + 1
         return hit is None
 
     def _hits(
-        self, attachment: Attachment | None, allowed: frozenset[str], base_moved: bool = True
+        self,
+        attachment: Attachment | None,
+        allowed: frozenset[str],
+        base_moved: bool = True,
+        bodies: Iterable[int] | None = None,
     ) -> Iterator[str]:
         """Colliding parts, lazily: the world first, then the held item, then the robot itself.
 
@@ -92,7 +173,7 @@ class CollisionChecker:
         arm, base = world.robot.arm_id, world.robot.base_id
         held = world.body_ids[attachment.body] if attachment else None
         parts = (arm, base) if base_moved else (arm,)
-        for body_id in world.body_ids.values():
+        for body_id in world.body_ids.values() if bodies is None else bodies:
             for robot_part in parts:
                 for point in c.getClosestPoints(robot_part, body_id, distance=0.0):
                     if point[8] >= -COLLISION_TOLERANCE:
@@ -115,3 +196,12 @@ class CollisionChecker:
         for a, b in SELF_PAIRS:
             if any(p[8] < -COLLISION_TOLERANCE for p in c.getClosestPoints(arm, arm, 0.0, a, b)):
                 yield "robot"
+
+
+def _axis_distance(xy, z_range: tuple[float, float], aabb) -> float:
+    """Distance from a vertical segment (at `xy`, over `z_range`) to an axis-aligned box."""
+    (x0, y0, z0), (x1, y1, z1) = aabb
+    dx = max(x0 - xy[0], 0.0, xy[0] - x1)
+    dy = max(y0 - xy[1], 0.0, xy[1] - y1)
+    dz = max(z0 - z_range[1], 0.0, z_range[0] - z1)
+    return math.sqrt(dx * dx + dy * dy + dz * dz)

@@ -19,6 +19,12 @@ from shared.world.robot import ARM_JOINTS, GRASP_LINK  # grasp target: z out of 
 
 POSITION_TOLERANCE = 0.005
 ANGLE_TOLERANCE = 0.05
+# A round of IK that ends farther than this from the target has stalled (at joint limits
+# or a singularity), and further rounds from there were never seen to converge: of 789
+# seeds that converged in a later round, none ended its first round beyond 0.19 m, while
+# 38% of the seeds that never converged did. Such a seed is given up.
+STALL_DISTANCE = 0.2
+ROUNDS = 3  # IK rounds per seed, each from the previous round's answer
 # Arm postures (reaching forward low, level and high, torso mid-way) that IK converges
 # well from, tried after the reachability library's seeds.
 NOMINAL_SEEDS = (
@@ -96,7 +102,7 @@ class ArmIK:
         robot = self.world.robot
         c = self.world.client
         robot.set_arm(start)
-        for _ in range(3):  # a few refinement rounds from the previous answer
+        for _ in range(ROUNDS):
             q = c.calculateInverseKinematics(
                 robot.arm_id,
                 GRASP_LINK,
@@ -115,4 +121,6 @@ class ArmIK:
             error = math.dist(reached, position)
             if error < POSITION_TOLERANCE and quat_angle(quat, orientation) < ANGLE_TOLERANCE:
                 return q
+            if error > STALL_DISTANCE:
+                return None
         return None
