@@ -22,6 +22,10 @@ SIDE_GRASP_TILT = (0.0, 0.9)  # rad below horizontal
 SIDE_GRASP_SPREAD = 0.6  # rad around +x (from the room side) for items on tables
 END_ON_EXTRA = 0.6  # rad further round that an end-on grasp of a long item may come from
 END_ON_JITTER = 0.1  # rad an end-on grasp's heading is drawn around the item's axis
+# Inside a storage space an item too wide for a straight-in grasp is taken from the nearest
+# heading whose grasp fits, found in FIT_STEP steps, then up to FIT_JITTER further round.
+FIT_STEP = math.radians(0.25)
+FIT_JITTER = 0.05
 TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
 SPACE_GRASP_SPREAD = 0.25  # rad around a storage space's inward axis, for items inside
 SPACE_GRASP_TILT = (0.0, 0.35)  # rad below horizontal, under shelves and ceilings
@@ -83,15 +87,42 @@ def _turn(t: float, heading: float) -> float:
 def front_graspable(asset: ItemAsset, params: dict, yaw: float, heading: float) -> bool:
     """Whether `grasps` can draw a grasp of an item standing at `yaw` inside a storage
     space entered along `heading`: a level side grasp within SPACE_GRASP_SPREAD of
-    straight in whose fingers span the item, or, for a long item, an end-on one from its
-    nearer end within SPACE_GRASP_SPREAD + END_ON_EXTRA of straight in (the draw's jitter
-    included)."""
+    straight in whose fingers span the item, or, for a long item, one from its nearer end
+    within SPACE_GRASP_SPREAD + END_ON_EXTRA of straight in (the draw's jitter included).
+    The sampler's nearest fitting heading (`fitting_heading`) is no farther round than
+    that end, so every item this accepts can be drawn a grasp (the generator's check:
+    kept as it was, so no problem changed)."""
     across = heading + math.pi / 2 - yaw  # the fingers' closing direction, coming straight in
     spread = SPACE_GRASP_SPREAD
     if asset.narrowest_across(params, across - spread, across + spread) <= MAX_GRASP_WIDTH:
         return True
     nearer_end = min(_turn(yaw + k * math.pi, heading) for k in (0, 1))
     return nearer_end - END_ON_JITTER <= spread + END_ON_EXTRA
+
+
+def fitting_heading(
+    asset: ItemAsset, params: dict, yaw: float, theta: float, rng: np.random.Generator
+) -> float | None:
+    """A side-grasp heading turned from `theta` as little as the fingers allow (they close
+    across the heading and must span the item within MAX_GRASP_WIDTH), either way round at
+    random, then up to FIT_JITTER further round while they still span it; None if no
+    heading within a quarter turn fits."""
+
+    def fits(t: float) -> bool:
+        return asset.width_across(params, t + math.pi / 2 - yaw) <= MAX_GRASP_WIDTH
+
+    def nearest(sign: float) -> float | None:
+        for k in range(int(math.pi / 2 / FIT_STEP) + 1):
+            if fits(t := theta + sign * k * FIT_STEP):
+                return t
+        return None
+
+    edges = [(sign, t) for sign in (1.0, -1.0) if (t := nearest(sign)) is not None]
+    if not edges:
+        return None
+    sign, t = edges[int(rng.integers(len(edges)))]
+    further = t + sign * rng.uniform(0.0, FIT_JITTER)
+    return further if fits(further) else t
 
 
 def inward_heading(scene: Scene, region_name: str) -> float:
@@ -195,13 +226,20 @@ def grasps(
             continue
         theta = heading + rng.uniform(-spread, spread)
         if not fits(theta + math.pi / 2):
-            # A long item is taken end-on: come in along its long axis, from the end
-            # nearer the usual heading, when that is not too far round.
-            ends = (
-                pose.yaw + k * math.pi + rng.uniform(-END_ON_JITTER, END_ON_JITTER) for k in (0, 1)
-            )
-            theta = min(ends, key=off)
-            if off(theta) > spread + END_ON_EXTRA:
+            # Too wide to take straight in. Inside a space, turn as little as the fingers
+            # allow: a box standing at 45 degrees is taken from 15-30 degrees round, where
+            # the arm still gets through the front. Elsewhere a long item is taken end-on:
+            # along its long axis, from the end nearer the usual heading, when that is not
+            # too far round.
+            if inside:
+                theta = fitting_heading(asset, params, pose.yaw, theta, rng)
+            else:
+                ends = (
+                    pose.yaw + k * math.pi + rng.uniform(-END_ON_JITTER, END_ON_JITTER)
+                    for k in (0, 1)
+                )
+                theta = min(ends, key=off)
+            if theta is None or off(theta) > spread + END_ON_EXTRA:
                 ctx.fail(index, Sampler.GRASP_WIDTH)
                 continue
         tilt = rng.uniform(*tilts)
