@@ -9,6 +9,12 @@ every version has are used: `generate_problem`, `plan`, `BaselineScorer`,
 finish (a rerun resumes); the summary has the bench's fields.
 
     python bench/planning_reference.py --ref f88b262 --seeds 50 --out bench/results/planning_reference.json
+
+`--pair` runs this working tree too, on each problem at the same moment as the reference
+(two subprocesses, a core each), so both meet the same machine load problem by problem,
+and adds the paired comparison: over the seeds both solve, the median ratio of the
+successful refinement's seconds (this tree over the reference) with a bootstrap 95%
+interval.
 """
 
 from __future__ import annotations
@@ -19,14 +25,17 @@ import os
 import statistics
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numpy as np
 from bench_output import emit
 from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parents[1]
 SETS = ("table-to-fridge", "fridge-to-fridge")
 MAX_SECONDS = 120.0
+HERE = "working-tree"  # the label of this checkout's rows under --pair
 
 _RUN = """
 import json, sys
@@ -94,40 +103,81 @@ def summarise(rows: list[dict]) -> dict:
     }
 
 
+def paired(ours: list[dict], theirs: list[dict], draws: int = 2000) -> dict:
+    """This tree against the reference on the seeds both solved: the median of the per-seed
+    ratios of the successful refinement's seconds, and a bootstrap 95% interval of it."""
+    by_seed = {r["seed"]: r for r in theirs if r["success"]}
+    ratios = [
+        r["success_refinement_seconds"] / by_seed[r["seed"]]["success_refinement_seconds"]
+        for r in ours
+        if r["success"] and r["seed"] in by_seed
+    ]
+    if not ratios:
+        return {"seeds_both_solved": 0}
+    rng = np.random.default_rng(0)
+    medians = np.median(rng.choice(ratios, size=(draws, len(ratios))), axis=1)
+    return {
+        "seeds_both_solved": len(ratios),
+        "median_ratio_per_successful_refinement": round(float(np.median(ratios)), 3),
+        "ratio_95_interval": [round(float(q), 3) for q in np.quantile(medians, [0.025, 0.975])],
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ref", required=True, help="git ref of the version to run")
     parser.add_argument("--seeds", type=int, default=50)
     parser.add_argument("--sets", default=",".join(SETS))
     parser.add_argument("--out", type=Path, default=Path("bench/results/planning_reference.json"))
+    parser.add_argument(
+        "--pair", action="store_true", help="run this working tree beside it, problem by problem"
+    )
     args = parser.parse_args()
     sets = [s for s in args.sets.split(",") if s]
     if any(s not in SETS for s in sets):
         parser.error(f"--sets: known sets are {', '.join(SETS)}")
-    tree = checkout(args.ref)
+    trees = {args.ref: checkout(args.ref)} | ({HERE: ROOT} if args.pair else {})
     rows_path = args.out.with_suffix(".rows.jsonl")
     done = {}
     if rows_path.exists():
         for line in rows_path.read_text().splitlines():
             row = json.loads(line)
-            done[(row["problem_set"], row["seed"])] = row
-    todo = [(ps, s) for s in range(args.seeds) for ps in sets if (ps, s) not in done]
+            done[(row["problem_set"], row["seed"], row["ref"])] = row
+    todo = [(ps, s) for s in range(args.seeds) for ps in sets]
+    todo = [(ps, s) for ps, s in todo if any((ps, s, ref) not in done for ref in trees)]
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    with rows_path.open("a") as sink:
-        for ps, seed in tqdm(todo, desc=f"problems ({args.ref})"):
-            row = {"problem_set": ps, "seed": seed, "ref": args.ref, **run_one(tree, ps, seed)}
-            sink.write(json.dumps(row) + "\n")
-            sink.flush()
-            done[(ps, seed)] = row
+    with rows_path.open("a") as sink, ThreadPoolExecutor(len(trees)) as pool:
+        for ps, seed in tqdm(todo, desc=f"problems ({', '.join(trees)})"):
+            runs = {
+                ref: pool.submit(run_one, tree, ps, seed)
+                for ref, tree in trees.items()
+                if (ps, seed, ref) not in done
+            }
+            for ref, run in runs.items():
+                row = {"problem_set": ps, "seed": seed, "ref": ref, **run.result()}
+                sink.write(json.dumps(row) + "\n")
+                sink.flush()
+                done[(ps, seed, ref)] = row
+
+    def rows(ps: str, ref: str) -> list[dict]:
+        return [
+            r for (p, s, f), r in sorted(done.items()) if (p, f) == (ps, ref) and s < args.seeds
+        ]
+
     results = {
         "ref": args.ref,
         "seeds": args.seeds,
         "max_seconds_per_problem": MAX_SECONDS,
-        "sets": {
-            ps: summarise([r for (p, s), r in sorted(done.items()) if p == ps and s < args.seeds])
-            for ps in sets
-        },
+        "sets": {ps: summarise(rows(ps, args.ref)) for ps in sets},
     }
+    if args.pair:
+        from services.planner.dataset.generate import code_version
+
+        results["working_tree"] = {
+            "code": code_version(),
+            "sets": {ps: summarise(rows(ps, HERE)) for ps in sets},
+            "paired": {ps: paired(rows(ps, HERE), rows(ps, args.ref)) for ps in sets},
+        }
     emit(results, args.out)
 
 
