@@ -171,6 +171,7 @@ def test_plan_pigi_needs_a_scorer(tmp_path):
     assert "exactly one of" in _error_line(pigi("plan", str(problem), "--planner", "pigi"))
 
 
+@pytest.mark.slow  # plans and renders a GIF in subprocesses
 def test_replay_writes_a_gif_and_refuses_what_it_cannot_write(tmp_path):
     from PIL import Image
 

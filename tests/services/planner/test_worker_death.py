@@ -50,6 +50,7 @@ def work(settings: Settings) -> None:
     make_worker(settings.redis_url, [settings.queue]).work(burst=True, with_scheduler=False)
 
 
+@pytest.mark.slow  # kills a worker process
 def test_a_dead_workers_job_is_retried_once_by_default(client, settings):
     job = submit(client)
     assert client.get(job["url"]).json()["retries_left"] == 1

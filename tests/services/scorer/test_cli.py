@@ -10,6 +10,7 @@ from services.scorer.checkpoint import read_checkpoint
 from services.scorer.cli import add_train_parser, load_scorer
 
 
+@pytest.mark.slow  # trains a model
 def test_train_subcommand(tiny_dataset, tmp_path, capsys):
     parser = argparse.ArgumentParser(prog="pigi")
     add_train_parser(parser.add_subparsers(dest="command"))

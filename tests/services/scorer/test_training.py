@@ -106,7 +106,9 @@ def test_thinning_drops_only_irrelevant_negatives():
     assert ex.thinned(9, np.random.default_rng(0)) is ex
 
 
-@pytest.mark.parametrize("context_once", [False, True])
+@pytest.mark.parametrize(
+    "context_once", [pytest.param(False, marks=pytest.mark.slow), True]
+)  # two trainings: the shipped context-once one in `make test`
 def test_two_datasets_report_validation_per_dataset(tiny_dataset, tmp_path, context_once):
     """One model for several sets: the kept epoch's validation metrics, per dataset; and
     (context-once) a model that reads each problem's context once trains, saves, loads
