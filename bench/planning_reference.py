@@ -47,14 +47,15 @@ from services.planner.validator import verdict
 problem = generate_problem(sys.argv[1], int(sys.argv[2]))
 solution = plan(problem, BaselineScorer(), PlannerConfig(max_seconds=float(sys.argv[3])))
 s = solution.statistics
-ok = [a.seconds for a in s.attempts if getattr(a, "outcome", getattr(a, "status", "")) == "success"]
+ok = [a for a in s.attempts if getattr(a, "outcome", getattr(a, "status", "")) == "success"]
 print(json.dumps({
     "success": s.success,
     "valid": verdict(solution),
     "total_seconds": s.total_seconds,
     "plans_refined": len(s.attempts),
     "infeasible_refined": s.infeasible_refined if s.success else None,
-    "success_refinement_seconds": ok[0] if ok else None,
+    "success_refinement_seconds": ok[0].seconds if ok else None,
+    "success_plan": ok[0].plan if ok else None,
 }))
 """
 
@@ -105,8 +106,16 @@ def summarise(rows: list[dict]) -> dict:
 
 def paired(ours: list[dict], theirs: list[dict], draws: int = 2000) -> dict:
     """This tree against the reference on the seeds both solved: the median of the per-seed
-    ratios of the successful refinement's seconds, and a bootstrap 95% interval of it."""
+    ratios of the successful refinement's seconds, and a bootstrap 95% interval of it; and
+    the same plan's refinement in both, on the seeds where both solved with one plan."""
     by_seed = {r["seed"]: r for r in theirs if r["success"]}
+    same = [
+        (r["success_refinement_seconds"], by_seed[r["seed"]]["success_refinement_seconds"])
+        for r in ours
+        if r["seed"] in by_seed
+        and r.get("success_plan")
+        and r["success_plan"] == by_seed[r["seed"]].get("success_plan")
+    ]
     ratios = [
         r["success_refinement_seconds"] / by_seed[r["seed"]]["success_refinement_seconds"]
         for r in ours
@@ -116,11 +125,22 @@ def paired(ours: list[dict], theirs: list[dict], draws: int = 2000) -> dict:
         return {"seeds_both_solved": 0}
     rng = np.random.default_rng(0)
     medians = np.median(rng.choice(ratios, size=(draws, len(ratios))), axis=1)
-    return {
+    result = {
         "seeds_both_solved": len(ratios),
         "median_ratio_per_successful_refinement": round(float(np.median(ratios)), 3),
         "ratio_95_interval": [round(float(q), 3) for q in np.quantile(medians, [0.025, 0.975])],
+        "seeds_solved_with_the_same_plan": len(same),
     }
+    if same:
+        ours_s, theirs_s = zip(*same, strict=True)
+        result["same_plan_median_seconds"] = {
+            "working_tree": round(statistics.median(ours_s), 3),
+            "reference": round(statistics.median(theirs_s), 3),
+        }
+        result["same_plan_ratio_of_medians"] = round(
+            statistics.median(ours_s) / statistics.median(theirs_s), 3
+        )
+    return result
 
 
 def main() -> None:
