@@ -11,8 +11,9 @@ import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
+from services.planner.refinement.kinematics import grasp_frame
 from shared.world import World
-from shared.world.robot import GRASP_LINK, HAND_LINKS, MOUNT_LINKS, TORSO_TRAVEL
+from shared.world.robot import HAND_LINKS, MOUNT_LINKS, TORSO_TRAVEL
 from shared.world.world import COLLISION_TOLERANCE as WORLD_TOLERANCE
 
 # Stricter than the world's (and the validator's) 1 mm: a trajectory the refiner accepts
@@ -108,8 +109,7 @@ class CollisionChecker:
             self._reach = Reach.of(world)
         reach, radius = self._reach, self._reach.radius
         if attachment is not None:
-            self.place_attached(attachment)
-            grip = c.getLinkState(arm, GRASP_LINK)[4]
+            grip = self.place_attached(attachment)
             held = _aabb(c, world.body_ids[attachment.body])
             radius += max(math.dist(grip, p) for p in _corners(held))
         mount = c.getLinkState(arm, 0)[4]
@@ -121,15 +121,16 @@ class CollisionChecker:
             if _axis_distance(mount[:2], span, _aabb(c, body_id)) <= radius
         )
 
-    def place_attached(self, attachment: Attachment | None) -> None:
+    def place_attached(self, attachment: Attachment | None) -> tuple[float, float, float] | None:
+        """Move the held item to the hand; returns the grasp frame's position (None when
+        nothing is held)."""
         if attachment is None:
-            return
-        from services.planner.refinement.kinematics import grasp_frame
-
+            return None
         c = self.world.client
         position, orientation = grasp_frame(self.world)
         pos, quat = c.multiplyTransforms(position, orientation, *attachment.grasp_to_body)
         c.resetBasePositionAndOrientation(self.world.body_ids[attachment.body], pos, quat)
+        return position
 
     def robot_collisions(
         self, attachment: Attachment | None = None, allowed: frozenset[str] = frozenset()
