@@ -110,7 +110,14 @@ def main() -> None:
     parser.add_argument("--max-seconds", type=float, default=60.0)
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
-    result: dict = {"seeds": args.seeds, "configs": list(CONFIGS), "sets": {}}
+    from services.planner.dataset.generate import code_version
+
+    result: dict = {
+        "code": code_version(),
+        "seeds": args.seeds,
+        "configs": list(CONFIGS),
+        "sets": {},
+    }
     for problem_set in args.sets:
         rows = []
         for seed in tqdm(range(args.seeds), desc=problem_set):
