@@ -1,15 +1,20 @@
-"""Refinement speed with and without the refiner's two shortcuts, on the same plans.
+"""Refinement speed with and without the refiner's shortcuts, on the same plans.
 
 - `reach`: arm motions check only the bodies within the arm's reach of its base pose
   (`CollisionChecker.in_reach`); without it, every body at every step.
+- `boxes`: a distance query is made only where the two sides' bounding boxes meet
+  (`collision.boxes_meet`); without it, every pair is queried.
 - `stall`: an IK seed whose round ends over `STALL_DISTANCE` from the target is given up;
   without it, every seed gets all its rounds.
 
+Three configurations: all shortcuts, all but `boxes` (the newest), and none.
+
 Refinement depends only on (problem, plan, seed), so both configurations refine exactly
 the same plans. The plans are those the Baseline tries on each problem (its first round).
-Each plan is refined under both, in alternating order, in one process, so machine noise
-hits both alike. `reach` never changes an outcome (the skipped bodies are out of reach);
-`stall` may, and the count of plans whose outcome or draw count changed is reported.
+Each plan is refined under each, in rotating order, in one process, so machine noise
+hits all alike. `reach` and `boxes` never change an outcome (what they skip cannot
+collide); `stall` may, and the count of plans whose outcome or draw count changed is
+reported.
 
     python bench/refinement_speed.py --seeds 8 --out bench/results/refinement_speed.json
 """
@@ -32,29 +37,34 @@ from bench_output import emit
 
 from services.planner.batch_sorted import PlannerConfig, plan
 from services.planner.problems import generate_problem
-from services.planner.refinement import kinematics
+from services.planner.refinement import collision, kinematics
 from services.planner.refinement.collision import CollisionChecker
 from services.planner.refinement.refiner import Refiner
 from services.planner.scoring import BaselineScorer
 from shared.schemas import TaskPlan
 
 SETS = ("table-to-fridge", "fridge-to-fridge")
-CONFIGS = ("with-shortcuts", "without")
+SHORTCUTS = ("reach", "boxes", "stall")
+# Each configuration by the shortcuts it undoes; the first is the refiner as it is.
+CONFIGS = {"with-shortcuts": (), "without-boxes": ("boxes",), "without": SHORTCUTS}
 
 
 @contextmanager
-def shortcuts(on: bool) -> Iterator[None]:
-    """The refiner as it is (`on`), or with both shortcuts undone."""
-    if on:
-        yield
-        return
-    stall, in_reach = kinematics.STALL_DISTANCE, CollisionChecker.in_reach
-    kinematics.STALL_DISTANCE = math.inf
-    CollisionChecker.in_reach = lambda self, attachment=None: tuple(self.world.body_ids.values())
+def undone(shortcuts: tuple[str, ...]) -> Iterator[None]:
+    """The refiner with the named shortcuts undone."""
+    saved = kinematics.STALL_DISTANCE, CollisionChecker.in_reach, collision.boxes_meet
+    if "stall" in shortcuts:
+        kinematics.STALL_DISTANCE = math.inf
+    if "reach" in shortcuts:
+        CollisionChecker.in_reach = lambda self, attachment=None: tuple(
+            self.world.body_ids.values()
+        )
+    if "boxes" in shortcuts:
+        collision.boxes_meet = lambda a, b: True
     try:
         yield
     finally:
-        kinematics.STALL_DISTANCE, CollisionChecker.in_reach = stall, in_reach
+        kinematics.STALL_DISTANCE, CollisionChecker.in_reach, collision.boxes_meet = saved
 
 
 def tried_plans(problem_set: str, seed: int, max_seconds: float) -> tuple[object, list[TaskPlan]]:
@@ -64,14 +74,15 @@ def tried_plans(problem_set: str, seed: int, max_seconds: float) -> tuple[object
     return problem, [TaskPlan.parse(p) for p in plans]
 
 
-def measure(problem, plans: list[TaskPlan], flip: bool) -> list[dict]:
+def measure(problem, plans: list[TaskPlan], shift: int) -> list[dict]:
     rows = []
+    names = list(CONFIGS)
     with Refiner(problem) as refiner:
         for i, task_plan in enumerate(plans):
             row: dict = {"plan": task_plan.skeleton}
-            order = CONFIGS if (i + flip) % 2 == 0 else tuple(reversed(CONFIGS))
-            for name in order:
-                with shortcuts(name == CONFIGS[0]):
+            k = (i + shift) % len(names)
+            for name in names[k:] + names[:k]:
+                with undone(CONFIGS[name]):
                     result = refiner.refine(task_plan)
                 row[name] = {
                     "status": str(result.status),
@@ -83,22 +94,27 @@ def measure(problem, plans: list[TaskPlan], flip: bool) -> list[dict]:
 
 
 def summarise(rows: list[dict]) -> dict:
-    total = {name: sum(r[name]["seconds"] for r in rows) for name in CONFIGS}
-    changed = [
-        r for r in rows
-        if (r[CONFIGS[0]]["status"], r[CONFIGS[0]]["draws"])
-        != (r[CONFIGS[1]]["status"], r[CONFIGS[1]]["draws"])
-    ]  # fmt: skip
-    success = [r for r in rows if r[CONFIGS[0]]["status"] == r[CONFIGS[1]]["status"] == "success"]
+    names = list(CONFIGS)
+    total = {name: sum(r[name]["seconds"] for r in rows) for name in names}
+
+    def outcome(row: dict, name: str) -> tuple:
+        return row[name]["status"], row[name]["draws"]
+
+    success = [r for r in rows if all(r[name]["status"] == "success" for name in names)]
     return {
         "plans": len(rows),
-        "plans_whose_outcome_changed": len(changed),
+        "plans_whose_outcome_changed": {
+            name: sum(outcome(r, name) != outcome(r, names[0]) for r in rows)
+            for name in names[1:]
+        },
         "seconds": {name: round(v, 2) for name, v in total.items()},
-        "ratio_total": round(total[CONFIGS[0]] / total[CONFIGS[1]], 3),
+        "ratio_total": {
+            name: round(total[names[0]] / total[name], 3) for name in names[1:]
+        },
         "successful_plans": len(success),
         "median_seconds_per_successful_refinement": {
             name: round(statistics.median(r[name]["seconds"] for r in success), 3)
-            for name in CONFIGS
+            for name in names
         } if success else None,
     }  # fmt: skip
 
@@ -122,7 +138,7 @@ def main() -> None:
         rows = []
         for seed in tqdm(range(args.seeds), desc=problem_set):
             problem, plans = tried_plans(problem_set, seed, args.max_seconds)
-            rows += measure(problem, plans, flip=bool(seed % 2))
+            rows += measure(problem, plans, shift=seed)
         result["sets"][problem_set] = summarise(rows)
     emit(result, args.out)
 

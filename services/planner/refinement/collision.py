@@ -55,15 +55,6 @@ def _corners(aabb) -> Iterator[tuple[float, float, float]]:
     return itertools.product(*zip(*aabb, strict=True))
 
 
-def _aabb(client, body_id: int):
-    """The box around a whole body, every link included (a fridge's doors)."""
-    boxes = [client.getAABB(body_id, link) for link in range(-1, client.getNumJoints(body_id))]
-    return (
-        tuple(min(b[0][i] for b in boxes) for i in range(3)),
-        tuple(max(b[1][i] for b in boxes) for i in range(3)),
-    )
-
-
 @dataclass(frozen=True)
 class Reach:
     """Where the arm can be from its base pose, whatever its configuration: within `radius`
@@ -110,7 +101,7 @@ class CollisionChecker:
         reach, radius = self._reach, self._reach.radius
         if attachment is not None:
             grip = self.place_attached(attachment)
-            held = _aabb(c, world.body_ids[attachment.body])
+            held = hull(link_boxes(c, world.body_ids[attachment.body]))
             radius += max(math.dist(grip, p) for p in _corners(held))
         mount = c.getLinkState(arm, 0)[4]
         low = mount[2] - (c.getJointState(arm, 0)[0] - TORSO_TRAVEL[0])
@@ -118,7 +109,7 @@ class CollisionChecker:
         return tuple(
             body_id
             for body_id in world.body_ids.values()
-            if _axis_distance(mount[:2], span, _aabb(c, body_id)) <= radius
+            if _axis_distance(mount[:2], span, hull(link_boxes(c, body_id))) <= radius
         )
 
     def place_attached(self, attachment: Attachment | None) -> tuple[float, float, float] | None:
@@ -167,15 +158,25 @@ class CollisionChecker:
         """Colliding parts, lazily: the world first, then the held item, then the robot itself.
 
         Distance queries, not contact points: PyBullet computes no contacts between two
-        static bodies, and the base platform, the items and the furniture all are.
+        static bodies, and the base platform, the items and the furniture all are. A query
+        is made only where the two sides' bounding boxes meet (`boxes_meet`); shapes that
+        penetrate always have meeting boxes, so the answers are those of querying all.
         """
         world, c = self.world, self.world.client
         self.place_attached(attachment)
         arm, base = world.robot.arm_id, world.robot.base_id
         held = world.body_ids[attachment.body] if attachment else None
-        parts = (arm, base) if base_moved else (arm,)
+        arm_links = link_boxes(c, arm)  # index: link + 1
+        base_links = link_boxes(c, base)
+        parts = [(arm, hull(arm_links))]
+        if base_moved:
+            parts.append((base, hull(base_links)))
+        held_box = hull(link_boxes(c, held)) if held is not None else None
         for body_id in world.body_ids.values() if bodies is None else bodies:
-            for robot_part in parts:
+            body_links = link_boxes(c, body_id)
+            for robot_part, box in parts:
+                if not touches(box, body_links):
+                    continue
                 for point in c.getClosestPoints(robot_part, body_id, distance=0.0):
                     if point[8] >= -COLLISION_TOLERANCE:
                         continue
@@ -183,20 +184,59 @@ class CollisionChecker:
                     in_hand = robot_part == arm and point[3] in HAND_LINKS
                     if not (in_hand and (body_id == held or name in allowed)):
                         yield name
-            if held is not None and body_id != held:
+            if held_box is not None and body_id != held and touches(held_box, body_links):
                 for point in c.getClosestPoints(held, body_id, distance=0.0):
                     if point[8] < -COLLISION_TOLERANCE:
                         yield world.part(body_id, point[4]).name
-        if held is not None:
+        if held_box is not None and touches(held_box, base_links):
             for point in c.getClosestPoints(held, base, distance=0.0):
                 if point[8] < -COLLISION_TOLERANCE:
                     yield "robot-base"
-        for point in c.getClosestPoints(arm, base, distance=0.0):
-            if point[8] < -COLLISION_TOLERANCE and point[3] not in MOUNT_LINKS:
-                yield "robot-base"
+        # The mount's links rest on the platform: only the other links' boxes say anything.
+        if any(
+            touches(box, base_links)
+            for link, box in enumerate(arm_links, start=-1)
+            if link not in MOUNT_LINKS
+        ):
+            for point in c.getClosestPoints(arm, base, distance=0.0):
+                if point[8] < -COLLISION_TOLERANCE and point[3] not in MOUNT_LINKS:
+                    yield "robot-base"
         for a, b in SELF_PAIRS:
+            if not boxes_meet(arm_links[a + 1], arm_links[b + 1]):
+                continue
             if any(p[8] < -COLLISION_TOLERANCE for p in c.getClosestPoints(arm, arm, 0.0, a, b)):
                 yield "robot"
+
+
+Box = tuple[tuple[float, float, float], tuple[float, float, float]]
+
+
+def link_boxes(client, body_id: int) -> list[Box]:
+    """The bounding box of each of a body's links, the base (-1) first. PyBullet's boxes
+    hold the shapes' collision margins, so they are never smaller than the shapes."""
+    return [client.getAABB(body_id, link) for link in range(-1, client.getNumJoints(body_id))]
+
+
+def hull(boxes: list[Box]) -> Box:
+    """The box around boxes."""
+    return (
+        tuple(min(b[0][i] for b in boxes) for i in range(3)),
+        tuple(max(b[1][i] for b in boxes) for i in range(3)),
+    )
+
+
+def boxes_meet(a: Box, b: Box) -> bool:
+    """Whether two boxes overlap (touching counts)."""
+    (a0, a1), (b0, b1) = a, b
+    return (
+        a0[0] <= b1[0] and b0[0] <= a1[0]
+        and a0[1] <= b1[1] and b0[1] <= a1[1]
+        and a0[2] <= b1[2] and b0[2] <= a1[2]
+    )  # fmt: skip
+
+
+def touches(box: Box, boxes: list[Box]) -> bool:
+    return any(boxes_meet(box, other) for other in boxes)
 
 
 def _axis_distance(xy, z_range: tuple[float, float], aabb) -> float:

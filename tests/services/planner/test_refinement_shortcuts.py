@@ -1,5 +1,6 @@
-"""The refiner's two shortcuts: arm motions check only the bodies within the arm's reach,
-and an IK seed that stalls far from its target is given up after one round."""
+"""The refiner's shortcuts: arm motions check only the bodies within the arm's reach, a
+distance query is made only where bounding boxes meet, and an IK seed that stalls far from
+its target is given up after one round."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from services.planner.refinement import kinematics
+from services.planner.refinement import collision, kinematics
 from services.planner.refinement.collision import Attachment, CollisionChecker, Reach
 from services.planner.refinement.kinematics import ArmIK, joint_limits
 from shared.world import World
@@ -95,6 +96,47 @@ def test_checks_within_reach_agree_with_checks_of_everything(world):
             answers.append(full)
             assert checker.free(base_moved=False, bodies=scope) == full
     assert any(answers) and not all(answers)  # both kinds of configuration were met
+
+
+def test_checks_of_meeting_boxes_only_agree_with_querying_every_pair(world, monkeypatch):
+    """Random base poses, arm configurations and door angles, with and without a held item:
+    the same parts collide whether or not queries are skipped where boxes do not meet, and
+    skipping them makes fewer queries."""
+    c = world.client
+    checker = CollisionChecker(world)
+    lower, upper = joint_limits(world)
+    doors = world.scene.door_names()
+    assert doors
+    queries = {True: 0, False: 0}
+    real_query, real_meet = c.getClosestPoints, collision.boxes_meet
+
+    def counted(*args, **kwargs):
+        queries[culled] += 1
+        return real_query(*args, **kwargs)
+
+    monkeypatch.setattr(c, "getClosestPoints", counted, raising=False)
+    rng = np.random.default_rng(11)
+    answers = []
+    with world.saved():
+        for i in range(400):
+            world.robot.set_base(
+                rng.uniform(-1.4, -0.4), rng.uniform(-0.8, 0.8), rng.uniform(-3, 3)
+            )
+            world.robot.set_arm(tuple(rng.uniform(lower, upper)))
+            for door in doors:
+                world.set_door(door, rng.uniform(-1.8, 1.8))
+            held = (
+                Attachment("tomato1", ((0.0, 0.0, 0.04), (0.0, 0.0, 0.0, 1.0))) if i % 2 else None
+            )
+            found = {}
+            for culled in (True, False):
+                meet = real_meet if culled else (lambda a, b: True)
+                monkeypatch.setattr(collision, "boxes_meet", meet)
+                found[culled] = (checker.robot_collisions(held), checker.free(held))
+            assert found[True] == found[False]
+            answers.append(found[True][1])
+    assert any(answers) and not all(answers)
+    assert queries[True] < 0.7 * queries[False]
 
 
 def test_a_seed_stalled_far_from_its_target_gets_one_round(world, monkeypatch):
