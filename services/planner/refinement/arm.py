@@ -26,12 +26,15 @@ MAX_JOINT_JUMP = 0.6  # rad between IK waypoints 1 cm apart: more means IK chang
 
 def valid_fn(ctx: Context, held: Attachment | None, allowed: frozenset[str] = frozenset()):
     """Validity of arm configurations at the current base pose (checked already), against
-    the bodies within the arm's reach from it."""
-    scope = ctx.checker.in_reach(held)
+    the bodies within the arm's reach from it. Only the arm and what it holds move while
+    it is used, so the other bodies' boxes are taken once."""
+    scope = ctx.checker.scope(held)
 
     def valid(q) -> bool:
         ctx.world.robot.set_arm(q)
-        return ctx.checker.free(held, allowed, base_moved=False, bodies=scope)
+        return ctx.checker.free(
+            held, allowed, base_moved=False, bodies=scope.bodies, still=scope.still
+        )
 
     return valid
 

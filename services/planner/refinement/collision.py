@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 
 from services.planner.refinement.kinematics import grasp_frame
@@ -43,6 +43,8 @@ class Attachment:
     body: str
     grasp_to_body: tuple[tuple[float, float, float], tuple[float, float, float, float]]
 
+
+Box = tuple[tuple[float, float, float], tuple[float, float, float]]
 
 # Slack on the reach bound, metres: the fingers' travel and rounding.
 REACH_MARGIN = 0.05
@@ -84,6 +86,14 @@ class Reach:
         return cls(radius + REACH_MARGIN, shoulder + TORSO_TRAVEL[1] - TORSO_TRAVEL[0])
 
 
+@dataclass(frozen=True)
+class Scope:
+    """The bodies an arm motion checks, and the link boxes of those that stand still."""
+
+    bodies: tuple[int, ...]
+    still: dict[int, list[Box]]
+
+
 @dataclass
 class CollisionChecker:
     world: World
@@ -112,6 +122,17 @@ class CollisionChecker:
             if _axis_distance(mount[:2], span, hull(link_boxes(c, body_id))) <= radius
         )
 
+    def scope(self, attachment: Attachment | None = None) -> Scope:
+        """What an arm motion from the current base pose checks: the bodies in reach, and
+        the link boxes of those that stand still while only the arm moves (all but the
+        held item) and of the base."""
+        world, c = self.world, self.world.client
+        bodies = self.in_reach(attachment)
+        held = world.body_ids[attachment.body] if attachment else None
+        moving = {held, world.robot.arm_id}
+        still = {b: link_boxes(c, b) for b in (*bodies, world.robot.base_id) if b not in moving}
+        return Scope(bodies, still)
+
     def place_attached(self, attachment: Attachment | None) -> tuple[float, float, float] | None:
         """Move the held item to the hand; returns the grasp frame's position (None when
         nothing is held)."""
@@ -138,12 +159,15 @@ class CollisionChecker:
         allowed: frozenset[str] = frozenset(),
         base_moved: bool = True,
         bodies: Iterable[int] | None = None,
+        still: Mapping[int, list[Box]] | None = None,
     ) -> bool:
         """Whether the step is valid; stops at the first collision (the motion planner's hot
         path). An arm motion passes `base_moved=False`: the platform stands where it was
         checked already, and its checks against the world are the costliest. `bodies`
-        limits the world's bodies checked (default all): `in_reach` at this base pose."""
-        hit = next(self._hits(attachment, allowed, base_moved, bodies), None)
+        limits the world's bodies checked (default all): `in_reach` at this base pose.
+        `still` holds the link boxes of bodies that have not moved since they were taken
+        (`Scope`), so they are not taken again."""
+        hit = next(self._hits(attachment, allowed, base_moved, bodies, still), None)
         if hit is not None:
             self.seen[hit] = self.seen.get(hit, 0) + 1
         return hit is None
@@ -154,6 +178,7 @@ class CollisionChecker:
         allowed: frozenset[str],
         base_moved: bool = True,
         bodies: Iterable[int] | None = None,
+        still: Mapping[int, list[Box]] | None = None,
     ) -> Iterator[str]:
         """Colliding parts, lazily: the world first, then the held item, then the robot itself.
 
@@ -166,14 +191,19 @@ class CollisionChecker:
         self.place_attached(attachment)
         arm, base = world.robot.arm_id, world.robot.base_id
         held = world.body_ids[attachment.body] if attachment else None
+        still = still or {}
+
+        def boxes(body_id: int) -> list[Box]:
+            return still[body_id] if body_id in still else link_boxes(c, body_id)
+
         arm_links = link_boxes(c, arm)  # index: link + 1
-        base_links = link_boxes(c, base)
+        base_links = boxes(base)
         parts = [(arm, hull(arm_links))]
         if base_moved:
             parts.append((base, hull(base_links)))
         held_box = hull(link_boxes(c, held)) if held is not None else None
         for body_id in world.body_ids.values() if bodies is None else bodies:
-            body_links = link_boxes(c, body_id)
+            body_links = boxes(body_id)
             for robot_part, box in parts:
                 if not touches(box, body_links):
                     continue
@@ -206,9 +236,6 @@ class CollisionChecker:
                 continue
             if any(p[8] < -COLLISION_TOLERANCE for p in c.getClosestPoints(arm, arm, 0.0, a, b)):
                 yield "robot"
-
-
-Box = tuple[tuple[float, float, float], tuple[float, float, float]]
 
 
 def link_boxes(client, body_id: int) -> list[Box]:

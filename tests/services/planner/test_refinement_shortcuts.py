@@ -139,6 +139,27 @@ def test_checks_of_meeting_boxes_only_agree_with_querying_every_pair(world, monk
     assert queries[True] < 0.7 * queries[False]
 
 
+def test_an_arm_motions_scope_agrees_with_checking_everything(world):
+    """An arm motion takes the still bodies' boxes once (`CollisionChecker.scope`); with an
+    item in the hand, which moves with the arm, its checks agree with full checks."""
+    checker = CollisionChecker(world)
+    lower, upper = joint_limits(world)
+    rng = np.random.default_rng(13)
+    held = Attachment("tomato1", ((0.0, 0.0, 0.04), (0.0, 0.0, 0.0, 1.0)))
+    answers = []
+    with world.saved():
+        scope = checker.scope(held)
+        assert world.body_ids["tomato1"] not in scope.still
+        assert world.robot.base_id in scope.still
+        for _ in range(300):
+            world.robot.set_arm(tuple(rng.uniform(lower, upper)))
+            full = checker.free(held, base_moved=False)
+            answers.append(full)
+            scoped = checker.free(held, base_moved=False, bodies=scope.bodies, still=scope.still)
+            assert scoped == full
+    assert any(answers) and not all(answers)
+
+
 def test_a_seed_stalled_far_from_its_target_gets_one_round(world, monkeypatch):
     calls = []
     real = world.client.calculateInverseKinematics
