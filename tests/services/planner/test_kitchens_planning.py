@@ -53,8 +53,9 @@ def test_the_shortest_plan_is_blocked_by_the_sets_cause(problem_set, cause):
 def test_storage_targets_are_shut_by_their_doors_often(problem_set):
     """Before any sampling, the opening check finds the target's doors shutting the way for
     the goal item (held from the side) in a good share of the problems."""
+    seeds = range(20)  # a door is shut with probability 0.5: 10 seeds would be noisy
     shut = 0
-    for seed in SEEDS:
+    for seed in seeds:
         problem = _generate(problem_set, seed)
         targets = {r for _, r in (lit.args for lit in problem.goal)}
         bodies = {problem.scene.region(t).body for t in targets}
@@ -69,7 +70,7 @@ def test_storage_targets_are_shut_by_their_doors_often(problem_set):
         if found is not None and any(d.split("::")[0] in bodies for d in found.doors):
             shut += 1
     # The rest are partly open: whether the item gets past is for sampling to find out.
-    assert shut >= len(SEEDS) / 3
+    assert shut >= len(seeds) / 3
 
 
 def test_every_set_has_a_kitchen_domain():
@@ -94,10 +95,10 @@ GOLDEN = {
     ),
     "counter-to-storage": (
         3,
-        "pull(cabinet2::door2) pick(orange1) place(orange1, cabinet2::space1) "
-        "pull(cabinet3::door2) pick(bottle1) place(bottle1, cabinet3::space1)",
-        "pick(orange1) place(orange1, cabinet2::space1) "
-        "pick(bottle1) place(bottle1, cabinet3::space1)",  # both cabinets shut
+        "pull(cabinet3::door1) pick(bottle1) place(bottle1, cabinet3::space1) "
+        "pick(orange1) place(orange1, cabinet3::space1)",
+        "pick(bottle1) place(bottle1, cabinet3::space1) "
+        "pick(orange1) place(orange1, cabinet3::space1)",  # the cabinet shut
     ),
     "pot-to-storage": (
         3,
