@@ -14,6 +14,8 @@ import pytest
 
 from services.planner.problems import KITCHENS_SETS, PROBLEM_SETS, generate_problem
 from services.planner.problems.kitchens import (
+    MAX_LEVEL_Z,
+    MIN_LEVEL_Z,
     OPEN_FRACTION,
     START,
     TRANSITIONS,
@@ -191,6 +193,20 @@ def test_sink_goals_have_obstacles_in_the_sink(problem_set):
 
 
 @pytest.mark.parametrize("problem_set", KITCHENS_SETS)
+def test_items_in_storage_stand_within_reach(problem_set):
+    """Every item that starts in a cabinet or a mini fridge stands on a level the hand
+    reaches: never on the floor."""
+    for seed in SEEDS:
+        p = problem(problem_set, seed)
+        for body in map(p.scene.body, p.scene.movable_names()):
+            region = locate(p.scene, body.name, body.pose)
+            if region is not None and region.kind == RegionKind.SPACE:
+                owner = p.scene.body(region.body)
+                if owner.category in (Category.CABINET, Category.FRIDGE):
+                    assert MIN_LEVEL_Z - 0.01 <= body.pose.z <= MAX_LEVEL_Z + 0.01, (seed, body)
+
+
+@pytest.mark.parametrize("problem_set", KITCHENS_SETS)
 def test_goal_items_fit_their_target(problem_set):
     for seed in SEEDS:
         p = problem(problem_set, seed)
@@ -207,6 +223,11 @@ def test_goal_items_fit_their_target(problem_set):
                 height = asset.height(body.asset.params)
                 levels = carcass.levels(owner.asset.params)
                 assert any(free > height for _, free in levels), f"seed {seed}"
+                # ... on a level the hand reaches (not a cabinet's or mini fridge's floor)
+                assert any(
+                    free > height and MIN_LEVEL_Z <= owner.pose.z + z <= MAX_LEVEL_Z
+                    for z, free in levels
+                ), f"seed {seed}"
         if problem_set == "counter-to-storage":
             assert len(p.goal) == 2
 
