@@ -3,8 +3,9 @@
 Brings the local stack up (Redis with its append-only file, renderer, scorer with the
 shipped model, planner API, 2 workers; supervised) and runs, in order:
 
-1. `kills`: 40 small planning jobs while a chaos loop SIGKILLs a random worker (its whole
-   process group, as a lost container) 20 times. Every job must end `finished` or
+1. `kills`: 40 small planning jobs (and further batches of 40 while kills remain) while
+   a chaos loop SIGKILLs a random worker (its whole process group, as a lost container)
+   20 times. Every job must end `finished` or
    `failed` with a reason; none stuck (not ended by the deadline), none lost (404).
    Most jobs ask for retries (`options.retries` 10): every one of those must finish; a
    few ask for none: a killed one fails, saying the worker died.
@@ -194,6 +195,15 @@ def kills(state: StackState, sizes: Sizes) -> dict:
         start = time.monotonic()
         chaos.start()
         statuses = settle(c, ids, sizes.deadline)
+        # A worker is killed only once it has run min_uptime, so on a fast machine the
+        # jobs can all end before the kills are made: keep the pool busy with further
+        # batches (with retries) until they are.
+        seed = sizes.jobs
+        while len(log) < sizes.kills and (left := sizes.deadline - (time.monotonic() - start)) > 0:
+            more = [c.submit(request(s, retries=10)).id for s in range(seed, seed + sizes.jobs)]
+            seed += sizes.jobs
+            ids += more
+            statuses |= settle(c, more, left)
         stop.set()
         chaos.join()
         wall = time.monotonic() - start
