@@ -192,8 +192,11 @@ class CollisionChecker:
         arm, base = world.robot.arm_id, world.robot.base_id
         held = world.body_ids[attachment.body] if attachment else None
         still = still or {}
+        held_links = link_boxes(c, held) if held is not None else None
 
         def boxes(body_id: int) -> list[Box]:
+            if body_id == held:
+                return held_links  # taken once per check: it moves with the hand
             return still[body_id] if body_id in still else link_boxes(c, body_id)
 
         arm_links = link_boxes(c, arm)  # index: link + 1
@@ -201,7 +204,7 @@ class CollisionChecker:
         parts = [(arm, hull(arm_links))]
         if base_moved:
             parts.append((base, hull(base_links)))
-        held_box = hull(link_boxes(c, held)) if held is not None else None
+        held_box = hull(held_links) if held_links is not None else None
         for body_id in world.body_ids.values() if bodies is None else bodies:
             body_links = boxes(body_id)
             for robot_part, box in parts:
