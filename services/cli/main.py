@@ -264,6 +264,35 @@ def _generate(args: argparse.Namespace) -> None:
     )
 
 
+def _recheck(args: argparse.Namespace) -> None:
+    import hashlib
+    from pathlib import Path
+
+    from services.planner.batch_sorted import PlannerConfig
+    from services.planner.dataset import store
+    from services.planner.dataset.recheck import RecheckConfig, recheck
+    from services.scorer.cli import load_scorer
+
+    if not store.records_path(Path(args.dataset)).exists():
+        raise CliError(f"--dataset: no {store.RECORDS} in {args.dataset}")
+    try:
+        digest = hashlib.sha256(Path(args.model).read_bytes()).hexdigest()[:12]
+        scorer = load_scorer(args.model)
+    except (OSError, ValueError, KeyError) as err:
+        raise CliError(f"--model {args.model}: cannot load: {err}") from None
+    name = args.name or f"{Path(args.model).name}@{digest} top {args.top} seed {args.seed}"
+    config = RecheckConfig(
+        name=name,
+        top=args.top,
+        seed=args.seed,
+        planner=PlannerConfig.from_options(
+            plan_seconds=args.plan_seconds, plan_attempts=args.plan_attempts
+        ),
+        workers=args.workers,
+    )
+    print(json.dumps({name: recheck(config, Path(args.dataset), scorer)}))
+
+
 SERVICES = ("renderer", "scorer", "planner")
 STALE = "stale"  # `generate --retry stale`: records whose problem the generator no longer makes
 DEFAULT_PORTS = {"renderer": 8003, "scorer": 8004, "planner": 8002}
@@ -417,6 +446,23 @@ def build_parser() -> argparse.ArgumentParser:
         "problem is no longer the one the generator makes (repeatable)",
     )
     gen_data.set_defaults(run=_generate)
+
+    again = sub.add_parser(
+        "recheck",
+        help="refine once more the plans a model ranks first in each solved problem of a "
+        "dataset, and relabel them (resumable)",
+    )
+    again.add_argument("--dataset", required=True, help="dataset directory")
+    again.add_argument("--model", required=True, help="PIGINet checkpoint choosing the plans")
+    again.add_argument("--top", type=positive, default=3, help="plans per problem (default 3)")
+    again.add_argument(
+        "--seed", type=non_negative, default=4, help="refinement samples (labelling used 3)"
+    )
+    again.add_argument("--name", help="the pass's name (default: model, digest, top, seed)")
+    again.add_argument("--workers", type=non_negative, default=2)
+    again.add_argument("--plan-seconds", type=positive_float, help="default: the refiner's")
+    again.add_argument("--plan-attempts", type=positive, help="default: the refiner's")
+    again.set_defaults(run=_recheck)
 
     serve = sub.add_parser("serve", help="run a service over HTTP")
     serve.add_argument("service", choices=SERVICES)

@@ -24,6 +24,20 @@ class LabelSource(StrEnum):
     REFINED = "refined"  # refined on its own (--labels refined): label = its outcome
 
 
+class Recheck(BaseModel):
+    """One more refinement of a labelled plan on its own, by `pigi recheck`: a scorer ranked
+    it among a problem's first plans, where a wrong negative costs the most."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str  # the pass: which scorer chose the plans, and the seed (`pigi recheck --name`)
+    outcome: AttemptStatus
+    seconds: float
+    label_before: int | None
+    source_before: LabelSource
+    outcome_before: AttemptStatus | None = None
+
+
 class LabelledPlan(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
@@ -37,6 +51,7 @@ class LabelledPlan(BaseModel):
     reason: str | None = None  # why refinement failed, as a person reads it
     failed_action: int | None = None  # the action `reason` names (older datasets: None)
     colliding: list[str] = []  # the parts the failure blames (older datasets: in `reason`)
+    rechecks: list[Recheck] = []  # later refinements of it on its own (`pigi recheck`)
 
 
 class RecordStatus(StrEnum):

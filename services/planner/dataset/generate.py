@@ -8,14 +8,9 @@ kills its worker or runs out of time is recorded with its reason, and the run go
 
 from __future__ import annotations
 
-import json
-import statistics
 import subprocess
 import time
 import traceback
-from collections import Counter
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,8 +19,10 @@ from tqdm import tqdm
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset import store
 from services.planner.dataset.labels import MARGIN, label_problem
+from services.planner.dataset.pool import run_isolated
+from services.planner.dataset.summary import write_summary
 from services.planner.problems import generate_problem
-from shared.schemas.dataset import LabelSource, ProblemRecord, RecordStatus
+from shared.schemas.dataset import ProblemRecord, RecordStatus
 
 
 @dataclass(frozen=True)
@@ -115,8 +112,7 @@ def generate(
     else:
         _run_pool(config, todo, out, bar)
     bar.close()
-    summary = summarise(list(store.read(out)))
-    summary["last_run"] = {
+    last_run = {
         "seeds_requested": len(seeds),
         "seeds_done_before": len(seeds) - len(todo),
         "wall_seconds": round(time.perf_counter() - start, 1),
@@ -124,102 +120,23 @@ def generate(
         "labels": config.labels,
         "code_version": code_version(),
     }
-    (out / store.SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+    return write_summary(out, list(store.read(out)), last_run)
 
 
 def _run_pool(config: GenerateConfig, todo: list[int], out: Path, bar) -> None:
-    pending = list(todo)
-    while pending:
-        with ProcessPoolExecutor(config.workers, max_tasks_per_child=1) as pool:
-            running = {
-                pool.submit(label_one, config, seed): seed for seed in pending[: config.workers]
-            }
-            queue = pending[config.workers :]
-            try:
-                while running:
-                    finished, _ = wait(running, return_when=FIRST_COMPLETED)
-                    for future in finished:
-                        seed = running.pop(future)
-                        store.append(out, future.result())
-                        pending.remove(seed)
-                        bar.update()
-                        if queue:
-                            nxt = queue.pop(0)
-                            running[pool.submit(label_one, config, nxt)] = nxt
-            except BrokenProcessPool:
-                # A worker died (a segfault, the OOM killer): record what it was running.
-                for seed in running.values():
-                    store.append(
-                        out,
-                        ProblemRecord(
-                            problem_set=config.problem_set,
-                            seed=seed,
-                            labels=config.labels,
-                            status=RecordStatus.CRASHED,
-                            reason="worker process died",
-                            code_version=code_version(),
-                        ),
-                    )
-                    pending.remove(seed)
-                    bar.update()
+    def done(seed: int, record: ProblemRecord) -> None:
+        store.append(out, record)
+        bar.update()
 
-
-def summarise(records: list[ProblemRecord]) -> dict:
-    status = Counter(r.status for r in records)
-    plans = [p for r in records for p in r.plans]
-    labels = Counter(p.label for p in plans)
-    paper_negative = [p for p in plans if p.paper_label == 0]
-    refined_negatives = [p for p in paper_negative if p.source == LabelSource.REFINED]
-    seconds = [r.seconds for r in records if r.status != RecordStatus.CRASHED]
-    return {
-        "problems": len(records),
-        "status": {str(k): v for k, v in sorted(status.items())},
-        "plans": len(plans),
-        "positives": labels.get(1, 0),
-        "negatives": labels.get(0, 0),
-        "unlabelled": labels.get(None, 0),
-        "label_sources": dict(Counter(str(p.source) for p in plans)),
-        "refined_outcomes": dict(
-            Counter(str(p.outcome) for p in plans if p.source == LabelSource.REFINED)
-        ),
-        "paper_negatives_refined_on_their_own": len(refined_negatives),
-        "paper_negatives_that_refined": sum(p.label == 1 for p in refined_negatives),
-        "label_noise": round(
-            sum(p.label == 1 for p in refined_negatives) / len(refined_negatives), 4
+    def died(seed: int) -> None:
+        crashed = ProblemRecord(
+            problem_set=config.problem_set,
+            seed=seed,
+            labels=config.labels,
+            status=RecordStatus.CRASHED,
+            reason="worker process died",
+            code_version=code_version(),
         )
-        if refined_negatives
-        else None,
-        "label_noise_by_paper_source": _noise_by_source(records),
-        "seconds_per_problem": {
-            "mean": round(statistics.mean(seconds), 2) if seconds else None,
-            "median": round(statistics.median(seconds), 2) if seconds else None,
-        },
-        "seeds": [min(r.seed for r in records), max(r.seed for r in records)] if records else [],
-    }
+        done(seed, crashed)
 
-
-def _noise_by_source(records: list[ProblemRecord]) -> dict:
-    """Of the paper's labels that refining each plan on its own revisited, per the source
-    the paper's procedure would give: how many, and the share that refined. A plan ranked
-    before the solution was attempted and failed in the planner's run; one after it was
-    never attempted (irrelevant-object negative, or unlabelled)."""
-    counts: dict[str, list[int]] = {}
-    for record in records:
-        if record.solution is None:
-            continue
-        rank = next(i for i, p in enumerate(record.plans) if p.plan == record.solution)
-        for i, entry in enumerate(record.plans):
-            if entry.source != LabelSource.REFINED:
-                continue
-            if entry.paper_label == 0:
-                kind = LabelSource.REFINEMENT_FAILED if i < rank else LabelSource.IRRELEVANT
-            else:
-                kind = LabelSource.UNATTEMPTED
-            tally = counts.setdefault(str(kind), [0, 0])
-            tally[0] += 1
-            tally[1] += entry.label == 1
-    return {
-        kind: {"refined_again": n, "feasible": k, "share_feasible": round(k / n, 4)}
-        for kind, (n, k) in sorted(counts.items())
-    }
+    run_isolated(label_one, {seed: (config, seed) for seed in todo}, config.workers, done, died)

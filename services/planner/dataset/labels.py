@@ -22,6 +22,7 @@ from services.planner.scoring import BaselineScorer
 from shared.domain.relations import locate
 from shared.schemas import Problem, TaskPlan
 from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, RecordStatus
+from shared.schemas.solution import PlanAttempt
 
 
 def relevant_objects(problem: Problem) -> set[str]:
@@ -126,17 +127,24 @@ def _refine_each(problem: Problem, plans: list[LabelledPlan], config: PlannerCon
         for entry in plans:
             if entry.source == LabelSource.SOLUTION:
                 continue  # refined and validated already
-            result = refiner.refine(TaskPlan.parse(entry.plan))
-            record = result.attempt(0.0)
-            own = validated(problem, "labels", result, record) is not None
+            own, record, seconds = refine_alone(refiner, entry.plan)
             # Refinement only ever proves feasibility: one success anywhere makes it positive.
             entry.label = 1 if own or entry.paper_label == 1 else 0
             entry.source = LabelSource.REFINED
             if entry.outcome is None or own:
                 entry.outcome = record.status
-            entry.refinement_seconds = (entry.refinement_seconds or 0.0) + result.seconds
+            entry.refinement_seconds = (entry.refinement_seconds or 0.0) + seconds
             if own:
                 entry.reason, entry.failed_action, entry.colliding = None, None, []
             elif entry.reason is None:
                 entry.reason, entry.failed_action = record.reason, record.failed_action
                 entry.colliding = record.colliding
+
+
+def refine_alone(refiner: Refiner, skeleton: str) -> tuple[bool, PlanAttempt, float]:
+    """One refinement of a plan on its own: whether it refined and the validator accepted
+    the trajectory, how it ended, and its seconds."""
+    result = refiner.refine(TaskPlan.parse(skeleton))
+    record = result.attempt(0.0)
+    own = validated(refiner.problem, "labels", result, record) is not None
+    return own, record, result.seconds

@@ -227,7 +227,7 @@ def test_irrelevant_objects_are_those_the_goal_cannot_need():
 def test_label_noise_is_told_apart_by_the_papers_source():
     """Before the solution's rank a paper negative was attempted and failed; after it, it
     was an irrelevant-object negative; a paper-unlabelled plan counts apart."""
-    from services.planner.dataset.generate import summarise
+    from services.planner.dataset.summary import summarise
     from shared.schemas.dataset import LabelledPlan
 
     def plan(text, label, paper, source=LabelSource.REFINED):
