@@ -1,12 +1,13 @@
 ; The symbolic domain of the Kitchens problem sets: pick, place and pull, as fridges.pddl,
 ; with what a kitchen adds on top of it:
-; - (covers ?l ?r): a lid lies on the pot whose inside is ?r, and (covered ?r) while it
-;   does: nothing goes into or comes out of ?r but the lid itself, which is picked from
-;   the pot it covers (and, being `left` there, never put back);
-; - (crowded ?r): the sink holds more than two objects, or the pot anything; nothing more
-;   goes in until one is taken out (the sets never put more than three in a sink or one
-;   in a pot, so one pick clears it; taking the lid off clears nothing);
-;
+; - (covers ?l ?r): a lid lies on the pot whose inside is ?r; the lid is picked from the
+;   pot it covers (and, being `left` there, never put back). The lid is optimistic, as the
+;   doors are: nothing symbolic stops a plan reaching into a covered pot; the refiner's
+;   cover check (services/planner/refinement/covered.py) finds the lid in the way;
+; - (crowded ?r): the sink holds more than two objects; nothing more goes in until one is
+;   taken out (the sets never put more than three in a sink, so one pick clears it). The
+;   basins hold a fourth item geometrically, so this one stays symbolic; a pot's room is
+;   left to geometry;
 ; - (fronted ?r): a storage space entered through its front (a cabinet's, a fridge's), where
 ;   a hand holding an item from above cannot go: a lid (top-only: it is only ever held by
 ;   its knob), or an item taken out of a basin or a pot (open-top: picking from one
@@ -36,7 +37,6 @@
     (goal-at ?o - movable ?r - region)
     (achieved ?o - movable ?r - region)
     (covers ?l - movable ?r - region)
-    (covered ?r - region)
     (crowded ?r - region)
     (fronted ?r - region)
     (open-top ?r - region)
@@ -49,9 +49,9 @@
                            (exists (?go - movable ?gr - region ?po - movable ?pr - region)
                                    (and (goal-after ?go ?gr ?po ?pr) (achieved ?po ?pr) (not (achieved ?go ?gr)))))
                        (handempty)
-                       (or (and (at ?o ?r) (not (covered ?r))) (covers ?o ?r)))
+                       (or (at ?o ?r) (covers ?o ?r)))
     :effect (and (holding ?o) (left ?o ?r) (not (handempty)) (not (at ?o ?r)) (not (achieved ?o ?r))
-                 (not (covers ?o ?r)) (not (covered ?r))
+                 (not (covers ?o ?r))
                  (when (at ?o ?r) (not (crowded ?r)))
                  (when (and (at ?o ?r) (open-top ?r)) (in-open ?o))))
 
@@ -60,7 +60,7 @@
     :precondition (and (or (exists (?go - movable ?gr - region) (and (goal-first ?go ?gr) (not (achieved ?go ?gr))))
                            (exists (?go - movable ?gr - region ?po - movable ?pr - region)
                                    (and (goal-after ?go ?gr ?po ?pr) (achieved ?po ?pr) (not (achieved ?go ?gr)))))
-                       (holding ?o) (not (left ?o ?r)) (not (covered ?r)) (not (crowded ?r))
+                       (holding ?o) (not (left ?o ?r)) (not (crowded ?r))
                        (or (not (fronted ?r)) (and (fronted ?r) (not (top-only ?o)) (not (in-open ?o)))))
     :effect (and (at ?o ?r) (handempty) (not (holding ?o)) (not (in-open ?o))
                  (when (goal-at ?o ?r) (achieved ?o ?r))))

@@ -35,6 +35,7 @@ class Sampler(StrEnum):
     PULL_ARC = "pull arc"
     PULL_RETREAT = "pull retreat"
     OPENING = "opening"  # the precheck: the front of a space is shut by its doors
+    COVER = "cover"  # the precheck: an open-top space (a basin, a pot) is covered over
     VALIDATION = "validation"  # the validator's replay of a refined plan
 
 
@@ -73,6 +74,8 @@ def describe(
     where = f"action {failed_action} ({action})" if failed_action is not None else "plan"
     if status == AttemptStatus.INVALID:
         return f"{status}: the validator refused the refined plan: {violation}"
+    if status == AttemptStatus.PRECHECK and sampler == Sampler.COVER:
+        return f"{status}: {where}: the way in from above is covered by " + ", ".join(colliding)
     if status == AttemptStatus.PRECHECK:
         return f"{status}: {where}: the way through the front is shut by " + ", ".join(colliding)
     hits = f"; collisions with {', '.join(colliding)}" if colliding else ""

@@ -92,7 +92,7 @@ def test_door_poses_place_each_shut_panel_where_it_covers_the_front():
     assert top > panels["fridge2::door1"][2] and top > panels["fridge2::door2"][2]
 
 
-# --- Kitchens: the lid covers the pot, a full sink takes nothing more ---------------------
+# --- Kitchens: the lid covers the pot (geometrically), a full sink takes nothing more -----
 def _kitchen(problem_set: str, seed: int = 3):
     from services.planner.problems import generate_problem
 
@@ -103,12 +103,15 @@ def _counter(problem) -> str:
     return next(r.name for r in problem.scene.regions if r.kind == "surface")
 
 
-def test_the_lid_covers_the_pot():
+def test_the_lid_is_optimistic_as_doors_are():
+    """The lid covers the pot, but only geometry says it is in the way (the refiner's cover
+    check): the plan that reaches into the covered pot is a task plan, as is the one that
+    takes the lid off first."""
     problem = _kitchen("counter-to-pot")
     task = ground(problem)
     (food, pot) = problem.goal[0].args
-    assert {("covers", "lid1", pot), ("covered", pot)} <= task.init
-    assert not task.solves(TaskPlan.parse(f"pick({food}) place({food}, {pot})"))
+    assert ("covers", "lid1", pot) in task.init
+    assert task.solves(TaskPlan.parse(f"pick({food}) place({food}, {pot})"))
     lid_off = f"pick(lid1) place(lid1, {_counter(problem)}) pick({food}) place({food}, {pot})"
     assert task.solves(TaskPlan.parse(lid_off))
     # the lid is never put back on
@@ -145,7 +148,7 @@ def test_fridges_keep_their_domain():
     assert "(:domain fridges)" in problem_to_pddl(fridge)
     kitchen = _kitchen("counter-to-pot")
     assert domain_path(kitchen).name == "kitchens.pddl"
-    assert "(covered pot1__inside)" in problem_to_pddl(kitchen)
+    assert "(covers lid1 pot1__inside)" in problem_to_pddl(kitchen)
 
 
 def test_what_is_held_from_above_goes_through_no_front():
@@ -161,16 +164,18 @@ def test_what_is_held_from_above_goes_through_no_front():
     assert ("top-only", "lid1") in ground(pot).init
 
 
-def test_an_object_under_the_lid_comes_out_before_the_food_goes_in():
+def test_a_pots_room_is_left_to_geometry():
+    """An object under the lid does not stop the food symbolically: whether both fit is the
+    samplers' to find (a sink's capacity stays symbolic)."""
     from services.planner.problems import generate_problem
 
     problem = generate_problem("counter-to-pot", 1)  # medicine1 under the lid
     task = ground(problem)
     food, pot = problem.goal[0].args
     counter = _counter(problem)
-    assert ("crowded", pot) in task.init
+    assert ("at", "medicine1", pot) in task.init and ("crowded", pot) not in task.init
     lid_off = f"pick(lid1) place(lid1, {counter}) pick({food}) place({food}, {pot})"
-    assert not task.solves(TaskPlan.parse(lid_off))
+    assert task.solves(TaskPlan.parse(lid_off))
     emptied = lid_off.replace(
         f"pick({food})", f"pick(medicine1) place(medicine1, {counter}) pick({food})"
     )

@@ -24,6 +24,7 @@ import numpy as np
 from shared.assets import ITEMS
 from shared.domain.relations import locate, region_frame, to_local
 from shared.schemas import Action, ActionName, Pose, Region, RegionKind
+from shared.schemas.outcome import Sampler
 from shared.world import World
 from shared.world.world import COLLISION_TOLERANCE
 
@@ -38,10 +39,13 @@ PLACEMENTS = 12  # placements sampled for a place into a space
 
 @dataclass(frozen=True)
 class Shut:
-    """The front is shut for action `action` (its index in the plan) by `doors`."""
+    """The way is shut for action `action` (its index in the plan) by `parts`: the doors
+    over a space's front (`Sampler.OPENING`), or what covers an open-top space
+    (`Sampler.COVER`, `covered.py`)."""
 
     action: int
-    doors: list[str]
+    parts: list[str]
+    check: Sampler = Sampler.OPENING
 
 
 def shut_opening(

@@ -23,15 +23,15 @@ class Refinement(BaseModel):
 
     @classmethod
     def precheck(cls, plan: TaskPlan, seconds: float, shut: Shut) -> Refinement:
-        """A plan stopped before sampling: the doors in `shut` close the way."""
+        """A plan stopped before sampling: the parts in `shut` close the way."""
         return cls(
             plan=plan,
             status=AttemptStatus.PRECHECK,
             seconds=seconds,
             attempts=0,
             failed_action=shut.action,
-            sampler=Sampler.OPENING,
-            colliding=shut.doors,
+            sampler=shut.check,
+            colliding=shut.parts,
         )
 
     @property

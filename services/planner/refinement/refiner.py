@@ -17,6 +17,7 @@ from services.planner.refinement.arm import SPACE_APPROACH
 from services.planner.refinement.budget import Budget, OutOfBudget
 from services.planner.refinement.collision import Attachment
 from services.planner.refinement.context import Context, Step
+from services.planner.refinement.covered import covered_opening
 from services.planner.refinement.opening import shut_opening
 from services.planner.refinement.outcome import Refinement
 from services.planner.refinement.pick import pick
@@ -72,11 +73,20 @@ class Refiner:
         steps: list[Step] = []
         with self.world.saved():
             if self.precheck:
-                shut = shut_opening(
-                    self.world,
-                    list(plan.actions),
-                    lambda obj, region: placement(self.problem.scene, obj, region, ctx.check_rng),
-                    SPACE_APPROACH,
+                actions = list(plan.actions)
+                found = [
+                    shut_opening(
+                        self.world,
+                        actions,
+                        lambda obj, region: placement(
+                            self.problem.scene, obj, region, ctx.check_rng
+                        ),
+                        SPACE_APPROACH,
+                    ),
+                    covered_opening(self.world, actions),
+                ]
+                shut = min(
+                    (f for f in found if f is not None), key=lambda f: f.action, default=None
                 )
                 if shut is not None:
                     return Refinement.precheck(plan, time.perf_counter() - start, shut)

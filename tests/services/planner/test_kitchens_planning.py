@@ -1,5 +1,6 @@
 """Planning the Kitchens sets: each set's shortest plan fails for the reason the set
-promises (the lid, the crowded sink, an item held from above, shut doors), and golden
+promises (the lid, found by the cover check; the crowded sink and an item held from above,
+symbolically; shut doors, by the opening check), and golden
 problems, one per set, whose feasible plan the refiner refines and the validator accepts
 while their blocked plan fails."""
 
@@ -12,13 +13,14 @@ import pytest
 
 from services.planner.batch_sorted import validated
 from services.planner.problems import KITCHENS_SETS, generate_problem
+from services.planner.refinement.covered import covered_opening
 from services.planner.refinement.opening import shut_opening
 from services.planner.refinement.place import placement
 from services.planner.refinement.refiner import SPACE_APPROACH, Refiner
 from services.planner.validator import validate
 from shared.domain.symbolic import ground
 from shared.schemas import TaskPlan
-from shared.schemas.outcome import AttemptStatus
+from shared.schemas.outcome import AttemptStatus, Sampler
 from shared.schemas.solution import PlanAttempt
 from shared.world import World
 
@@ -35,8 +37,6 @@ def _naive(problem) -> TaskPlan:
 @pytest.mark.parametrize(
     ("problem_set", "cause"),
     [
-        ("counter-to-pot", "covered"),
-        ("pot-to-storage", "covered"),
         ("counter-to-sink", "crowded"),
         ("sink-to-storage", "in-open"),
     ],
@@ -47,6 +47,43 @@ def test_the_shortest_plan_is_blocked_by_the_sets_cause(problem_set, cause):
         task = ground(problem)
         assert not task.solves(_naive(problem)), seed
         assert any(f[0] == cause for f in task.init), seed
+
+
+def _counter(problem) -> str:
+    return next(r.name for r in problem.scene.regions if r.kind == "surface")
+
+
+@pytest.mark.parametrize("problem_set", ["counter-to-pot", "pot-to-storage"])
+def test_the_lid_blocks_the_pot_geometrically(problem_set):
+    """The lid is optimistic symbolically: the plan that reaches into the covered pot is a
+    task plan, and the cover check stops it before sampling, naming the lid; with the lid
+    taken off first, the check lets the same plan through to the samplers."""
+    for seed in SEEDS:
+        problem = _generate(problem_set, seed)
+        (food, target), counter = problem.goal[0].args, _counter(problem)
+        if problem_set == "counter-to-pot":
+            reach, into = f"pick({food}) place({food}, {target})", 1
+        else:  # out of the pot held from above: a regrasp on a counter before a front
+            reach = f"pick({food}) place({food}, {counter}) pick({food}) place({food}, {target})"
+            into = 0
+        task = ground(problem)
+        assert task.solves(TaskPlan.parse(reach)), seed
+        with World(problem.scene) as world:
+            shut = covered_opening(world, list(TaskPlan.parse(reach).actions))
+            assert shut is not None and (shut.action, shut.parts) == (into, ["lid1"]), seed
+            assert shut.check == Sampler.COVER
+            lid_off = TaskPlan.parse(f"pick(lid1) place(lid1, {counter}) {reach}")
+            assert task.solves(lid_off), seed
+            assert covered_opening(world, list(lid_off.actions)) is None, seed
+
+
+def test_obstacles_in_a_sink_do_not_cover_it():
+    """Three items standing in a basin leave room above it: the cover check says nothing,
+    and a sink's crowding stays the domain's (and the samplers') to find."""
+    for seed in SEEDS:
+        problem = _generate("counter-to-sink", seed)
+        with World(problem.scene) as world:
+            assert covered_opening(world, list(_naive(problem).actions)) is None, seed
 
 
 @pytest.mark.parametrize("problem_set", ["counter-to-storage", "pot-to-storage", "sink-to-storage"])
@@ -67,7 +104,7 @@ def test_storage_targets_are_shut_by_their_doors_often(problem_set):
                 lambda o, r, rng=rng, p=problem: placement(p.scene, o, r, rng),
                 SPACE_APPROACH,
             )
-        if found is not None and any(d.split("::")[0] in bodies for d in found.doors):
+        if found is not None and any(d.split("::")[0] in bodies for d in found.parts):
             shut += 1
     # The rest are partly open: whether the item gets past is for sampling to find out.
     assert shut >= len(seeds) / 3
@@ -121,7 +158,8 @@ GOLDEN = {
         "pick(stapler1) place(stapler1, fridge2::space1)",  # both fridges shut
     ),
 }
-DOORS_ONLY = ("counter-to-storage", "fridge-to-fridge-stapler")  # blocked by shut doors alone
+# Blocked by geometry alone, found before sampling: shut doors, the lid on the pot.
+GEOMETRY_ONLY = ("counter-to-pot", "counter-to-storage", "fridge-to-fridge-stapler")
 
 
 def _solution(problem, result):
@@ -153,7 +191,8 @@ def test_golden_blocked_plan_fails(problem_set):
     with Refiner(problem) as refiner:
         result = refiner.refine(TaskPlan.parse(blocked))
     assert result.status != AttemptStatus.SUCCESS
-    if problem_set in DOORS_ONLY:  # doors stay optimistic: geometry refuses it
+    if problem_set in GEOMETRY_ONLY:  # doors and the lid stay optimistic: geometry refuses it
         assert result.status == AttemptStatus.PRECHECK
-    else:  # the domain refuses it too: the lid, an item held from above through a front
+        assert ground(problem).solves(TaskPlan.parse(blocked))
+    else:  # the domain refuses it too: an item held from above through a front
         assert not ground(problem).solves(TaskPlan.parse(blocked))
