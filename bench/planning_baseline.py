@@ -45,9 +45,10 @@ CONFIGS = {
 
 
 def _sampler(attempt: PlanAttempt) -> str:
-    """The sampler that ran out on a failed attempt (the precheck's: `opening`)."""
-    if attempt.status == AttemptStatus.PRECHECK:
-        return str(Sampler.OPENING)
+    """The sampler that ran out on a failed attempt (a precheck's: `opening` for doors over a
+    front, `cover` for an open-top space covered over)."""
+    if attempt.status == AttemptStatus.PRECHECK and attempt.sampler is None:
+        return str(Sampler.OPENING)  # rows from before prechecks named their check
     return str(attempt.sampler) if attempt.sampler is not None else "unknown"
 
 
@@ -65,6 +66,8 @@ def run_one(problem_set: str, seed: int, config: PlannerConfig) -> dict:
         "refinement_seconds": s.refinement_seconds,
         "plans_refined": len(s.attempts),
         "infeasible_refined": s.infeasible_refined if s.success else None,
+        # of them, those that reached sampling (a precheck refuses the others in milliseconds)
+        "infeasible_sampled": s.infeasible_refined - s.prechecked if s.success else None,
         "success_refinement_seconds": success_seconds[0] if success_seconds else None,
         # refined plans the planner's own validation refused (each then counted a failure)
         "invalid_refinements": sum(a.status == AttemptStatus.INVALID for a in s.attempts),
@@ -92,6 +95,11 @@ def summarise(rows: list[dict]) -> dict:
         "infeasible_before_success_histogram": dict(sorted(Counter(wasted).items())),
         "fraction_with_2_or_more_infeasible": round(sum(w >= 2 for w in wasted) / len(solved), 3)
         if solved
+        else None,
+        "fraction_with_2_or_more_sampled_infeasible": round(
+            sum((r.get("infeasible_sampled") or 0) >= 2 for r in solved) / len(solved), 3
+        )
+        if solved and all("infeasible_sampled" in r for r in solved)
         else None,
     }
 

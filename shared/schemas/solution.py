@@ -112,7 +112,7 @@ class Statistics(BaseModel):
     attempts: list[PlanAttempt] = []
     validation_seconds: float = 0.0  # replaying refined plans in the validator
     infeasible_refined: int = 0  # plans refined and failed before the solution (false positives)
-    prechecked: int = 0  # of those, refused by the opening check before any sampling
+    prechecked: int = 0  # of those, refused by a precheck (opening, cover) before any sampling
     demoted: int = 0  # plans set aside as they would meet a failure again (`demote`)
     success: bool = False
     scorer_unavailable: bool = False  # the scorer could not be reached: baseline order used
