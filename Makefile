@@ -41,12 +41,16 @@ bench: $(STAMP)
 	$(PY) bench/planner_service.py --seeds 0:24 --max-seconds 60
 
 # The clean-label datasets (docs/datasets.md; hours here, resumable: rerun to go on). The
-# second pass labels again the seeds whose 120 s cap ran out on a loaded machine.
+# second pass labels again the seeds whose 120 s cap ran out on a loaded machine; the third
+# refines once more the plans RECHECK_MODEL ranks first in each problem (about 15 minutes
+# per set).
 SEEDS ?= 320
+RECHECK_MODEL ?= models/fridges.pt
 datasets: $(STAMP)
 	for set in table-to-fridge fridge-to-fridge; do \
 	  $(PIGI) generate --problem-set $$set --n $(SEEDS) --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set && \
-	  $(PIGI) generate --problem-set $$set --n $(SEEDS) --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set --retry timeout || exit 1; \
+	  $(PIGI) generate --problem-set $$set --n $(SEEDS) --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set --retry timeout && \
+	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK_MODEL) --top 5 --workers 2 || exit 1; \
 	done
 
 # The evaluation of docs/results/ (issue 8; roughly two hours here, estimated):
