@@ -28,6 +28,7 @@ import numpy as np
 
 from services.planner.problems.errors import SamplingFailed
 from services.planner.problems.state import item_names, label_stem, rounded, with_state
+from services.planner.refinement.place import MIN_LEVEL_Z
 from shared.assets import (
     BASE_CABINETS,
     BOTTLES,
@@ -95,11 +96,8 @@ LIFT = 0.001  # objects are placed this far above their support, so resting is n
 COUNTER_REACH_BAND = 0.3  # how deep onto a counter items are placed, from its front edge
 SPACE_REACH_BAND = 0.25  # how deep into a cabinet or fridge, from its opening
 MAX_LEVEL_Z = 1.55  # items stand on levels no higher than this (the arm's reach)
-# ... and no lower than this: a level hand 10 cm inside a front reaches a grasp under 12 cm
-# from no base pose, even with nothing in the way, and one at 20 cm from half of them
-# (IK from base poses 0.25-0.95 m back). The floor of a base cabinet or a mini fridge
-# (2 cm up) is out of reach: a goal there was unsolvable.
-MIN_LEVEL_Z = 0.18
+# ... and no lower than the refiner's place sampler draws (`place.MIN_LEVEL_Z`, 18 cm): the
+# floor of a base cabinet or a mini fridge is out of reach, and a goal there was unsolvable.
 SINK_OBJECTS = 3  # the sink sets: "obstacles in the sink until it holds more than two"
 POT_OBJECT_CHANCE = 0.5  # counter-to-pot: an object under the lid
 FIT_MARGIN = 0.01  # an item's footprint clears its region's sides by this much

@@ -26,6 +26,12 @@ from shared.schemas.solution import Binding, Segment
 from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM
 
 SPACE_REACH_DEPTH = 0.25  # placements inside a space stay this close to its open front
+# No level lower than this (world z) is drawn: a level hand 10 cm inside a front reaches a
+# grasp under 12 cm from no base pose, even with nothing in the way, and one at 20 cm from
+# half of them (IK from base poses 0.25-0.95 m back). The floor of a base cabinet or a mini
+# fridge (2 cm up) is out of reach; a fridge on a table (0.3 m or more) never is. The
+# Kitchens generator keeps goals and items off such levels by the same number.
+MIN_LEVEL_Z = 0.18
 OPEN_TOP_MARGIN = 0.01  # an item placed into a basin or a pot clears its walls by this much
 SURFACE_HEADING_SPREAD = 0.5  # rad around the room side for a side grasp onto a table
 PLACEMENT_DRAWS = 4
@@ -57,7 +63,7 @@ def placement(
         levels = [
             z - region.box_pose.z
             for z, free in asset.levels(body.asset.params)
-            if free > height + 0.02
+            if free > height + 0.02 and body.pose.z + z >= MIN_LEVEL_Z
         ]
         hx -= WALL / 2
     # Inside a space, keep room for the hand between the item and the side walls.

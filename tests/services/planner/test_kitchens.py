@@ -232,6 +232,25 @@ def test_goal_items_fit_their_target(problem_set):
             assert len(p.goal) == 2
 
 
+def test_places_into_storage_draw_only_levels_the_hand_reaches():
+    """The place sampler draws no level under `MIN_LEVEL_Z` (sink-to-storage seed 23's mini
+    fridge has levels at 2 and 30 cm: only the upper one is drawn), and a placement onto a
+    reachable level is still found wherever the goal's target has one."""
+    from services.planner.refinement.place import placement
+
+    floors = 0
+    for seed in SEEDS:
+        p = problem("sink-to-storage", seed)
+        item, target = p.goal[0].args
+        owner = p.scene.body(p.scene.region(target).body)
+        low = [z for z, _ in CARCASSES[owner.asset.id].levels(owner.asset.params)]
+        floors += any(owner.pose.z + z < MIN_LEVEL_Z for z in low)
+        rng = np.random.default_rng(seed)
+        draws = [placement(p.scene, item, target, rng) for _ in range(20)]
+        assert all(d is not None and d[2] >= MIN_LEVEL_Z for d in draws), seed
+    assert floors  # some targets do have an unreachable floor level
+
+
 def test_cli_generates_every_kitchens_set(tmp_path):
     from services.cli.main import main as pigi
 
