@@ -4,10 +4,11 @@
 ;   pot it covers (and, being `left` there, never put back). The lid is optimistic, as the
 ;   doors are: nothing symbolic stops a plan reaching into a covered pot; the refiner's
 ;   cover check (services/planner/refinement/covered.py) finds the lid in the way;
-; - (crowded ?r): the sink holds more than two objects; nothing more goes in until one is
-;   taken out (the sets never put more than three in a sink, so one pick clears it). The
-;   basins hold a fourth item geometrically, so this one stays symbolic; a pot's room is
-;   left to geometry;
+; - (crowded ?r): the sink holds more than two objects, or the pot anything; nothing more
+;   goes in until one is taken out (the sets never put more than three in a sink or one
+;   in a pot, so one pick clears it; taking the lid off clears nothing). This stays
+;   symbolic: the basins hold a fourth item geometrically, and left to geometry a pot's
+;   room floods K*'s plans with ones that leave the object in (each lid place a new try);
 ; - (fronted ?r): a storage space entered through its front (a cabinet's, a fridge's), where
 ;   a hand holding an item from above cannot go: a lid (top-only: it is only ever held by
 ;   its knob), or an item taken out of a basin or a pot (open-top: picking from one

@@ -17,9 +17,9 @@ from shared.schemas import Action, ActionName, Category, Problem, RegionKind, Ta
 Fact = tuple[str, ...]
 State = frozenset[Fact]
 DOOR_FULLY_OPEN_MARGIN = 0.05  # a door this close to its upper limit cannot be pulled further
-# A sink holding more objects than this is crowded: nothing more goes in (a pot's room, and
-# its lid, are left to geometry: the refiner's cover check and samplers).
-CAPACITY = {Category.SINK: 2}
+# A sink holding more objects than this is crowded: nothing more goes in; a pot holds one.
+# (The lid is left to geometry: the refiner's cover check.)
+CAPACITY = {Category.SINK: 2, Category.POT: 0}
 KITCHEN_CATEGORIES = frozenset({Category.LID, Category.POT, Category.SINK})
 
 

@@ -106,7 +106,7 @@ def _counter(problem) -> str:
 def test_the_lid_is_optimistic_as_doors_are():
     """The lid covers the pot, but only geometry says it is in the way (the refiner's cover
     check): the plan that reaches into the covered pot is a task plan, as is the one that
-    takes the lid off first."""
+    takes the lid off first (seed 3: nothing under the lid)."""
     problem = _kitchen("counter-to-pot")
     task = ground(problem)
     (food, pot) = problem.goal[0].args
@@ -164,22 +164,26 @@ def test_what_is_held_from_above_goes_through_no_front():
     assert ("top-only", "lid1") in ground(pot).init
 
 
-def test_a_pots_room_is_left_to_geometry():
-    """An object under the lid does not stop the food symbolically: whether both fit is the
-    samplers' to find (a sink's capacity stays symbolic)."""
+def test_an_object_under_the_lid_comes_out_before_the_food_goes_in():
     from services.planner.problems import generate_problem
 
     problem = generate_problem("counter-to-pot", 1)  # medicine1 under the lid
     task = ground(problem)
     food, pot = problem.goal[0].args
     counter = _counter(problem)
-    assert ("at", "medicine1", pot) in task.init and ("crowded", pot) not in task.init
+    assert ("crowded", pot) in task.init
     lid_off = f"pick(lid1) place(lid1, {counter}) pick({food}) place({food}, {pot})"
-    assert task.solves(TaskPlan.parse(lid_off))
+    assert not task.solves(TaskPlan.parse(lid_off))
     emptied = lid_off.replace(
         f"pick({food})", f"pick(medicine1) place(medicine1, {counter}) pick({food})"
     )
     assert task.solves(TaskPlan.parse(emptied))
+    # the lid stays optimistic: emptying the pot with the lid on is a task plan too
+    assert task.solves(
+        TaskPlan.parse(
+            f"pick(medicine1) place(medicine1, {counter}) pick({food}) place({food}, {pot})"
+        )
+    )
 
 
 def test_an_item_picked_out_of_a_basin_is_held_from_above():

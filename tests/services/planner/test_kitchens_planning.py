@@ -61,12 +61,15 @@ def test_the_lid_blocks_the_pot_geometrically(problem_set):
     for seed in SEEDS:
         problem = _generate(problem_set, seed)
         (food, target), counter = problem.goal[0].args, _counter(problem)
+        task = ground(problem)
         if problem_set == "counter-to-pot":
             reach, into = f"pick({food}) place({food}, {target})", 1
+            inside = [f[1] for f in task.init if f[0] == "at" and f[2] == target]
+            if inside:  # a crowded pot: what is under the lid comes out first (symbolic)
+                reach, into = f"pick({inside[0]}) place({inside[0]}, {counter}) {reach}", 0
         else:  # out of the pot held from above: a regrasp on a counter before a front
             reach = f"pick({food}) place({food}, {counter}) pick({food}) place({food}, {target})"
             into = 0
-        task = ground(problem)
         assert task.solves(TaskPlan.parse(reach)), seed
         with World(problem.scene) as world:
             shut = covered_opening(world, list(TaskPlan.parse(reach).actions))
