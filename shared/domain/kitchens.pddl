@@ -1,9 +1,12 @@
 ; The symbolic domain of the Kitchens problem sets: pick, place and pull, as fridges.pddl,
 ; with what a kitchen adds on top of it:
-; - (covers ?l ?r): a lid lies on the pot whose inside is ?r; the lid is picked from the
-;   pot it covers (and, being `left` there, never put back). The lid is optimistic, as the
-;   doors are: nothing symbolic stops a plan reaching into a covered pot; the refiner's
-;   cover check (services/planner/refinement/covered.py) finds the lid in the way;
+; - (covers ?l ?r): a lid lies on the pot whose inside is ?r, and (covered ?r) while it
+;   does; the lid is picked from the pot it covers (and, being `left` there, never put
+;   back). Putting into a covered pot is optimistic, as doors are: the refiner's cover check
+;   (services/planner/refinement/covered.py) finds the lid in the way. Taking out of one
+;   is not: nothing comes out but the lid. Every plan of pot-to-storage starts with that
+;   pick, and optimistic there K*'s first 300 plans were all ones that leave the lid on
+;   (every order of counters and doors after it): the plans that take it off came later;
 ; - (crowded ?r): the sink holds more than two objects, or the pot anything; nothing more
 ;   goes in until one is taken out (the sets never put more than three in a sink or one
 ;   in a pot, so one pick clears it; taking the lid off clears nothing). This stays
@@ -38,6 +41,7 @@
     (goal-at ?o - movable ?r - region)
     (achieved ?o - movable ?r - region)
     (covers ?l - movable ?r - region)
+    (covered ?r - region)
     (crowded ?r - region)
     (fronted ?r - region)
     (open-top ?r - region)
@@ -50,9 +54,9 @@
                            (exists (?go - movable ?gr - region ?po - movable ?pr - region)
                                    (and (goal-after ?go ?gr ?po ?pr) (achieved ?po ?pr) (not (achieved ?go ?gr)))))
                        (handempty)
-                       (or (at ?o ?r) (covers ?o ?r)))
+                       (or (and (at ?o ?r) (not (covered ?r))) (covers ?o ?r)))
     :effect (and (holding ?o) (left ?o ?r) (not (handempty)) (not (at ?o ?r)) (not (achieved ?o ?r))
-                 (not (covers ?o ?r))
+                 (not (covers ?o ?r)) (not (covered ?r))
                  (when (at ?o ?r) (not (crowded ?r)))
                  (when (and (at ?o ?r) (open-top ?r)) (in-open ?o))))
 

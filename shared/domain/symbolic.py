@@ -18,7 +18,7 @@ Fact = tuple[str, ...]
 State = frozenset[Fact]
 DOOR_FULLY_OPEN_MARGIN = 0.05  # a door this close to its upper limit cannot be pulled further
 # A sink holding more objects than this is crowded: nothing more goes in; a pot holds one.
-# (The lid is left to geometry: the refiner's cover check.)
+# (What goes into a covered pot is left to geometry: the refiner's cover check.)
 CAPACITY = {Category.SINK: 2, Category.POT: 0}
 KITCHEN_CATEGORIES = frozenset({Category.LID, Category.POT, Category.SINK})
 
@@ -121,7 +121,7 @@ def init_facts(problem: Problem) -> State:
         elif scene.body(name).category == Category.LID:
             pot = covered_space(scene, name)
             if pot is not None:
-                facts.add(("covers", name, pot.name))
+                facts |= {("covers", name, pot.name), ("covered", pot.name)}
     if is_kitchen(problem):
         open_top = _open_top(problem)
         for region in scene.regions:
@@ -169,17 +169,19 @@ def ground(problem: Problem) -> Task:
     open_top = {f[1] for f in init if f[0] == "open-top"}
     ops: list[Operator] = []
     for o, r in product(movables, regions):
-        # A kitchen's region may be crowded (a full sink); a lid only ever covers it
-        # geometrically (optimistic, as doors are).
+        # A kitchen's region may be crowded (a full sink or pot) or covered (by a lid):
+        # nothing comes out of a covered pot but the lid; what goes in is left to geometry
+        # (optimistic, as doors are).
         blocked = {("crowded", r)} if kitchen else set()
-        cleared = {("covers", o, r), ("crowded", r)} if kitchen else set()
+        covered = {("covered", r)} if kitchen else set()
+        cleared = {("covers", o, r), ("covered", r), ("crowded", r)} if kitchen else set()
         # Out of a basin or a pot the hand holds the item from above.
         from_above = {("in-open", o)} if r in open_top else set()
         ops.append(
             Operator(
                 action=Action(name=ActionName.PICK, args=(o, r)),
                 pre=frozenset({("handempty",), ("at", o, r)}),
-                neg=frozenset(),
+                neg=frozenset(covered),
                 add=frozenset({("holding", o), ("left", o, r), *from_above}),
                 delete=frozenset({("handempty",), ("at", o, r), *cleared}),
             )

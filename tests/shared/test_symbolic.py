@@ -104,13 +104,14 @@ def _counter(problem) -> str:
 
 
 def test_the_lid_is_optimistic_as_doors_are():
-    """The lid covers the pot, but only geometry says it is in the way (the refiner's cover
-    check): the plan that reaches into the covered pot is a task plan, as is the one that
-    takes the lid off first (seed 3: nothing under the lid)."""
+    """The lid covers the pot, but only geometry says it is in the way of what goes in (the
+    refiner's cover check): the plan that reaches into the covered pot is a task plan, as
+    is the one that takes the lid off first (seed 3: nothing under the lid). Nothing comes
+    out of a covered pot but the lid."""
     problem = _kitchen("counter-to-pot")
     task = ground(problem)
     (food, pot) = problem.goal[0].args
-    assert ("covers", "lid1", pot) in task.init
+    assert {("covers", "lid1", pot), ("covered", pot)} <= task.init
     assert task.solves(TaskPlan.parse(f"pick({food}) place({food}, {pot})"))
     lid_off = f"pick(lid1) place(lid1, {_counter(problem)}) pick({food}) place({food}, {pot})"
     assert task.solves(TaskPlan.parse(lid_off))
@@ -148,7 +149,7 @@ def test_fridges_keep_their_domain():
     assert "(:domain fridges)" in problem_to_pddl(fridge)
     kitchen = _kitchen("counter-to-pot")
     assert domain_path(kitchen).name == "kitchens.pddl"
-    assert "(covers lid1 pot1__inside)" in problem_to_pddl(kitchen)
+    assert "(covered pot1__inside)" in problem_to_pddl(kitchen)
 
 
 def test_what_is_held_from_above_goes_through_no_front():
@@ -178,8 +179,8 @@ def test_an_object_under_the_lid_comes_out_before_the_food_goes_in():
         f"pick({food})", f"pick(medicine1) place(medicine1, {counter}) pick({food})"
     )
     assert task.solves(TaskPlan.parse(emptied))
-    # the lid stays optimistic: emptying the pot with the lid on is a task plan too
-    assert task.solves(
+    # nothing comes out from under the lid: the lid goes first
+    assert not task.solves(
         TaskPlan.parse(
             f"pick(medicine1) place(medicine1, {counter}) pick({food}) place({food}, {pot})"
         )

@@ -55,28 +55,30 @@ def _counter(problem) -> str:
 
 @pytest.mark.parametrize("problem_set", ["counter-to-pot", "pot-to-storage"])
 def test_the_lid_blocks_the_pot_geometrically(problem_set):
-    """The lid is optimistic symbolically: the plan that reaches into the covered pot is a
-    task plan, and the cover check stops it before sampling, naming the lid; with the lid
-    taken off first, the check lets the same plan through to the samplers."""
+    """The cover check stops a plan that reaches into the covered pot before sampling,
+    naming the lid, and lets the same plan through with the lid taken off first. The
+    domain leaves putting into a covered pot to it (optimistic, as doors are); taking out
+    of one it refuses itself (nothing but the lid comes out)."""
     for seed in SEEDS:
         problem = _generate(problem_set, seed)
         (food, target), counter = problem.goal[0].args, _counter(problem)
         task = ground(problem)
         if problem_set == "counter-to-pot":
             reach, into = f"pick({food}) place({food}, {target})", 1
-            inside = [f[1] for f in task.init if f[0] == "at" and f[2] == target]
-            if inside:  # a crowded pot: what is under the lid comes out first (symbolic)
-                reach, into = f"pick({inside[0]}) place({inside[0]}, {counter}) {reach}", 0
+            # a task plan when nothing is under the lid (a crowded pot is emptied first)
+            empty = not any(f[0] == "at" and f[2] == target for f in task.init)
+            assert task.solves(TaskPlan.parse(reach)) == empty, seed
         else:  # out of the pot held from above: a regrasp on a counter before a front
             reach = f"pick({food}) place({food}, {counter}) pick({food}) place({food}, {target})"
             into = 0
-        assert task.solves(TaskPlan.parse(reach)), seed
+            assert not task.solves(TaskPlan.parse(reach)), seed
+        lid_off = TaskPlan.parse(f"pick(lid1) place(lid1, {counter}) {reach}")
+        if problem_set == "pot-to-storage" or empty:
+            assert task.solves(lid_off), seed
         with World(problem.scene) as world:
             shut = covered_opening(world, list(TaskPlan.parse(reach).actions))
             assert shut is not None and (shut.action, shut.parts) == (into, ["lid1"]), seed
             assert shut.check == Sampler.COVER
-            lid_off = TaskPlan.parse(f"pick(lid1) place(lid1, {counter}) {reach}")
-            assert task.solves(lid_off), seed
             assert covered_opening(world, list(lid_off.actions)) is None, seed
 
 
