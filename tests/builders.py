@@ -84,7 +84,7 @@ def tiny_dataset(directory, n_problems: int, k: int):
     from services.planner.problems import generate_problem
     from services.planner.task_planning import plan_topk
     from services.scorer.data import dump_records
-    from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, RecordStatus
+    from shared.schemas.dataset import LabelledPlan, LabelSource
 
     records = []
     for seed in range(n_problems):
@@ -95,15 +95,21 @@ def tiny_dataset(directory, n_problems: int, k: int):
             )
             for p in plan_topk(problem, k=k).plans
         ]
-        records.append(
-            ProblemRecord(
-                problem_set="table-to-fridge",
-                seed=seed,
-                labels="refined",
-                status=RecordStatus.SOLVED,
-                problem=problem,
-                plans=labelled,
-            )
-        )
+        records.append(solved_record("table-to-fridge", seed, labelled, problem=problem))
     dump_records(directory, records)
     return directory
+
+
+def solved_record(problem_set: str, seed: int, plans, problem=None, solution=None):
+    """A solved clean-label dataset record holding `plans` (LabelledPlan)."""
+    from shared.schemas.dataset import ProblemRecord, RecordStatus
+
+    return ProblemRecord(
+        problem_set=problem_set,
+        seed=seed,
+        labels="refined",
+        status=RecordStatus.SOLVED,
+        problem=problem,
+        plans=plans,
+        solution=solution,
+    )

@@ -37,7 +37,13 @@ from services.planner.dataset.summary import write_summary
 from services.planner.refinement.refiner import Refiner
 from services.planner.scoring import Scorer
 from shared.schemas import Problem, TaskPlan
-from shared.schemas.dataset import LabelSource, ProblemRecord, Recheck, RecordStatus
+from shared.schemas.dataset import (
+    LabelledPlan,
+    LabelSource,
+    ProblemRecord,
+    Recheck,
+    RecordStatus,
+)
 from shared.schemas.outcome import AttemptStatus
 
 JOURNAL = "rechecks.jsonl"
@@ -56,12 +62,15 @@ class PlanCheck(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     plan: str
-    success: bool  # refined, and the validator accepted the trajectory
-    outcome: AttemptStatus
+    outcome: AttemptStatus  # `success` only when the validator accepted the trajectory
     seconds: float
     reason: str | None = None
     failed_action: int | None = None
     colliding: list[str] = []
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == AttemptStatus.SUCCESS
 
 
 class ProblemCheck(BaseModel):
@@ -103,7 +112,6 @@ def check_plans(problem: Problem, plans: list[str], config: RecheckConfig) -> Pr
                 entry.checks.append(
                     PlanCheck(
                         plan=skeleton,
-                        success=own,
                         outcome=record.status,
                         seconds=seconds,
                         reason=None if own else record.reason,
@@ -155,7 +163,7 @@ def apply(records: list[ProblemRecord], journal: list[ProblemCheck]) -> list[Pro
     return out
 
 
-def _apply_one(plan, name: str, check: PlanCheck) -> None:
+def _apply_one(plan: LabelledPlan, name: str, check: PlanCheck) -> None:
     if any(r.name == name for r in plan.rechecks):
         return
     plan.rechecks.append(
@@ -212,7 +220,7 @@ def recheck(config: RecheckConfig, directory: Path, scorer: Scorer, progress: bo
     else:
         run_isolated(check_plans, todo, config.workers, finished, died)
     bar.close()
-    records = apply(list(store.read(directory)), read_journal(directory))
+    records = apply(records, read_journal(directory))
     store.rewrite(directory, records)
     summary = write_summary(directory, records)
     return summary["rechecks"].get(config.name, {})

@@ -21,9 +21,9 @@ import numpy as np
 
 from services.planner.refinement.collision import boxes_meet, hull, link_boxes
 from services.planner.refinement.grasp import open_top
-from services.planner.refinement.opening import Shut
-from shared.domain.relations import locate, region_frame
-from shared.schemas import Action, ActionName, Category, Pose, Region
+from services.planner.refinement.opening import Shut, passages
+from shared.domain.relations import region_frame
+from shared.schemas import Action, Category, Pose, Region
 from shared.schemas.outcome import Sampler
 from shared.world import World
 from shared.world.world import COLLISION_TOLERANCE
@@ -35,25 +35,12 @@ STEP = 0.015  # metres between probes: a gap an item passes through holds one
 
 def covered_opening(world: World, actions: list[Action]) -> Shut | None:
     """The first pick from or place into an open-top space that something covers, or None."""
-    scene = world.scene
-    picked: set[str] = set()
-    for index, action in enumerate(actions):
-        if action.name == ActionName.PULL:
+    for step in passages(world, actions):
+        if not open_top(world.scene, step.region):
             continue
-        item = action.args[0]
-        if action.name == ActionName.PICK:
-            moved = item in picked
-            picked.add(item)
-            if moved:
-                continue  # where an earlier place left it is not known before sampling
-            region = locate(scene, item, world.pose(item))
-        else:
-            region = scene.region(action.args[1])
-        if region is None or not open_top(scene, region):
-            continue
-        covers = _covering(world, region, picked | {item})
+        covers = _covering(world, step.region, step.picked | {step.item})
         if covers:
-            return Shut(index, covers, Sampler.COVER)
+            return Shut(step.index, covers, Sampler.COVER)
     return None
 
 

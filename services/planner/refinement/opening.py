@@ -16,7 +16,7 @@ seconds of sampling.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +48,44 @@ class Shut:
     check: Sampler = Sampler.OPENING
 
 
+@dataclass(frozen=True)
+class Passage:
+    """A pick from a region or a place into one, as the plan reaches it (before sampling)."""
+
+    index: int  # the action's index in the plan
+    item: str
+    region: Region
+    placing: bool
+    pulled: frozenset[str]  # the doors the plan has pulled before it
+    picked: frozenset[str]  # the items the plan has picked by then, this one included
+
+
+def passages(world: World, actions: list[Action]) -> Iterator[Passage]:
+    """Each place of a plan into a region, and each pick from one of an item where it
+    stands in `world` (an item an earlier place moved is left out: where that place left
+    it is not known before sampling), in the plan's order. The prechecks walk these."""
+    scene = world.scene
+    pulled: set[str] = set()
+    picked: set[str] = set()
+    moved: set[str] = set()
+    for index, action in enumerate(actions):
+        if action.name == ActionName.PULL:
+            pulled.add(action.args[0])
+            continue
+        item = action.args[0]
+        if action.name == ActionName.PICK:
+            picked.add(item)
+            if item in moved:
+                continue
+            region = locate(scene, item, world.pose(item))
+        else:
+            moved.add(item)
+            region = scene.region(action.args[1])
+        if region is not None:
+            placing = action.name == ActionName.PLACE
+            yield Passage(index, item, region, placing, frozenset(pulled), frozenset(picked))
+
+
 def shut_opening(
     world: World,
     actions: list[Action],
@@ -58,38 +96,27 @@ def shut_opening(
     None. `sample_placement(item, region)` draws a placement (x, y, z, yaw) or None;
     `approach` is the length of the refiner's straight line into a space."""
     scene = world.scene
-    pulled: set[str] = set()
-    moved: set[str] = set()
-    for index, action in enumerate(actions):
-        if action.name == ActionName.PULL:
-            pulled.add(action.args[0])
-            continue
-        item = action.args[0]
-        if action.name == ActionName.PICK:
-            if item in moved:
-                continue  # where an earlier place left it is not known before sampling
-            pose = world.pose(item)
-            region = locate(scene, item, pose)
-            starts = [pose.position]
-        else:
-            moved.add(item)
-            region = scene.region(action.args[1])
+    for step in passages(world, actions):
+        region, item = step.region, step.item
+        if step.placing:
             placements = (sample_placement(item, region.name) for _ in range(PLACEMENTS))
             starts = [p[:3] for p in placements if p is not None]
-        if region is None or region.kind != RegionKind.SPACE or not starts:
+        else:
+            starts = [world.pose(item).position]
+        if region.kind != RegionKind.SPACE or not starts:
             continue
         asset = scene.body(item).asset
         middle = ITEMS[asset.id].height(asset.params) / 2
         rows = [(x, y, z + middle + rise) for x, y, z in starts for rise in RISES]
         with world.saved():
-            for door in pulled:
+            for door in step.pulled:
                 body, _, link = door.partition("::")
                 if body == region.body:
                     spec = next(d for d in scene.body(body).doors if d.name == link)
                     world.set_door(door, spec.joint.upper)
             doors = _shut_by(world, region, rows, approach)
         if doors:
-            return Shut(index, doors)
+            return Shut(step.index, doors)
     return None
 
 

@@ -18,9 +18,9 @@ from services.planner.dataset.recheck import (
 )
 from services.planner.dataset.summary import summarise
 from services.planner.scoring import BaselineScorer
-from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, RecordStatus
+from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord
 from shared.schemas.outcome import AttemptStatus
-from tests.builders import one_fridge_problem
+from tests.builders import one_fridge_problem, solved_record
 
 PULL = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
 REACH = "pick(tomato1) place(tomato1, fridge1::space1)"
@@ -30,16 +30,8 @@ def _plan(text, label, source, outcome=None, paper=None):
     return LabelledPlan(plan=text, label=label, source=source, outcome=outcome, paper_label=paper)
 
 
-def _record(plans, problem=None, solution=None, seed=0) -> ProblemRecord:
-    return ProblemRecord(
-        problem_set="table-to-fridge",
-        seed=seed,
-        labels="refined",
-        status=RecordStatus.SOLVED,
-        problem=problem,
-        plans=plans,
-        solution=solution,
-    )
+def _record(plans, problem=None, solution=None) -> ProblemRecord:
+    return solved_record("table-to-fridge", 0, plans, problem=problem, solution=solution)
 
 
 def test_a_pass_takes_the_scorers_first_plans_that_a_recheck_can_change():
@@ -68,8 +60,8 @@ def test_a_pass_takes_the_scorers_first_plans_that_a_recheck_can_change():
     ]
 
 
-def _check(plan, success, outcome, seconds=1.0):
-    return PlanCheck(plan=plan, success=success, outcome=outcome, seconds=seconds)
+def _check(plan, outcome, seconds=1.0):
+    return PlanCheck(plan=plan, outcome=outcome, seconds=seconds)
 
 
 def test_a_success_makes_a_plan_positive_and_a_failure_labels_only_unrefined_plans():
@@ -88,10 +80,10 @@ def test_a_success_makes_a_plan_positive_and_a_failure_labels_only_unrefined_pla
         problem_set="table-to-fridge",
         seed=0,
         checks=[
-            _check("a()", True, AttemptStatus.SUCCESS, 2.0),
-            _check("b()", False, AttemptStatus.FAILURE),
-            _check("c()", True, AttemptStatus.SUCCESS),
-            _check("d()", False, AttemptStatus.FAILURE),
+            _check("a()", AttemptStatus.SUCCESS, 2.0),
+            _check("b()", AttemptStatus.FAILURE),
+            _check("c()", AttemptStatus.SUCCESS),
+            _check("d()", AttemptStatus.FAILURE),
         ],
     )
     [after] = apply([record], [entry])
