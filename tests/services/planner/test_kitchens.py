@@ -98,10 +98,17 @@ def test_kitchens_differ_and_use_every_unit_type():
         assert assets[family] > 0, family
 
 
+@pytest.mark.parametrize(
+    "seeds",
+    [
+        pytest.param(SEEDS[:8], id="first-8"),
+        pytest.param(SEEDS[8:], id="the-rest", marks=pytest.mark.slow),
+    ],
+)
 @pytest.mark.parametrize("problem_set", KITCHENS_SETS)
-def test_scenes_are_collision_free_with_the_robot_in_front_of_the_row(problem_set):
+def test_scenes_are_collision_free_with_the_robot_in_front_of_the_row(problem_set, seeds):
     closed = opened = 0
-    for seed in SEEDS:
+    for seed in seeds:
         # Rebuilt from JSON in a fresh world: independent of the generator's own check.
         p = Problem.model_validate_json(problem(problem_set, seed).model_dump_json())
         scene = p.scene
@@ -132,7 +139,8 @@ def test_scenes_are_collision_free_with_the_robot_in_front_of_the_row(problem_se
             for r in scene.regions
             if r.kind == RegionKind.SURFACE
         )
-    assert closed > 20 and opened > 20  # each door is closed with probability 0.5
+    # each door is closed with probability 0.5
+    assert min(closed, opened) > (closed + opened) / 4
 
 
 @pytest.mark.parametrize("problem_set", STORAGE_SETS)

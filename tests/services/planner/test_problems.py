@@ -57,10 +57,17 @@ def test_sets_differ_for_the_same_seed():
     assert all(a != b for a, b in itertools.combinations(scenes, 2))
 
 
+@pytest.mark.parametrize(
+    "seeds",
+    [
+        pytest.param(SEEDS[:10], id="first-10"),
+        pytest.param(SEEDS[10:], id="the-rest", marks=pytest.mark.slow),
+    ],
+)
 @pytest.mark.parametrize("problem_set", FRIDGES_SETS)
-def test_initial_states_are_collision_free_and_in_range(problem_set):
+def test_initial_states_are_collision_free_and_in_range(problem_set, seeds):
     closed = opened = 0
-    for seed in SEEDS:
+    for seed in seeds:
         # Rebuilt from JSON in a fresh world: independent of the generator's own check.
         problem = Problem.model_validate_json(generate_problem(problem_set, seed).model_dump_json())
         scene = problem.scene
@@ -74,7 +81,8 @@ def test_initial_states_are_collision_free_and_in_range(problem_set):
         assert 1 <= len(surfaces) <= 2 and 1 <= len(spaces) <= 2
         closed += sum(d.joint.position == 0.0 for d in doors)
         opened += sum(d.joint.position > 0.0 for d in doors)
-    assert closed > 10 and opened > 10  # each door is closed with probability 0.5
+    # each door is closed with probability 0.5
+    assert min(closed, opened) > (closed + opened) / 4
 
 
 def test_fridge_to_fridge_goal_item_starts_in_another_fridge():
