@@ -18,7 +18,7 @@ import platform
 import statistics
 import sys
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
@@ -33,6 +33,7 @@ from services.planner.scoring import BaselineScorer
 from services.planner.validator import verdict
 from shared.schemas.outcome import AttemptStatus, Sampler
 from shared.schemas.solution import PlanAttempt
+from shared.worker_pool import worker_pool
 
 MAX_SECONDS = 120.0
 DEFAULT = PlannerConfig.from_options(max_seconds=MAX_SECONDS)
@@ -138,7 +139,7 @@ def main() -> None:
     todo = [] if args.summarise_only else [j for j in jobs if j not in done]
     with (
         rows_path.open("a") as sink,
-        ProcessPoolExecutor(max_workers=args.workers, mp_context=get_context("spawn")) as pool,
+        worker_pool(args.workers, mp_context=get_context("spawn")) as pool,
     ):
         futures = {
             pool.submit(run_one, ps, seed, CONFIGS[name]): (ps, seed, name)

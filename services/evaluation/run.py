@@ -18,7 +18,7 @@ from __future__ import annotations
 import functools
 import json
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
@@ -28,6 +28,7 @@ from services.planner.dataset.seeds import TEST_SEED_START
 from shared.schemas import Problem
 from shared.schemas.outcome import PlannerName
 from shared.schemas.solution import Solution
+from shared.worker_pool import worker_pool
 
 # the default set, in report order; any PlannerName may be asked for
 PLANNERS = ("baseline-paper", "baseline", "pigi", "oracle")
@@ -221,7 +222,7 @@ def evaluate(config: EvaluateConfig, progress: bool = True) -> list[dict]:
     context = get_context("spawn")
     with (
         rows_path.open("a") as sink,
-        ProcessPoolExecutor(max_workers=config.workers, mp_context=context) as pool,
+        worker_pool(config.workers, mp_context=context) as pool,
     ):
         futures = {
             pool.submit(

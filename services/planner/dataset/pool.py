@@ -4,9 +4,11 @@ what a process did before and a crash takes only that task with it."""
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
+
+from shared.worker_pool import worker_pool
 
 
 def run_isolated(
@@ -23,7 +25,7 @@ def run_isolated(
     `fn` its own error handling."""
     pending = list(tasks)
     while pending:
-        with ProcessPoolExecutor(workers, max_tasks_per_child=1) as pool:
+        with worker_pool(workers, max_tasks_per_child=1) as pool:
             running = {pool.submit(fn, *tasks[k]): k for k in pending[:workers]}
             queue = pending[workers:]
             try:
