@@ -1,12 +1,14 @@
 """What demoting plans after a refinement failure is worth, measured on labelled datasets.
 
-Three rules, compared on the same plans in one run, all `FailedSteps` from the planner:
+Four rules, compared on the same plans in one run, all `FailedSteps` from the planner:
 - `prefix`: a plan is demoted when it starts with the actions up to one that failed (the
   first rule, `FailedSteps()` without a task);
 - `step`: when it takes an action from a symbolic state where that action failed, however
   the state was reached (`FailedSteps(task, blame=False)`, the rule before blame);
 - `blame`: when it takes the failed action with the doors and items the failure blamed as
-  they were then (the whole state where it blamed none), the planner's rule now.
+  they were then (the whole state where it blamed none: `FailedSteps(task, grasp=False)`);
+- `grasp`: `blame`, and a first pick that ran out of grasps that fit is met by every plan
+  that picks the item where it stands for the same next place, the planner's rule now.
 
 Each solved problem's clean-labelled plans are walked in the length-order baseline's order,
 each failure recorded as it comes. Per rule: the plans it covers, how many of those have a
@@ -16,7 +18,7 @@ length order, demoted ones after the rest, until the first feasible label; the s
 the labels' refinement seconds (`none` is no demotion). Datasets older than the
 `failed_action` field give the failed action only in the failure's text; it is read from
 there (`action N (...)`), and the blamed parts from its `collisions with ...` or
-`shut by ...`.
+`shut by ...`; the sampler that ran out is always read from there (`... ran out`).
 
     python bench/failed_steps.py --out bench/results/failed_steps.json
 """
@@ -40,18 +42,20 @@ from services.planner.failed_steps import FailedSteps
 from shared.domain.symbolic import Task, ground
 from shared.schemas import TaskPlan
 from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, RecordStatus
-from shared.schemas.outcome import AttemptStatus
+from shared.schemas.outcome import AttemptStatus, Sampler
 
 SETS = ("table-to-fridge", "fridge-to-fridge")
 RULES: dict[str, Callable[[Task], FailedSteps | None]] = {
     "none": lambda task: None,
     "prefix": lambda task: FailedSteps(),
     "step": lambda task: FailedSteps(task, blame=False),
-    "blame": lambda task: FailedSteps(task),
+    "blame": lambda task: FailedSteps(task, grasp=False),
+    "grasp": lambda task: FailedSteps(task),
 }
 Walk = list[tuple[TaskPlan, LabelledPlan]]
 _ACTION = re.compile(r"\w+: action (\d+) ")
 _PARTS = re.compile(r"(?:collisions with|shut by) ([\w:, ]+)")
+_SAMPLER = re.compile(r"\): ([\w ]+?) ran out")
 
 
 def failed_action(entry: LabelledPlan) -> int | None:
@@ -68,6 +72,11 @@ def colliding(entry: LabelledPlan) -> list[str]:
     return [part.strip() for part in match.group(1).split(",")] if match else []
 
 
+def sampler(entry: LabelledPlan) -> Sampler | None:
+    match = _SAMPLER.search(entry.reason or "")
+    return Sampler(match.group(1)) if match and match.group(1) in set(Sampler) else None
+
+
 def labelled(record: ProblemRecord) -> Walk:
     """The clean-labelled plans, in the length-order baseline's order."""
     sources = (LabelSource.REFINED, LabelSource.SOLUTION)
@@ -78,7 +87,7 @@ def labelled(record: ProblemRecord) -> Walk:
 def record_failure(failed: FailedSteps, task_plan: TaskPlan, entry: LabelledPlan) -> None:
     if entry.label == 0:
         status = entry.outcome or AttemptStatus.FAILURE
-        failed.record(task_plan, status, failed_action(entry), colliding(entry))
+        failed.record(task_plan, status, failed_action(entry), colliding(entry), sampler(entry))
 
 
 def coverage(walk: Walk, failed: FailedSteps) -> dict:

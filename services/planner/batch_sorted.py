@@ -148,7 +148,9 @@ def plan(
             if budget is not None and _out_of_draws(result, budget):
                 unfinished.append((score, task_plan))  # not a failure yet
                 return None
-            failed.record(task_plan, record.status, record.failed_action, record.colliding)
+            failed.record(
+                task_plan, record.status, record.failed_action, record.colliding, record.sampler
+            )
             stats.infeasible_refined += 1
             stats.prechecked += record.status == AttemptStatus.PRECHECK
             return None

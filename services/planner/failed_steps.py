@@ -13,6 +13,14 @@ they were: a plan that takes the same action with the blamed doors and items as 
 meets the same obstacle, whatever else it pulled first; one that pulled a blamed door is a
 new try. Without such parts, the whole symbolic state counts.
 
+One failure says more than its state (`grasp=True`): a pick the precheck refused because
+no grasp could hold the item for its next place (`Sampler.GRASP_WIDTH`, `fitting.py`)
+failed for the item as the scene put it and that next place, whatever the doors. Every
+plan that picks the item where it stands for the same next place, whatever it pulled or
+moved first, is refused the same way; one that set the item down somewhere first (a
+regrasp) or takes it elsewhere next is a new try. (A sampled failure that ran out for
+width mostly is not the same: some draws fit and failed on something else.)
+
 The planner refines plans that meet a failure later, after the plans that meet none, and
 among them the ones that meet fewer first. Demoted, never dropped: the planner stays
 complete. Measured on the clean Fridges datasets (`bench/failed_steps.py`,
@@ -28,7 +36,7 @@ from functools import cached_property
 
 from shared.domain.symbolic import Fact, State, Task
 from shared.schemas import TaskPlan
-from shared.schemas.outcome import AttemptStatus
+from shared.schemas.outcome import AttemptStatus, Sampler
 from shared.schemas.plan import Action, ActionName
 
 # Outcomes that name the action the samplers gave up on. An `invalid` refinement reached
@@ -47,6 +55,19 @@ class _Step:
     action: Action
     prefix: tuple[Action, ...]  # the actions up to and including this one
     state: State | None
+    rest: tuple[Action, ...] = ()  # the actions after this one
+
+    @cached_property
+    def first_hold(self) -> tuple[str, str | None] | None:
+        """For a pick of an item no earlier action placed: the item, and the region the
+        plan places it in next (None if none); else None."""
+        if self.action.name != ActionName.PICK:
+            return None
+        item = self.action.args[0]
+        if any(a.name == ActionName.PLACE and a.args[0] == item for a in self.prefix):
+            return None
+        after = (a.args[1] for a in self.rest if a.name == ActionName.PLACE and a.args[0] == item)
+        return item, next(after, None)
 
     @cached_property
     def _facts_of(self) -> dict[str, frozenset[Fact]]:
@@ -65,12 +86,15 @@ class _Step:
 class _Failure:
     step: _Step
     parts: Parts  # the blamed parts a plan can change; empty: the whole state counts
+    grasp: bool = False  # a first pick no grasp fits: its item and next place count
 
     @cached_property
     def _facts(self) -> tuple[frozenset[Fact], ...]:
         return self.step.about(self.parts)
 
     def met_by(self, step: _Step) -> bool:
+        if self.grasp:
+            return step.first_hold == self.step.first_hold
         if self.step.state is None or step.state is None:
             return (
                 self.step.state is None and step.state is None and step.prefix == self.step.prefix
@@ -92,10 +116,12 @@ class _Plan:
 @dataclass
 class FailedSteps:
     """The failures refinement has met in one problem, and which plans would meet them
-    again. `blame=False` keys every failure on the whole state (the rule before blame)."""
+    again. `blame=False` keys every failure on the whole state (the rule before blame);
+    `grasp=False` keys a pick no grasp fits as any other failure."""
 
     task: Task | None = None
     blame: bool = True
+    grasp: bool = True
     _failures: list[_Failure] = field(default_factory=list)
     _plans: dict[str, _Plan] = field(default_factory=dict)  # by skeleton: asked about often
 
@@ -114,10 +140,15 @@ class FailedSteps:
         status: AttemptStatus,
         failed_action: int | None,
         colliding: Collection[str] = (),
+        sampler: Sampler | None = None,
     ) -> None:
         if status not in _EVIDENCE or failed_action is None:
             return
         step = self._plan(task_plan).steps[failed_action]
+        unfitting = status == AttemptStatus.PRECHECK and sampler == Sampler.GRASP_WIDTH
+        if self.grasp and unfitting and step.first_hold is not None:
+            self._failures.append(_Failure(step, frozenset(), grasp=True))
+            return
         # The parts the failure blames that a plan can change, the acted-on ones aside (an
         # item picked always meets itself).
         parts = frozenset(colliding) & self._changeable if self.blame else frozenset()
@@ -150,6 +181,6 @@ class FailedSteps:
             with suppress(ValueError):  # a plan the task cannot run keeps its prefixes
                 states = self.task.run(task_plan)[: len(actions)]
         return [
-            _Step(a, actions[: i + 1], s)
+            _Step(a, actions[: i + 1], s, actions[i + 1 :])
             for i, (a, s) in enumerate(zip(actions, states, strict=True))
         ]

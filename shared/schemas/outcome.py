@@ -76,6 +76,8 @@ def describe(
         return f"{status}: the validator refused the refined plan: {violation}"
     if status == AttemptStatus.PRECHECK and sampler == Sampler.COVER:
         return f"{status}: {where}: the way in from above is covered by " + ", ".join(colliding)
+    if status == AttemptStatus.PRECHECK and sampler == Sampler.GRASP_WIDTH:
+        return f"{status}: {where}: no grasp fits " + ", ".join(colliding) + " for its next place"
     if status == AttemptStatus.PRECHECK:
         return f"{status}: {where}: the way through the front is shut by " + ", ".join(colliding)
     hits = f"; collisions with {', '.join(colliding)}" if colliding else ""

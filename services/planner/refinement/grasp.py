@@ -13,7 +13,7 @@ from shared.assets import ITEMS
 from shared.assets.food import MAX_GRASP_WIDTH
 from shared.assets.items import ItemAsset
 from shared.domain.relations import locate
-from shared.schemas import ActionName, Category, Region, RegionKind, Scene
+from shared.schemas import ActionName, Category, Pose, Region, RegionKind, Scene
 from shared.schemas.outcome import Sampler
 from shared.world.robot import PALM_DEPTH, PALM_HALF_THICKNESS
 
@@ -84,20 +84,50 @@ def _turn(t: float, heading: float) -> float:
     return abs(math.remainder(t - heading, 2 * math.pi))
 
 
-def front_graspable(asset: ItemAsset, params: dict, yaw: float, heading: float) -> bool:
+def front_graspable(
+    asset: ItemAsset,
+    params: dict,
+    yaw: float,
+    heading: float,
+    spread: float = SPACE_GRASP_SPREAD,
+) -> bool:
     """Whether `grasps` can draw a grasp of an item standing at `yaw` inside a storage
-    space entered along `heading`: a level side grasp within SPACE_GRASP_SPREAD of
-    straight in whose fingers span the item, or, for a long item, one from its nearer end
-    within SPACE_GRASP_SPREAD + END_ON_EXTRA of straight in (the draw's jitter included).
+    space entered along `heading`: a level side grasp within `spread` of straight in whose
+    fingers span the item, or, for a long item, one from its nearer end within `spread` +
+    END_ON_EXTRA of straight in (the draw's jitter included). With SIDE_GRASP_SPREAD and
+    heading 0 it is exact for an item on a table or a counter held by side grasps alone:
+    every draw `grasps` makes fails for width where it says False.
     The sampler's nearest fitting heading (`fitting_heading`) is no farther round than
     that end, so every item this accepts can be drawn a grasp (the generator's check:
     kept as it was, so no problem changed)."""
     across = heading + math.pi / 2 - yaw  # the fingers' closing direction, coming straight in
-    spread = SPACE_GRASP_SPREAD
     if asset.narrowest_across(params, across - spread, across + spread) <= MAX_GRASP_WIDTH:
         return True
     nearer_end = min(_turn(yaw + k * math.pi, heading) for k in (0, 1))
     return nearer_end - END_ON_JITTER <= spread + END_ON_EXTRA
+
+
+def some_grasp_fits(
+    scene: Scene, body: str, pose: Pose, region: Region | None, into_space: bool, from_above: bool
+) -> bool:
+    """False only when no grasp `grasps` could draw has fingers that span the item: every
+    draw would fail for width. The item stands at `pose` in `region`; `into_space` and
+    `from_above` say how the plan places it next, as for `grasps`. Grasps from above fit
+    any item (their fingers turn to its narrow side), so only an item held by side grasps
+    alone (in a space, or placed into one next) can fail, and then only where no heading
+    the draws can reach fits: straight in within the spread, an end within END_ON_EXTRA
+    more (a heading turned to fit, inside a space, comes no farther round)."""
+    item = scene.body(body)
+    in_open_top = region is not None and open_top(scene, region)
+    inside = fronted(scene, region)
+    if item.category == Category.LID or from_above or in_open_top or not (inside or into_space):
+        return True
+    asset, params = ITEMS[item.asset.id], item.asset.params
+    if not inside:
+        return front_graspable(asset, params, pose.yaw, 0.0, SIDE_GRASP_SPREAD)
+    across = inward_heading(scene, region.name) + math.pi / 2 - pose.yaw
+    reach = SPACE_GRASP_SPREAD + END_ON_EXTRA
+    return asset.narrowest_across(params, across - reach, across + reach) <= MAX_GRASP_WIDTH
 
 
 def fitting_heading(

@@ -40,8 +40,9 @@ PLACEMENTS = 12  # placements sampled for a place into a space
 @dataclass(frozen=True)
 class Shut:
     """The way is shut for action `action` (its index in the plan) by `parts`: the doors
-    over a space's front (`Sampler.OPENING`), or what covers an open-top space
-    (`Sampler.COVER`, `covered.py`)."""
+    over a space's front (`Sampler.OPENING`), what covers an open-top space
+    (`Sampler.COVER`, `covered.py`), or, for a pick, the item itself, which no grasp
+    could hold (`Sampler.GRASP_WIDTH`, `fitting.py`)."""
 
     action: int
     parts: list[str]

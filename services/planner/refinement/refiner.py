@@ -18,6 +18,7 @@ from services.planner.refinement.budget import Budget, OutOfBudget
 from services.planner.refinement.collision import Attachment
 from services.planner.refinement.context import Context, Step
 from services.planner.refinement.covered import covered_opening
+from services.planner.refinement.fitting import unfitting_pick
 from services.planner.refinement.opening import shut_opening
 from services.planner.refinement.outcome import Refinement
 from services.planner.refinement.pick import pick
@@ -32,8 +33,9 @@ __all__ = ["Budget", "Refiner"]
 
 
 class Refiner:
-    """Refines task plans of one problem in its own World. `precheck` runs the opening
-    check before sampling (off: the paper's baseline, sampling alone)."""
+    """Refines task plans of one problem in its own World. `precheck` runs the checks
+    before sampling (the opening, the cover and the grasp fit; off: the paper's baseline,
+    sampling alone)."""
 
     def __init__(
         self,
@@ -84,6 +86,7 @@ class Refiner:
                         SPACE_APPROACH,
                     ),
                     covered_opening(self.world, actions),
+                    unfitting_pick(self.world, actions),
                 ]
                 shut = min(
                     (f for f in found if f is not None), key=lambda f: f.action, default=None

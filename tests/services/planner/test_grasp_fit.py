@@ -1,0 +1,90 @@
+"""The grasp-fit precheck (`fitting.py`): a pick no grasp could hold for its next place
+fails before sampling, exactly where every draw of the grasp sampler would fail for width;
+and `FailedSteps` sets aside every plan that makes the same pick for the same next place."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from services.planner.failed_steps import FailedSteps
+from services.planner.problems import generate_problem
+from services.planner.refinement.budget import Budget
+from services.planner.refinement.context import Context
+from services.planner.refinement.fitting import unfitting_pick
+from services.planner.refinement.grasp import grasps, some_grasp_fits
+from services.planner.refinement.refiner import Refiner
+from shared.domain.relations import locate
+from shared.domain.symbolic import ground
+from shared.schemas import Pose, TaskPlan
+from shared.schemas.outcome import AttemptStatus, Sampler
+from shared.world import World
+
+# Training seed 71 of table-to-fridge: cheese1, the goal item, lies on table1 with its long
+# side to the room. Into a fridge it is held by level side grasps only, and none spans it.
+SEED = 71
+STRAIGHT = "pick(cheese1) place(cheese1, fridge2::space1)"
+REGRASP = "pick(cheese1) place(cheese1, table1) pick(cheese1) place(cheese1, fridge2::space1)"
+
+
+def plan(text: str) -> TaskPlan:
+    return TaskPlan.parse(text)
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return generate_problem("table-to-fridge", SEED)
+
+
+def test_a_pick_no_grasp_fits_fails_before_sampling_naming_the_item(problem):
+    with Refiner(problem) as refiner:
+        result = refiner.refine(plan(f"pull(fridge2::door1) {STRAIGHT}"))
+    assert result.status == AttemptStatus.PRECHECK
+    assert (result.failed_action, result.sampler, result.colliding) == (
+        1,
+        Sampler.GRASP_WIDTH,
+        ["cheese1"],
+    )
+    assert "no grasp fits cheese1" in result.reason()
+
+
+def test_a_regrasp_or_another_next_place_passes_the_check(problem):
+    with World(problem.scene) as world:
+        assert unfitting_pick(world, list(plan(STRAIGHT).actions)) is not None
+        assert unfitting_pick(world, list(plan(REGRASP).actions)) is None
+        # onto a table it may be taken from above: grasps that fit any item
+        assert (
+            unfitting_pick(world, list(plan("pick(cheese1) place(cheese1, table2)").actions))
+            is None
+        )
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_where_the_check_refuses_every_draw_of_the_sampler_fails_for_width(problem, seed):
+    with World(problem.scene) as world:
+        pose = world.pose("cheese1")
+        region = locate(problem.scene, "cheese1", pose)
+        assert not some_grasp_fits(problem.scene, "cheese1", pose, region, True, False)
+        ctx = Context.create(problem, world, Budget(), plan(STRAIGHT), seed)
+        assert list(grasps(ctx, "cheese1", 0, into_space=True)) == []
+        assert sum(n for (_, s), n in ctx.failures.items() if s == Sampler.GRASP_WIDTH) > 0
+        # Turned a quarter round, its narrow side faces the room: the check and the draws agree.
+        turned = Pose(x=pose.x, y=pose.y, z=pose.z, yaw=pose.yaw + math.pi / 2)
+        world.set_pose("cheese1", turned)
+        assert some_grasp_fits(problem.scene, "cheese1", turned, region, True, False)
+        assert list(grasps(ctx, "cheese1", 0, into_space=True))
+
+
+def test_a_refused_pick_sets_aside_every_plan_that_makes_it_for_the_same_place(problem):
+    failed = FailedSteps(ground(problem))
+    refused = plan(f"pull(fridge2::door1) {STRAIGHT}")
+    failed.record(refused, AttemptStatus.PRECHECK, 1, ["cheese1"], Sampler.GRASP_WIDTH)
+    assert failed.covers(plan(STRAIGHT))  # whatever the doors
+    assert failed.covers(plan(f"pull(fridge1::door1) pull(fridge2::door1) {STRAIGHT}"))
+    assert not failed.covers(plan(REGRASP))
+    assert not failed.covers(plan("pick(cheese1) place(cheese1, fridge1::space1)"))
+    # A sampled failure that ran out for width is keyed as any other: the doors count.
+    sampled = FailedSteps(ground(problem))
+    sampled.record(refused, AttemptStatus.TIMEOUT, 1, ["fridge2::door1"], Sampler.GRASP_WIDTH)
+    assert not sampled.covers(plan(STRAIGHT))
