@@ -5,6 +5,10 @@
 ; scorer predicts it. Three modelling choices keep the top-k plans meaningful:
 ; - (left ?o ?r): an object is never put back into a region it was taken from (no loops);
 ; - (pulled ?d): each door is pulled at most once;
+; - (in-open ?o): the item, as it stands, offers no grasp the hand carries through a front
+;   (a wide item lying across the way the hand comes: `grasp_fit.py`): it goes into a
+;   fronted space (every fridge's) only once set down elsewhere and taken again; the
+;   disjunction's cases exclude each other, so K* finds each plan once;
 ; - every action needs some goal literal still unachieved, so no plan goes on after it:
 ;   the first goal, or a later one whose goal before it holds (`goal-first`,
 ;   `goal-after`). Exactly one such binding holds in any state of a one- or two-goal
@@ -27,7 +31,9 @@
     (goal-first ?o - movable ?r - region)
     (goal-after ?o - movable ?r - region ?po - movable ?pr - region)
     (goal-at ?o - movable ?r - region)
-    (achieved ?o - movable ?r - region))
+    (achieved ?o - movable ?r - region)
+    (fronted ?r - region)
+    (in-open ?o - movable))
 
   (:action pick
     :parameters (?o - movable ?r - region)
@@ -42,8 +48,10 @@
     :precondition (and (or (exists (?go - movable ?gr - region) (and (goal-first ?go ?gr) (not (achieved ?go ?gr))))
                            (exists (?go - movable ?gr - region ?po - movable ?pr - region)
                                    (and (goal-after ?go ?gr ?po ?pr) (achieved ?po ?pr) (not (achieved ?go ?gr)))))
-                       (holding ?o) (not (left ?o ?r)))
-    :effect (and (at ?o ?r) (handempty) (not (holding ?o)) (when (goal-at ?o ?r) (achieved ?o ?r))))
+                       (holding ?o) (not (left ?o ?r))
+                       (or (not (fronted ?r)) (and (fronted ?r) (not (in-open ?o)))))
+    :effect (and (at ?o ?r) (handempty) (not (holding ?o)) (not (in-open ?o))
+                 (when (goal-at ?o ?r) (achieved ?o ?r))))
 
   (:action pull
     :parameters (?d - door)

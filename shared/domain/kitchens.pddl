@@ -16,7 +16,8 @@
 ;   a hand holding an item from above cannot go: a lid (top-only: it is only ever held by
 ;   its knob), or an item taken out of a basin or a pot (open-top: picking from one
 ;   makes it in-open, the hand came down into it) until it is put down somewhere else and
-;   taken again, from the side;
+;   taken again, from the side; an item on a counter that no side grasp carries through a
+;   front from where it stands (`grasp_fit.py`) starts in-open too;
 ; - goals on two objects at once (the goal guard, as in the Fridges: the first goal still
 ;   unachieved, or the second with the first achieved, so one binding holds at a time);
 ; - each disjunction's cases exclude each other (a place into a fronted space says so),

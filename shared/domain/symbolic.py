@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from itertools import pairwise, product
 
+from shared.domain.grasp_fit import unfit_for_fronts
 from shared.domain.relations import covered_space, locate
 from shared.schemas import Action, ActionName, Category, Problem, RegionKind, TaskPlan
 
@@ -122,14 +123,18 @@ def init_facts(problem: Problem) -> State:
             pot = covered_space(scene, name)
             if pot is not None:
                 facts |= {("covers", name, pot.name), ("covered", pot.name)}
+    open_top = _open_top(problem)
+    for region in scene.regions:
+        if region.kind == RegionKind.SPACE and region.name not in open_top:
+            facts.add(("fronted", region.name))
+    # An item no side grasp carries through a front from where it stands goes into a space
+    # only once set down elsewhere and taken again, as one taken out of a basin or a pot.
+    facts |= {("in-open", name) for name in unfit_for_fronts(problem)}
     if is_kitchen(problem):
-        open_top = _open_top(problem)
         for region in scene.regions:
             capacity = CAPACITY.get(scene.body(region.body).category)
             if capacity is not None and held.get(region.name, 0) > capacity:
                 facts.add(("crowded", region.name))
-            if region.kind == RegionKind.SPACE and region.name not in open_top:
-                facts.add(("fronted", region.name))
             if region.name in open_top:
                 facts.add(("open-top", region.name))
         for name in scene.movable_names():
@@ -200,7 +205,7 @@ def ground(problem: Problem) -> Task:
             )
         # Into a space through its front only what the hand holds from the side.
         from_side = {("top-only", o), ("in-open", o)} if r in fronted else set()
-        put_down = {("in-open", o)} if kitchen else set()  # taken again, it is from the side
+        put_down = {("in-open", o)}  # taken again, it is from the side
         ops.append(
             Operator(
                 action=Action(name=ActionName.PLACE, args=(o, r)),

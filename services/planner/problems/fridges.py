@@ -19,10 +19,10 @@ import numpy as np
 
 from services.planner.problems.errors import SamplingFailed
 from services.planner.problems.state import item_names, label_stem, rounded, with_state
-from services.planner.refinement.grasp import front_graspable
 from shared.assets import FOODS, FRIDGES, ITEMS, STAPLERS, TABLES
 from shared.assets.fridge import WALL, FridgeAsset
 from shared.assets.sampling import uniform
+from shared.domain.grasp_fit import front_graspable
 from shared.schemas import AABB, Body, Category, Literal, Pose, Problem, Region, RobotConfig, Scene
 from shared.world import World
 from shared.world.robot import HAND_HALF_WIDTH, TUCKED_ARM

@@ -12,6 +12,14 @@ from services.planner.refinement.context import Context
 from shared.assets import ITEMS
 from shared.assets.food import MAX_GRASP_WIDTH
 from shared.assets.items import ItemAsset
+from shared.domain.grasp_fit import (
+    END_ON_EXTRA,
+    END_ON_JITTER,
+    SIDE_GRASP_SPREAD,
+    SPACE_GRASP_SPREAD,
+    front_graspable,
+    turn,
+)
 from shared.domain.relations import locate
 from shared.schemas import ActionName, Category, Pose, Region, RegionKind, Scene
 from shared.schemas.outcome import Sampler
@@ -19,15 +27,11 @@ from shared.world.robot import PALM_DEPTH, PALM_HALF_THICKNESS
 
 SIDE_GRASP_CLEARANCE = 0.03  # grip at least this high on an item
 SIDE_GRASP_TILT = (0.0, 0.9)  # rad below horizontal
-SIDE_GRASP_SPREAD = 0.6  # rad around +x (from the room side) for items on tables
-END_ON_EXTRA = 0.6  # rad further round that an end-on grasp of a long item may come from
-END_ON_JITTER = 0.1  # rad an end-on grasp's heading is drawn around the item's axis
 # Inside a storage space an item too wide for a straight-in grasp is taken from the nearest
 # heading whose grasp fits, found in FIT_STEP steps, then up to FIT_JITTER further round.
 FIT_STEP = math.radians(0.25)
 FIT_JITTER = 0.05
 TOP_GRASP_PROBABILITY = 0.25  # side grasps are the ones that fit into fridges
-SPACE_GRASP_SPREAD = 0.25  # rad around a storage space's inward axis, for items inside
 SPACE_GRASP_TILT = (0.0, 0.35)  # rad below horizontal, under shelves and ceilings
 GRASP_DRAWS = 4
 # An item reaching further toward the hand than the palm's face (a long item taken
@@ -77,34 +81,6 @@ def fronted(scene: Scene, region: Region | None) -> bool:
     """Whether a region is a storage space reached through its open front (a fridge's, a
     cabinet's)."""
     return region is not None and region.kind == RegionKind.SPACE and not open_top(scene, region)
-
-
-def _turn(t: float, heading: float) -> float:
-    """How far round (rad, 0 to pi) the direction `t` is from `heading`."""
-    return abs(math.remainder(t - heading, 2 * math.pi))
-
-
-def front_graspable(
-    asset: ItemAsset,
-    params: dict,
-    yaw: float,
-    heading: float,
-    spread: float = SPACE_GRASP_SPREAD,
-) -> bool:
-    """Whether `grasps` can draw a grasp of an item standing at `yaw` inside a storage
-    space entered along `heading`: a level side grasp within `spread` of straight in whose
-    fingers span the item, or, for a long item, one from its nearer end within `spread` +
-    END_ON_EXTRA of straight in (the draw's jitter included). With SIDE_GRASP_SPREAD and
-    heading 0 it is exact for an item on a table or a counter held by side grasps alone:
-    every draw `grasps` makes fails for width where it says False.
-    The sampler's nearest fitting heading (`fitting_heading`) is no farther round than
-    that end, so every item this accepts can be drawn a grasp (the generator's check:
-    kept as it was, so no problem changed)."""
-    across = heading + math.pi / 2 - yaw  # the fingers' closing direction, coming straight in
-    if asset.narrowest_across(params, across - spread, across + spread) <= MAX_GRASP_WIDTH:
-        return True
-    nearer_end = min(_turn(yaw + k * math.pi, heading) for k in (0, 1))
-    return nearer_end - END_ON_JITTER <= spread + END_ON_EXTRA
 
 
 def some_grasp_fits(
@@ -223,7 +199,7 @@ def grasps(
         return asset.width_across(params, opening_yaw - pose.yaw) <= MAX_GRASP_WIDTH
 
     def off(t: float) -> float:
-        return _turn(t, heading)
+        return turn(t, heading)
 
     for _ in range(GRASP_DRAWS):
         if rng.random() < top:

@@ -15,6 +15,8 @@ from services.planner.refinement.context import Context
 from services.planner.refinement.fitting import unfitting_pick
 from services.planner.refinement.grasp import grasps, some_grasp_fits
 from services.planner.refinement.refiner import Refiner
+from services.planner.task_planning import plan_topk
+from shared.domain.grasp_fit import unfit_for_fronts
 from shared.domain.relations import locate
 from shared.domain.symbolic import ground
 from shared.schemas import Pose, TaskPlan
@@ -22,10 +24,12 @@ from shared.schemas.outcome import AttemptStatus, Sampler
 from shared.world import World
 
 # Training seed 71 of table-to-fridge: cheese1, the goal item, lies on table1 with its long
-# side to the room. Into a fridge it is held by level side grasps only, and none spans it.
+# side to the room. Into a fridge it is held by level side grasps only, and none spans it;
+# set down on table2 (never back where it was taken from: the domain has no loops) it is
+# taken again.
 SEED = 71
 STRAIGHT = "pick(cheese1) place(cheese1, fridge2::space1)"
-REGRASP = "pick(cheese1) place(cheese1, table1) pick(cheese1) place(cheese1, fridge2::space1)"
+REGRASP = "pick(cheese1) place(cheese1, table2) pick(cheese1) place(cheese1, fridge2::space1)"
 
 
 def plan(text: str) -> TaskPlan:
@@ -88,3 +92,23 @@ def test_a_refused_pick_sets_aside_every_plan_that_makes_it_for_the_same_place(p
     sampled = FailedSteps(ground(problem))
     sampled.record(refused, AttemptStatus.TIMEOUT, 1, ["fridge2::door1"], Sampler.GRASP_WIDTH)
     assert not sampled.covers(plan(STRAIGHT))
+
+
+def test_the_domain_has_such_an_item_set_down_and_taken_again_before_a_front(problem):
+    """The symbolic layer reads the same rule (`grasp_fit.unfit_for_fronts`): the item
+    starts `in-open`, as one taken out of a basin, so K* proposes no plan the check refuses."""
+    task = ground(problem)
+    assert ("in-open", "cheese1") in task.init
+    assert not task.solves(plan(STRAIGHT))
+    assert task.solves(plan(REGRASP))
+    found = plan_topk(problem, k=20).plans
+    assert found and all(p.actions[1].args[1] != "fridge2::space1" for p in found if len(p) == 2)
+    with World(problem.scene) as world:
+        assert all(unfitting_pick(world, list(p.actions)) is None for p in found)
+
+
+def test_items_a_side_grasp_carries_through_a_front_get_no_such_fact():
+    for seed in range(5):
+        problem = generate_problem("table-to-fridge", seed)
+        assert unfit_for_fronts(problem) == set()
+        assert not any(f[0] == "in-open" for f in ground(problem).init)
