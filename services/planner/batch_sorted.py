@@ -52,7 +52,9 @@ class PlannerConfig:
     max_seconds: float | None = None  # overall cap; None plans until the rounds run out
     rounds: int = 3  # passes over all plans, each with fresh refinement samples
     seed: int = 0
-    precheck: bool = True  # the opening check before sampling (off: the paper's baseline)
+    # The checks before sampling, and K* told which items no side grasp carries through a
+    # front (off: the paper's baseline, which knows neither).
+    precheck: bool = True
     demote: bool = True  # set aside plans that take a step that failed (off: the paper's)
     # A plan's first try gets this many draws (None: the budget's); see the module doc.
     first_draws: int | None = None
@@ -118,7 +120,7 @@ def plan(
     stats = Statistics()
     seen: set[str] = set()
     deferred: list[tuple[float, TaskPlan]] = []
-    failed = FailedSteps(ground(problem))
+    failed = FailedSteps(ground(problem, grasp_fit=config.precheck))
     with Refiner(
         problem, budget=config.budget, seed=config.seed, precheck=config.precheck
     ) as refiner:
@@ -178,7 +180,7 @@ def plan(
         # The scorer's per-problem work (PIGI: images, encoding) runs beside the first K*.
         preparation = Preparation(scorer, problem)
         for batch in range(1, config.max_batches + 1):
-            found = plan_topk(problem, k=config.k * batch)
+            found = plan_topk(problem, k=config.k * batch, grasp_fit=config.precheck)
             stats.task_planning_seconds += found.seconds
             fresh = [p for p in found.plans if p.skeleton not in seen]
             seen.update(p.skeleton for p in fresh)

@@ -31,7 +31,8 @@ def _fact(fact: Fact) -> str:
     return "(" + " ".join([fact[0], *(to_pddl(a) for a in fact[1:])]) + ")"
 
 
-def problem_to_pddl(problem: Problem) -> str:
+def problem_to_pddl(problem: Problem, grasp_fit: bool = True) -> str:
+    """The PDDL problem; `grasp_fit` as for `symbolic.init_facts`."""
     scene = problem.scene
     typed = [(to_pddl(name), "movable") for name in scene.movable_names()]
     typed += [
@@ -40,7 +41,7 @@ def problem_to_pddl(problem: Problem) -> str:
     ]
     typed += [(to_pddl(d), "door") for d in scene.door_names()]
     objects = "\n    ".join(f"{name} - {kind}" for name, kind in typed)
-    init = "\n    ".join(_fact(f) for f in sorted(init_facts(problem)))
+    init = "\n    ".join(_fact(f) for f in sorted(init_facts(problem, grasp_fit)))
     goal = " ".join(_fact(("at", *lit.args)) for lit in problem.goal)
     return (
         f"(define (problem {problem.problem_set}-{problem.seed})\n"

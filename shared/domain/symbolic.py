@@ -110,7 +110,9 @@ def _involved_bodies(problem: Problem) -> set[str]:
     return bodies
 
 
-def init_facts(problem: Problem) -> State:
+def init_facts(problem: Problem, grasp_fit: bool = True) -> State:
+    """The initial state; `grasp_fit` False leaves out what `grasp_fit.unfit_for_fronts`
+    knows (the paper's planner, `baseline-paper`, does not know it)."""
     scene = problem.scene
     facts: set[Fact] = {("handempty",)}
     held: dict[str, int] = {}
@@ -129,7 +131,8 @@ def init_facts(problem: Problem) -> State:
             facts.add(("fronted", region.name))
     # An item no side grasp carries through a front from where it stands goes into a space
     # only once set down elsewhere and taken again, as one taken out of a basin or a pot.
-    facts |= {("in-open", name) for name in unfit_for_fronts(problem)}
+    if grasp_fit:
+        facts |= {("in-open", name) for name in unfit_for_fronts(problem)}
     if is_kitchen(problem):
         for region in scene.regions:
             capacity = CAPACITY.get(scene.body(region.body).category)
@@ -164,12 +167,12 @@ def goal_facts(problem: Problem) -> frozenset[Fact]:
     return frozenset(("at", *lit.args) for lit in problem.goal)
 
 
-def ground(problem: Problem) -> Task:
+def ground(problem: Problem, grasp_fit: bool = True) -> Task:
     scene = problem.scene
     movables = scene.movable_names()
     regions = [r.name for r in scene.regions]
     kitchen = is_kitchen(problem)
-    init = init_facts(problem)
+    init = init_facts(problem, grasp_fit)
     fronted = {f[1] for f in init if f[0] == "fronted"}
     open_top = {f[1] for f in init if f[0] == "open-top"}
     ops: list[Operator] = []

@@ -110,15 +110,18 @@ def _run_kstar(
     return plans, timed_out
 
 
-def plan_topk(problem: Problem, k: int = 100, timeout: float | None = 30.0) -> TaskPlans:
-    """Up to `k` distinct task plans for `problem`, shortest first."""
+def plan_topk(
+    problem: Problem, k: int = 100, timeout: float | None = 30.0, grasp_fit: bool = True
+) -> TaskPlans:
+    """Up to `k` distinct task plans for `problem`, shortest first. `grasp_fit` False: the
+    domain without the items no side grasp carries through a front (`baseline-paper`)."""
     if k < 1:
         raise ValueError(f"k must be >= 1, got {k}")
-    task = ground(problem)
+    task = ground(problem, grasp_fit)
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="pigi-kstar-") as tmp:
         problem_file = Path(tmp) / "problem.pddl"
-        problem_file.write_text(problem_to_pddl(problem))
+        problem_file.write_text(problem_to_pddl(problem, grasp_fit))
         asked = OVERSAMPLE * k
         for _ in range(MAX_ROUNDS):
             raw, timed_out = _run_kstar(

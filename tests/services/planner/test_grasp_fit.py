@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from services.planner.batch_sorted import PlannerConfig
 from services.planner.failed_steps import FailedSteps
 from services.planner.problems import generate_problem
 from services.planner.refinement.budget import Budget
@@ -112,3 +113,11 @@ def test_items_a_side_grasp_carries_through_a_front_get_no_such_fact():
         problem = generate_problem("table-to-fridge", seed)
         assert unfit_for_fronts(problem) == set()
         assert not any(f[0] == "in-open" for f in ground(problem).init)
+
+
+def test_the_papers_planner_does_not_know_it(problem):
+    """`baseline-paper` (precheck off) plans on the domain without the fact, as the paper."""
+    assert ground(problem, grasp_fit=False).solves(plan(STRAIGHT))
+    found = plan_topk(problem, k=5, grasp_fit=False).plans
+    assert found[0].skeleton == plan(STRAIGHT).skeleton
+    assert PlannerConfig.from_options(planner="baseline-paper").precheck is False
