@@ -14,7 +14,7 @@ class AttemptStatus(StrEnum):
     SUCCESS = "success"
     FAILURE = "failure"  # a sampler ran out of candidates at `failed_action`
     TIMEOUT = "timeout"  # the plan's budget (draws or seconds) ran out first
-    PRECHECK = "precheck"  # stopped before any sampling: doors shut the way
+    PRECHECK = "precheck"  # stopped before any sampling: doors, a lid, no grasp that fits
     INVALID = "invalid"  # refined, but the validator refused the trajectory
 
 
@@ -41,16 +41,17 @@ class Sampler(StrEnum):
 
 class PlannerName(StrEnum):
     """The planners a user can ask for: an order over task plans, with or without the
-    opening precheck."""
+    prechecks (and K* told which items no side grasp carries through a front)."""
 
-    BASELINE = "baseline"  # length order, opening precheck on
+    BASELINE = "baseline"  # length order, prechecks on
     BASELINE_PAPER = "baseline-paper"  # the paper's baseline: length order, sampling only
     PIGI = "pigi"  # PIGINet's feasibility order
     ORACLE = "oracle"  # known labels first
 
     @property
     def precheck(self) -> bool:
-        """Whether this planner's default is to run the opening precheck."""
+        """Whether this planner's default is to run the prechecks (and tell K* of the
+        items no side grasp carries through a front)."""
         return self != PlannerName.BASELINE_PAPER
 
     @property
