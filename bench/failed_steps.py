@@ -7,8 +7,9 @@ Four rules, compared on the same plans in one run, all `FailedSteps` from the pl
   the state was reached (`FailedSteps(task, blame=False)`, the rule before blame);
 - `blame`: when it takes the failed action with the doors and items the failure blamed as
   they were then (the whole state where it blamed none: `FailedSteps(task, grasp=False)`);
-- `grasp`: `blame`, and a first pick that ran out of grasps that fit is met by every plan
-  that picks the item where it stands for the same next place, the planner's rule now.
+- `grasp`: `blame`, and a first pick the grasp-fit precheck refused is met by every plan
+  that picks the item where it stands for the same next place, the planner's rule now
+  (the datasets predate that precheck and hold no such refusal: it equals `blame` here).
 
 Each solved problem's clean-labelled plans are walked in the length-order baseline's order,
 each failure recorded as it comes. Per rule: the plans it covers, how many of those have a
@@ -140,8 +141,11 @@ def measure(path: Path) -> dict:
     records = [r for r in read(path) if r.status == RecordStatus.SOLVED and r.problem]
     # Each problem's plans and grounding, once for every rule (each rule walks twice, on
     # fresh FailedSteps: its first pass and its coverage).
+    # The datasets' plans came from K* on the domain without the grasp-fit fact (a plan it
+    # forbids would keep only its prefixes), so the rules are compared on that domain.
     problems = [
-        (labelled(r), ground(r.problem)) for r in tqdm(records, desc=path.name, leave=False)
+        (labelled(r), ground(r.problem, grasp_fit=False))
+        for r in tqdm(records, desc=path.name, leave=False)
     ]
     rules: dict[str, dict] = {}
     for name, make in RULES.items():
