@@ -36,8 +36,11 @@ def _alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     # a zombie is dead: its parent (here init) has not reaped it yet
-    with open(f"/proc/{pid}/stat") as stat:
-        return stat.read().split()[2] != "Z"
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().split()[2] != "Z"
+    except FileNotFoundError:  # reaped in between
+        return False
 
 
 @pytest.mark.skipif(sys.platform != "linux", reason="PR_SET_PDEATHSIG is Linux's")
@@ -51,3 +54,12 @@ def test_a_worker_dies_with_its_killed_owner():
     while _alive(worker) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not _alive(worker), "the pool's worker outlived its owner"
+
+
+def test_a_forkserver_pool_starts_its_workers_by_spawn():
+    from multiprocessing import get_context
+
+    from shared.worker_pool import worker_pool
+
+    with worker_pool(1, mp_context=get_context("forkserver")) as pool:
+        assert pool.submit(os.getpid).result(timeout=60) != os.getpid()
