@@ -9,7 +9,8 @@ too, at lower priority, so the planner stays complete.
 Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that would meet
 a failure again (the same action from the same symbolic state, or with the doors and items
 the failure blamed as they were) is set aside too (`failed_steps.py`), and refined after
-the set-aside plans that meet none.
+the set-aside plans that meet none; so is a plan that pulls a door of a body no goal
+involves (`_uninvolved_pulls`), refined after the set-aside plans that pull none.
 
 Ours, optional (`first_draws`): a plan's first try gets fewer candidate draws than the
 budget. Most feasible plans refine within a third of the draws, while an infeasible plan
@@ -33,8 +34,8 @@ from services.planner.remote_scorer import ScorerUnavailable
 from services.planner.scoring import Preparation, Scorer
 from services.planner.task_planning import plan_topk
 from services.planner.validator import Violation, validate
-from shared.domain.symbolic import ground
-from shared.schemas import Problem, TaskPlan
+from shared.domain.symbolic import ground, involved_bodies
+from shared.schemas import ActionName, Problem, TaskPlan
 from shared.schemas.outcome import AttemptStatus, PlannerName
 from shared.schemas.solution import PlanAttempt, Solution, Statistics
 
@@ -121,6 +122,7 @@ def plan(
     seen: set[str] = set()
     deferred: list[tuple[float, TaskPlan]] = []
     failed = FailedSteps(ground(problem, grasp_fit=config.precheck))
+    uninvolved = _uninvolved_pulls(problem) if config.demote else lambda task_plan: False
     with Refiner(
         problem, budget=config.budget, seed=config.seed, precheck=config.precheck
     ) as refiner:
@@ -198,7 +200,7 @@ def plan(
                     scores = [1.0] * len(fresh)
                 stats.scoring_seconds += time.perf_counter() - t
                 for score, task_plan in _ordered(fresh, scores):
-                    if score < config.threshold:
+                    if score < config.threshold or uninvolved(task_plan):
                         deferred.append((score, task_plan))
                         continue
                     solution = second_tries(above=score)  # better-scored plans first
@@ -221,7 +223,7 @@ def plan(
 
         def later(sp: tuple[float, TaskPlan]) -> tuple:
             demoted = failed.failures(sp[1]) if config.demote else 0
-            return (demoted, -sp[0], len(sp[1]))
+            return (demoted, uninvolved(sp[1]), -sp[0], len(sp[1]))
 
         # Each set-aside plan's place is decided when its turn comes: a failure among them
         # demotes the plans that take the same step, as in the first pass, and a step that
@@ -249,6 +251,22 @@ def plan(
                     return _finish(solution, stats, start)
     stats.total_seconds = time.perf_counter() - start
     return Solution(problem=problem, planner=scorer.name, statistics=stats)
+
+
+def _uninvolved_pulls(problem: Problem) -> Callable[[TaskPlan], bool]:
+    """Whether a plan pulls a door of a body that holds neither a goal region nor a goal
+    item (`involved_bodies`: the other fridge of table-to-fridge). Opening a door wider
+    clears no way into another body, so such a pull is at best idle and the plan is set
+    aside as a plan scored under the threshold is, behind those that pull none."""
+    involved = involved_bodies(problem)
+
+    def uninvolved(task_plan: TaskPlan) -> bool:
+        return any(
+            a.name == ActionName.PULL and a.args[0].split("::")[0] not in involved
+            for a in task_plan.actions
+        )
+
+    return uninvolved
 
 
 def _out_of_draws(result: Refinement, budget: Budget) -> bool:

@@ -94,7 +94,7 @@ def _open_top(problem: Problem) -> set[str]:
     }
 
 
-def _involved_bodies(problem: Problem) -> set[str]:
+def involved_bodies(problem: Problem) -> set[str]:
     """The bodies whose doors a kitchen's plan may pull: those holding a goal region or a
     goal item. A kitchen has up to 10 doors, and K* would otherwise spend its plans on
     every order of pulls of doors no goal goes through (opening one wider never clears
@@ -146,7 +146,7 @@ def init_facts(problem: Problem, grasp_fit: bool = True) -> State:
                 facts.add(("top-only", name))
             elif region is not None and region.name in open_top:
                 facts.add(("in-open", name))
-    involved = _involved_bodies(problem) if is_kitchen(problem) else None
+    involved = involved_bodies(problem) if is_kitchen(problem) else None
     for body in scene.bodies:
         if involved is not None and body.name not in involved:
             continue

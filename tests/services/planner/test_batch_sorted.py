@@ -3,6 +3,8 @@ and the planner's statistics."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from services.planner.batch_sorted import PlannerConfig, plan
@@ -167,3 +169,30 @@ def test_a_better_scored_plan_out_of_its_first_draws_goes_before_worse_ones():
         (best, AttemptStatus.TIMEOUT),
         (best, AttemptStatus.SUCCESS),
     ]
+
+
+class _First(Exception):
+    """Raised from `on_start` to stop the planner at its first refinement."""
+
+
+def _first_refined(problem, scorer, config) -> str:
+    def stop(i, score, task_plan):
+        raise _First(task_plan.skeleton)
+
+    with pytest.raises(_First) as first:
+        plan(problem, scorer, config, on_start=stop)
+    return str(first.value)
+
+
+def test_a_plan_pulling_a_door_no_goal_involves_is_set_aside():
+    """Table-to-fridge seed 0: orange1 goes from table1 into fridge2. A model scoring a
+    plan that also pulls fridge1's door highest still has the plans that pull only fridge2's
+    doors refined first (unless `demote` is off, as for the paper's baseline)."""
+    problem = generate_problem("table-to-fridge", 0)
+    goal = "pick(orange1) place(orange1, fridge2::space1)"
+    idle = f"pull(fridge1::door1) pull(fridge2::door1) {goal}"
+    useful = f"pull(fridge2::door1) pull(fridge2::door2) {goal}"
+    scorer = _Ranked({idle: 0.95, useful: 0.7})
+    config = PlannerConfig.from_options(max_seconds=60.0)
+    assert _first_refined(problem, scorer, config) == useful
+    assert _first_refined(problem, scorer, replace(config, demote=False)) == idle
