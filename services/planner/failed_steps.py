@@ -37,7 +37,7 @@ from functools import cached_property
 from shared.domain.symbolic import Fact, State, Task
 from shared.schemas import TaskPlan
 from shared.schemas.outcome import AttemptStatus, Sampler
-from shared.schemas.plan import Action, ActionName
+from shared.schemas.plan import Action, ActionName, next_place
 
 # Outcomes that name the action the samplers gave up on. An `invalid` refinement reached
 # the end, so it says nothing about a step.
@@ -66,8 +66,7 @@ class _Step:
         item = self.action.args[0]
         if any(a.name == ActionName.PLACE and a.args[0] == item for a in self.prefix):
             return None
-        after = (a.args[1] for a in self.rest if a.name == ActionName.PLACE and a.args[0] == item)
-        return item, next(after, None)
+        return item, next_place(self.prefix + self.rest, item, len(self.prefix) - 1)
 
     @cached_property
     def _facts_of(self) -> dict[str, frozenset[Fact]]:

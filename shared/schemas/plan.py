@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from enum import StrEnum
 from typing import Annotated
 
@@ -42,6 +43,14 @@ class Action(Frozen):
         if len(args) != ARITY[name]:
             raise ValueError(f"{name} takes {ARITY[name]} argument(s), got {len(args)}: {text!r}")
         return cls(name=name, args=args)
+
+
+def next_place(actions: Sequence[Action], item: str, index: int) -> str | None:
+    """The region of the first place of `item` after action `index`, or None."""
+    for later in actions[index + 1 :]:
+        if later.name == ActionName.PLACE and later.args[0] == item:
+            return later.args[1]
+    return None
 
 
 class TaskPlan(Frozen):

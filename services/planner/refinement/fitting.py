@@ -14,9 +14,9 @@ left to the samplers: where it stands is not known before sampling.
 
 from __future__ import annotations
 
-from services.planner.refinement.grasp import fronted, open_top, some_grasp_fits
+from services.planner.refinement.grasp import fronted, next_region, open_top, some_grasp_fits
 from services.planner.refinement.opening import Shut, passages
-from shared.schemas import Action, ActionName
+from shared.schemas import Action
 from shared.schemas.outcome import Sampler
 from shared.world import World
 
@@ -27,13 +27,7 @@ def unfitting_pick(world: World, actions: list[Action]) -> Shut | None:
     for step in passages(world, actions):
         if step.placing:
             continue
-        after = (
-            a.args[1]
-            for a in actions[step.index + 1 :]
-            if a.name == ActionName.PLACE and a.args[0] == step.item
-        )
-        target = next(after, None)
-        region = scene.region(target) if target is not None else None
+        region = next_region(scene, actions, step.item, step.index)
         into, above = fronted(scene, region), region is not None and open_top(scene, region)
         if not some_grasp_fits(scene, step.item, world.pose(step.item), step.region, into, above):
             return Shut(step.index, [step.item], Sampler.GRASP_WIDTH)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,8 +21,9 @@ from shared.domain.grasp_fit import (
     turn,
 )
 from shared.domain.relations import locate
-from shared.schemas import ActionName, Category, Pose, Region, RegionKind, Scene
+from shared.schemas import Action, Category, Pose, Region, RegionKind, Scene
 from shared.schemas.outcome import Sampler
+from shared.schemas.plan import next_place
 from shared.world.robot import PALM_DEPTH, PALM_HALF_THICKNESS
 
 SIDE_GRASP_CLEARANCE = 0.03  # grip at least this high on an item
@@ -140,23 +141,21 @@ def inward_heading(scene: Scene, region_name: str) -> float:
     return 0.0
 
 
-def next_place(ctx: Context, obj: str, index: int) -> Region | None:
+def next_region(scene: Scene, actions: Sequence[Action], obj: str, index: int) -> Region | None:
     """The region of the plan's next place of `obj` after action `index`, if any."""
-    for later in ctx.actions[index + 1 :]:
-        if later.name == ActionName.PLACE and later.args[0] == obj:
-            return ctx.scene.region(later.args[1])
-    return None
+    name = next_place(actions, obj, index)
+    return scene.region(name) if name is not None else None
 
 
 def placed_into_space(ctx: Context, obj: str, index: int) -> bool:
     """Whether the plan's next place of `obj` after action `index` is through a space's
     front."""
-    return fronted(ctx.scene, next_place(ctx, obj, index))
+    return fronted(ctx.scene, next_region(ctx.scene, ctx.actions, obj, index))
 
 
 def placed_from_above(ctx: Context, obj: str, index: int) -> bool:
     """Whether the plan's next place of `obj` after action `index` is into a basin or pot."""
-    region = next_place(ctx, obj, index)
+    region = next_region(ctx.scene, ctx.actions, obj, index)
     return region is not None and open_top(ctx.scene, region)
 
 
