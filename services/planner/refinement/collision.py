@@ -144,13 +144,18 @@ class CollisionChecker:
         c.resetBasePositionAndOrientation(self.world.body_ids[attachment.body], pos, quat)
         return position
 
+    def blame(self, *names: str) -> None:
+        """Count one more collision of each of `names` (a failure report names the parts
+        counted most often)."""
+        for name in names:
+            self.seen[name] = self.seen.get(name, 0) + 1
+
     def robot_collisions(
         self, attachment: Attachment | None = None, allowed: frozenset[str] = frozenset()
     ) -> list[str]:
         """Every part the robot (or its held item) penetrates; empty when the step is valid."""
         hits = sorted(set(self._hits(attachment, allowed)))
-        for name in hits:
-            self.seen[name] = self.seen.get(name, 0) + 1
+        self.blame(*hits)
         return hits
 
     def free(
@@ -169,7 +174,7 @@ class CollisionChecker:
         (`Scope`), so they are not taken again."""
         hit = next(self._hits(attachment, allowed, base_moved, bodies, still), None)
         if hit is not None:
-            self.seen[hit] = self.seen.get(hit, 0) + 1
+            self.blame(hit)
         return hit is None
 
     def _hits(

@@ -144,7 +144,6 @@ def place(ctx: Context, action: Action, index: int, held: Attachment | None) -> 
             ctx, obj, Pose(x=x, y=y, z=z, yaw=c.getEulerFromQuaternion(body_quat)[2])
         )
         if blocked:
-            ctx.checker.seen.update({b: 1 for b in blocked})
             ctx.fail(index, Sampler.PLACEMENT)
             continue
         at = base.base_for(ctx, hand_pos, approach, index, held)
@@ -185,9 +184,13 @@ def _held_from_above(c, held: Attachment) -> bool:
 
 
 def _blocked(ctx: Context, obj: str, pose: Pose) -> list[str]:
-    """The parts the item would penetrate at `pose`, the robot out of the way."""
+    """The parts the item would penetrate at `pose`, the robot out of the way; each is
+    counted once more in the failure report's blame."""
     world = ctx.world
     with world.saved():
         world.robot.set_base(100, 100, 0)
         world.set_pose(obj, pose)
-        return [a for pair in world.collisions() for a in pair if obj in pair and a != obj]
+        pairs = world.collisions()
+    blocked = sorted({a for pair in pairs for a in pair if obj in pair and a != obj})
+    ctx.checker.blame(*blocked)
+    return blocked

@@ -162,7 +162,7 @@ def _door_blocked(ctx: Context, door: str) -> bool:
         points = c.getClosestPoints(fid, other, 0.0, linkIndexA=li, **_link(other_link))
         for point in points:
             if point[8] < -BLOCKING_DEPTH:
-                ctx.checker.seen[world.part(other, point[4]).name] = 1
+                ctx.checker.blame(world.part(other, point[4]).name)
                 return True
     return False
 

@@ -233,3 +233,22 @@ def test_a_pulled_handle_sits_between_the_fingers_with_ik_slack_to_spare(solved)
                 world.robot.arm_id, door[0], 0.2, finger, door[1]
             )
             assert min(p[8] for p in points) + POSITION_TOLERANCE <= HANDLE_REACH
+
+
+def test_a_placement_blocked_again_is_blamed_again():
+    """Each blocked placement draw counts once more against what blocks it, so a failure
+    that kept placing into an occupied spot names the occupant among its most seen parts."""
+    from services.planner.refinement.budget import Budget
+    from services.planner.refinement.context import Context
+    from services.planner.refinement.place import _blocked
+    from shared.schemas import Pose
+    from shared.world import World
+
+    problem = one_fridge_problem(door_angle=2.0)
+    with World(problem.scene) as world:
+        ctx = Context.create(problem, world, Budget(), TaskPlan.parse(PICK_PLACE), seed=0)
+        into_the_table = Pose(x=0.35, y=0.3, z=0.69)
+        for _ in range(3):
+            assert _blocked(ctx, "tomato1", into_the_table) == ["table1"]
+        assert ctx.checker.seen == {"table1": 3}
+        assert _blocked(ctx, "tomato1", Pose(x=0.25, y=0.3, z=0.75)) == []
