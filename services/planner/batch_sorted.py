@@ -2,9 +2,10 @@
 
 A batch of k task plans from K*, scored together; plans scored below the threshold are
 set aside, the rest refined in descending score (ties: shorter first); the first plan
-that refines, and whose trajectory the validator accepts, is the solution. When a batch is
-used up, the next batch comes from K*; when K* has no more, the set-aside plans are refined
-too, at lower priority, so the planner stays complete.
+that refines, and whose trajectory the validator accepts, is the solution. When the batch
+is used up, the next comes from K*, in one search for all the rest (`batch_sizes`); when K*
+has no more, the set-aside plans are refined too, at lower priority, so the planner stays
+complete.
 
 Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that would meet
 a failure again (the same action from the same symbolic state, or with the doors and items
@@ -49,7 +50,7 @@ class PlannerConfig:
     k: int = 100
     budget: Budget = field(default_factory=Budget)
     threshold: float = THRESHOLD
-    max_batches: int = 3
+    max_batches: int = 3  # K* proposes at most k * max_batches plans
     max_seconds: float | None = None  # overall cap; None plans until the rounds run out
     rounds: int = 3  # passes over all plans, each with fresh refinement samples
     seed: int = 0
@@ -100,6 +101,15 @@ class PlannerConfig:
             demote=PlannerName(planner).demotes if demote is None else demote,
             first_draws=first_draws,
         )
+
+
+def batch_sizes(config: PlannerConfig) -> list[int]:
+    """How many plans each K* search asks for: k, then all the rest at once. Each search
+    starts afresh and costs more the more plans it finds, so the rest in one search costs
+    less than in steps of k; and past its first batch, the batches of k ran on to the last
+    (PIGI on both Fridges sets, 19 of 19 problems: once the first batch's plans fail, the
+    next batch's longer ones score low too)."""
+    return sorted({config.k, config.k * config.max_batches})
 
 
 def _ordered(plans: list[TaskPlan], scores: list[float]) -> list[tuple[float, TaskPlan]]:
@@ -181,8 +191,8 @@ def plan(
 
         # The scorer's per-problem work (PIGI: images, encoding) runs beside the first K*.
         preparation = Preparation(scorer, problem)
-        for batch in range(1, config.max_batches + 1):
-            found = plan_topk(problem, k=config.k * batch, grasp_fit=config.precheck)
+        for size in batch_sizes(config):
+            found = plan_topk(problem, k=size, grasp_fit=config.precheck)
             stats.task_planning_seconds += found.seconds
             fresh = [p for p in found.plans if p.skeleton not in seen]
             seen.update(p.skeleton for p in fresh)

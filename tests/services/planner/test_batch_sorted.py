@@ -196,3 +196,27 @@ def test_a_plan_pulling_a_door_no_goal_involves_is_set_aside():
     config = PlannerConfig.from_options(max_seconds=60.0)
     assert _first_refined(problem, scorer, config) == useful
     assert _first_refined(problem, scorer, replace(config, demote=False)) == idle
+
+
+def test_past_the_first_batch_k_star_is_asked_once_for_all_the_rest(monkeypatch):
+    """One pick-place plan in the first batch (k=1), refused at the shut door; the next
+    search asks for every plan up to k * max_batches at once, and the pull plan among them
+    refines."""
+    from services.planner import batch_sorted
+    from services.planner.batch_sorted import batch_sizes
+    from tests.builders import one_fridge_problem
+
+    asked: list[int] = []
+    real = batch_sorted.plan_topk
+
+    def plan_topk(problem, k, **kwargs):
+        asked.append(k)
+        return real(problem, k=k, **kwargs)
+
+    monkeypatch.setattr(batch_sorted, "plan_topk", plan_topk)
+    config = PlannerConfig(k=1, max_batches=3)
+    solution = plan(one_fridge_problem(door_angle=0.0), BaselineScorer(), config)
+    assert solution.statistics.success
+    assert asked == [1, 3] == batch_sizes(config)
+    assert solution.statistics.candidates[0] == "pick(tomato1) place(tomato1, fridge1::space1)"
+    assert batch_sizes(PlannerConfig(k=100, max_batches=1)) == [100]
