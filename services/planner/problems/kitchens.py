@@ -102,10 +102,15 @@ SINK_OBJECTS = 3  # the sink sets: "obstacles in the sink until it holds more th
 POT_OBJECT_CHANCE = 0.5  # counter-to-pot: an object under the lid
 FIT_MARGIN = 0.01  # an item's footprint clears its region's sides by this much
 # What the hand can reach in a pot, held from above (1.5 cm below the item's top, as the
-# refiner grips it; its palm PALM_DEPTH above that): a pot this wide inside (radius) takes
-# the hand down into it; in a narrower one the hand dips at most HAND_DIP below the rim
-# (measured: the 30 counter-to-pot seeds refined every item whose palm stays within 4 cm of
-# the rim, and none in a stock pot under 10.5 cm with its palm 7-11 cm down).
+# refiner grips it; its palm PALM_DEPTH above that). Putting an item in, the placement is
+# drawn, its spot and turn too: a pot this wide inside (radius) takes the hand down into
+# it; in a narrower one the hand dips at most HAND_DIP below the rim (measured: the 30
+# counter-to-pot seeds refined every goal food whose palm stays within 4 cm of the rim).
+# Taking an item out (from under the lid), its spot and turn are the scene's: the hand,
+# 22 cm across its fingers (HAND_HALF_WIDTH), wider than any pot is inside, keeps its palm
+# above the rim. With a dip allowed there, 5 of 30 counter-to-pot seeds asked for a
+# medicine box no grasp could take out (palms 2.7-12.5 cm below the rims of pots 18-23 cm
+# across, the box off the pot's axis and turned across the hand's span).
 HAND_IN_POT = 0.105
 HAND_DIP = 0.04
 TOP_GRIP_DEPTH = 0.015
@@ -601,15 +606,16 @@ def _level_for(storage: Storage, item: Item) -> tuple[float, float, float, float
 
 
 def _fits_pot(pot: PotOnHob, asset: ItemAsset, params: dict, under_lid: bool) -> bool:
-    """Whether an item stands inside the pot's wall (and, under_lid, below its rim), where
-    a hand from above can put it or take it out."""
+    """Whether an item stands inside the pot's wall where a hand from above can put it in,
+    or (`under_lid`) below its rim where a hand from above can take it out."""
     p = pot.body.asset.params
     if asset.footprint_radius(params) + FIT_MARGIN > p["radius"]:
         return False
-    palm = asset.height(params) - TOP_GRIP_DEPTH + PALM_DEPTH
-    if p["radius"] < HAND_IN_POT and palm < p["depth"] - HAND_DIP:
-        return False
-    return not under_lid or asset.height(params) < p["depth"] - 0.005
+    height = asset.height(params)
+    palm = height - TOP_GRIP_DEPTH + PALM_DEPTH
+    if under_lid:
+        return p["depth"] <= palm and height < p["depth"] - 0.005
+    return p["radius"] >= HAND_IN_POT or palm >= p["depth"] - HAND_DIP
 
 
 # --- the initial state ------------------------------------------------------------------

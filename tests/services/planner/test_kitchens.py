@@ -282,23 +282,31 @@ def test_job_api_accepts_the_new_sets(redis_url):
 
 
 @pytest.mark.parametrize("problem_set", ["counter-to-pot", "pot-to-storage"])
-def test_what_goes_into_or_out_of_a_narrow_pot_the_hand_reaches_from_above(problem_set):
-    """A pot narrower than the hand takes only items whose top stands near its rim (the
-    palm, above the grip, stays within HAND_DIP of it): no problem asks for the
-    impossible, a pill box on the floor of a deep stock pot."""
+def test_what_goes_into_or_out_of_a_pot_the_hand_reaches_from_above(problem_set):
+    """An item the plan takes out of the pot (from under its lid) stands with its top so
+    near the rim that the palm, above the grip, stays above it: the hand is wider than any
+    pot is inside. A goal food put in goes no deeper into a pot narrower than the hand
+    than HAND_DIP. No problem asks for the impossible, a pill box on the floor of a deep
+    stock pot."""
     from services.planner.problems.kitchens import HAND_DIP, HAND_IN_POT, TOP_GRIP_DEPTH
     from shared.world.robot import PALM_DEPTH
 
+    taken_out = 0
     for seed in range(20):
         p = problem(problem_set, seed)
         pot = next(b for b in p.scene.bodies if b.category == Category.POT)
         radius, depth = pot.asset.params["radius"], pot.asset.params["depth"]
         located = {n: locate(p.scene, n) for n in p.scene.movable_names()}
-        items = {p.goal[0].args[0]} | {
+        inside = {
             n for n, r in located.items() if r is not None and r.name == f"{pot.name}::inside"
         }
-        for name in items:
+        for name in {p.goal[0].args[0]} | inside:
             body = p.scene.body(name)
             height = ITEMS[body.asset.id].height(body.asset.params)
             palm = height - TOP_GRIP_DEPTH + PALM_DEPTH
-            assert radius >= HAND_IN_POT or palm >= depth - HAND_DIP, (seed, name)
+            if name in inside:
+                taken_out += 1
+                assert palm >= depth > height, (seed, name)
+            else:
+                assert radius >= HAND_IN_POT or palm >= depth - HAND_DIP, (seed, name)
+    assert taken_out >= 4  # the rule leaves items under lids
