@@ -20,6 +20,8 @@ shipped model, planner API, 2 workers; supervised) and runs, in order:
 4. `load`: 50 concurrent clients, each submitting a job and polling its status for 60 s
    (a new job when its own ends): 0 errors; latency of GET /v1/jobs/{id} (p50, p99;
    target p99 under 50 ms) and of the submissions. Unfinished jobs are canceled at the end.
+   The clients run in 2 processes (`Sizes.client_processes`): one process driving all 50
+   spent most of a core on them, and the replies waiting for it counted as latency.
 
     python bench/chaos.py --out bench/results/chaos.json     # about 20 minutes here
     python bench/chaos.py --quick --out /tmp/chaos.json      # a smoke run: a few minutes
@@ -41,8 +43,9 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from multiprocessing import get_context
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -62,6 +65,7 @@ from services.stack.stack import (
     up,
 )
 from shared.schemas.jobs import JobRequest, JobStatus
+from shared.worker_pool import worker_pool
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "fridges.pt"
@@ -80,6 +84,7 @@ class Sizes:
     scorer_jobs: int = 4
     scorer_later_jobs: int = 2
     clients: int = 50
+    client_processes: int = 2  # the load's clients, spread over this many processes
     load_seconds: float = 60.0
     deadline: float = 1800.0  # seconds for a scenario's jobs to end, else they are stuck
 
@@ -409,42 +414,84 @@ async def _probe(http: httpx.AsyncClient, end: float, reads: list[float]) -> Non
         await asyncio.sleep(0.2)
 
 
-async def _load(url: str, clients: int, seconds: float) -> dict:
-    reads: list[float] = []
-    submits: list[float] = []
-    errors: list[str] = []
-    ids: list[str] = []
-    probes: list[float] = []
-    limits = httpx.Limits(max_connections=clients + 1, max_keepalive_connections=clients + 1)
+@dataclass
+class _Samples:
+    """What one client process measured (seconds), and the jobs its clients submitted."""
+
+    reads: list[float] = field(default_factory=list)
+    submits: list[float] = field(default_factory=list)
+    probes: list[float] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+    ids: list[str] = field(default_factory=list)
+
+    def add(self, other: _Samples) -> None:
+        for name in ("reads", "submits", "probes", "errors", "ids"):
+            getattr(self, name).extend(getattr(other, name))
+
+
+async def _clients(url: str, first: int, count: int, seconds: float, probe: bool) -> _Samples:
+    got = _Samples()
+    limits = httpx.Limits(max_connections=count + 1, max_keepalive_connections=count + 1)
     async with httpx.AsyncClient(base_url=url, timeout=30, limits=limits) as http:
         end = time.monotonic() + seconds
         await asyncio.gather(
-            _probe(http, end, probes),
-            *(_client(http, i, end, reads, submits, errors, ids) for i in range(clients)),
+            *([_probe(http, end, got.probes)] if probe else []),
+            *(
+                _client(http, i, end, got.reads, got.submits, got.errors, got.ids)
+                for i in range(first, first + count)
+            ),
         )
+    return got
+
+
+def _client_process(url: str, first: int, count: int, seconds: float, probe: bool) -> _Samples:
+    return asyncio.run(_clients(url, first, count, seconds, probe))
+
+
+async def _cancel(url: str, ids: list[str]) -> None:
+    async with httpx.AsyncClient(base_url=url, timeout=30) as http:
         for job_id in ids:  # leave the workers free for what follows
             await http.delete(f"/v1/jobs/{job_id}")
-    ms = [r * 1000 for r in reads]
+
+
+def _load(url: str, clients: int, seconds: float, processes: int) -> dict:
+    """`clients` polling clients spread over `processes` processes: one Python process
+    driving 50 clients spends most of a core on them, and its own queue of replies
+    waiting to be read then counts as the server's latency."""
+    share = [clients // processes + (i < clients % processes) for i in range(processes)]
+    firsts = [sum(share[:i]) for i in range(processes)]
+    got = _Samples()
+    with worker_pool(processes, mp_context=get_context("spawn")) as pool:
+        parts = [
+            pool.submit(_client_process, url, first, n, seconds, first == 0)
+            for first, n in zip(firsts, share, strict=True)
+            if n
+        ]
+        for part in parts:
+            got.add(part.result())
+    asyncio.run(_cancel(url, got.ids))
+    ms = [r * 1000 for r in got.reads]
     return {
         "clients": clients,
+        "client_processes": processes,
         "seconds": seconds,
-        "status_reads": len(reads),
-        "submissions": len(submits),
-        "errors": len(errors),
-        "error_kinds": sorted(set(errors))[:10],
+        "status_reads": len(ms),
+        "submissions": len(got.submits),
+        "errors": len(got.errors),
+        "error_kinds": sorted(set(got.errors))[:10],
         "status_p50_ms": round(_percentile(ms, 50), 2) if ms else None,
         "status_p99_ms": round(_percentile(ms, 99), 2) if ms else None,
         "status_max_ms": round(max(ms), 2) if ms else None,
         "status_mean_ms": round(statistics.mean(ms), 2) if ms else None,
-        "healthz_p50_ms": round(_percentile([p * 1000 for p in probes], 50), 2),
-        "healthz_p99_ms": round(_percentile([p * 1000 for p in probes], 99), 2),
-        "submit_p50_ms": round(_percentile([s * 1000 for s in submits], 50), 2),
-        "submit_p99_ms": round(_percentile([s * 1000 for s in submits], 99), 2),
+        "healthz_p50_ms": round(_percentile([p * 1000 for p in got.probes], 50), 2),
+        "healthz_p99_ms": round(_percentile([p * 1000 for p in got.probes], 99), 2),
+        "submit_p50_ms": round(_percentile([s * 1000 for s in got.submits], 50), 2),
+        "submit_p99_ms": round(_percentile([s * 1000 for s in got.submits], 99), 2),
     }
 
 
 def load(state: StackState, sizes: Sizes) -> dict:
-    result = asyncio.run(_load(state.planner_url, sizes.clients, sizes.load_seconds))
+    result = _load(state.planner_url, sizes.clients, sizes.load_seconds, sizes.client_processes)
     result["met"] = result["errors"] == 0 and (result["status_p99_ms"] or 0) < LATENCY_TARGET_MS
     return result
 

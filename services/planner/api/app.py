@@ -24,6 +24,7 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import FastAPI, HTTPException, Query, Response
+from fastapi.concurrency import run_in_threadpool
 from prometheus_client import (
     CONTENT_TYPE_LATEST,
     CollectorRegistry,
@@ -100,7 +101,7 @@ class Metrics:
 
 
 def _check_limits(request: JobRequest, settings: Settings) -> None:
-    from services.planner.problems import PROBLEM_SETS
+    from services.planner.problems import PROBLEM_SETS  # imported by create_app already
 
     if request.problem_set is not None and request.problem_set not in PROBLEM_SETS:
         raise HTTPException(
@@ -122,8 +123,15 @@ def _check_limits(request: JobRequest, settings: Settings) -> None:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     """A planner API on the Redis at settings.redis_url (connected on first use)."""
+    import services.planner.problems  # noqa: F401  (a submission's check: at start, not first use)
+
     settings = settings or Settings()
-    store = JobStore(Redis.from_url(settings.redis_url), settings)
+    connection = Redis.from_url(
+        settings.redis_url,
+        socket_timeout=settings.redis_timeout,
+        socket_connect_timeout=settings.redis_timeout,
+    )
+    store = JobStore(connection, settings)
     metrics = Metrics(store.connection)
     app = FastAPI(title="pigi planner", version="1", description=__doc__)
     replays = Replays(store.connection, settings)
@@ -135,7 +143,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return HTTPException(503, f"job queue unavailable (Redis at {settings.redis_url}): {err}")
 
     @app.get("/healthz")
-    def healthz() -> dict:
+    async def healthz() -> dict:
         return {"status": "ok"}
 
     @app.get("/readyz")
@@ -168,7 +176,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return Response(generate_latest(metrics.registry), media_type=CONTENT_TYPE_LATEST)
 
     @app.post("/v1/jobs", status_code=202, response_model=JobAccepted)
-    def submit(request: JobRequest) -> JobAccepted:
+    async def submit(request: JobRequest) -> JobAccepted:
+        """On the event loop, as the status read: the checks and a few local Redis round
+        trips (the body was parsed and validated on the loop already)."""
         try:
             _check_limits(request, settings)
         except HTTPException:
@@ -197,17 +207,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except RedisError as err:
             raise redis_down(err) from None
 
-    def read(job_id: str) -> JobStatus:
+    def read(job_id: str, reap: bool = True) -> JobStatus:
         try:
-            return store.status(job_id)
+            return store.status(job_id, reap)
         except JobNotFound:
             raise HTTPException(404, f"no job {job_id!r} (unknown, or expired)") from None
         except RedisError as err:
             raise redis_down(err) from None
 
     @app.get("/v1/jobs/{job_id}", response_model=JobStatus)
-    def job_status(job_id: str) -> JobStatus:
-        return read(job_id)
+    async def job_status(job_id: str) -> JobStatus:
+        """The clients' polling path, on the event loop: two or three local Redis round
+        trips, no hop to the thread pool and back (under 50 polling clients the hops and
+        their wait for the GIL were most of a read). A running job is read again in the
+        pool, where the jobs of dead workers are reaped first (`JobStore.reap`)."""
+        status = read(job_id, reap=False)
+        if status.state == JobState.STARTED:
+            status = await run_in_threadpool(read, job_id)
+        return status
 
     def not_finished(status: JobStatus) -> HTTPException:
         detail = f"job {status.id} is {status.state.value}"

@@ -20,6 +20,10 @@ class Settings(GuardSettings):
         validation_alias=AliasChoices("redis_url", "PIGI_REDIS_URL", "PIGI_PLANNER_REDIS_URL"),
     )
     queue: str = "planner"
+    # Seconds a Redis call may wait (connecting, or for a reply): the job status read
+    # runs on the event loop, so a Redis that stops answering stalls it this long at most,
+    # then the read is a 503.
+    redis_timeout: float = Field(5.0, gt=0)
     # `pigi` jobs score through this service; unset, they fall back to baseline order and
     # say so (`scorer_unavailable`), exactly as an unreachable scorer does.
     scorer_url: str | None = None

@@ -82,3 +82,21 @@ def test_restart_counts_published_by_the_supervisor_are_on_metrics(client, setti
     finally:
         process_report.publish(conn, [])
     assert "pigi_stack_process_restarts_total{" not in client.get("/metrics").text
+
+
+def test_a_redis_that_stops_answering_gives_503s_not_a_hung_api():
+    """The status read and the submission run on the event loop: a Redis that accepts the
+    connection and never replies is given `redis_timeout`, then each is a 503 naming the
+    job queue, and the API goes on answering."""
+    import socket
+
+    with socket.socket() as mute:
+        mute.bind(("127.0.0.1", 0))
+        mute.listen(8)
+        url = f"redis://127.0.0.1:{mute.getsockname()[1]}/0"
+        client = TestClient(create_app(Settings(redis_url=url, redis_timeout=0.3)))
+        r = client.get("/v1/jobs/some-job")
+        assert r.status_code == 503 and "job queue unavailable" in r.json()["detail"]
+        r = client.post("/v1/jobs", json={"problem_set": "table-to-fridge", "seed": 1})
+        assert r.status_code == 503 and "job queue unavailable" in r.json()["detail"]
+        assert client.get("/healthz").status_code == 200
