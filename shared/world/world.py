@@ -150,6 +150,30 @@ class World:
     def door_angle(self, door: str) -> float:
         return self.client.getJointState(*self._door(door))[0]
 
+    def door_hits(self, door: str, depth: float = COLLISION_TOLERANCE) -> list[str]:
+        """The parts the door, at its angle now, penetrates deeper than `depth`: other
+        bodies (not the robot) and the other doors of its own body (its carcass is what it
+        hinges on)."""
+        body_id, link = self._door(door)
+        body = door.partition("::")[0]
+        others = [(b, None) for b in self.body_ids.values() if b != body_id]
+        others += [
+            (body_id, li)
+            for (b, _), li in self.link_indices.items()
+            if b == body
+            and li != link
+            and self.client.getJointInfo(body_id, li)[2] == pb.JOINT_REVOLUTE
+        ]
+        hits: set[str] = set()
+        for other, other_link in others:
+            extra = {} if other_link is None else {"linkIndexB": other_link}
+            for point in self.client.getClosestPoints(
+                body_id, other, 0.0, linkIndexA=link, **extra
+            ):
+                if point[8] < -depth:
+                    hits.add(self.part(other, point[4]).name)
+        return sorted(hits)
+
     # --- state -----------------------------------------------------------------------
     def state(self) -> WorldState:
         return WorldState(

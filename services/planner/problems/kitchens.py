@@ -29,6 +29,7 @@ import numpy as np
 from services.planner.problems.errors import SamplingFailed
 from services.planner.problems.state import item_names, label_stem, rounded, with_state
 from services.planner.refinement.place import MIN_LEVEL_Z
+from services.planner.refinement.pull import BLOCKING_DEPTH, opening_floor
 from shared.assets import (
     BASE_CABINETS,
     BOTTLES,
@@ -115,6 +116,7 @@ HAND_IN_POT = 0.105
 HAND_DIP = 0.04
 TOP_GRIP_DEPTH = 0.015
 PLACE_TRIES = 30  # poses tried per item against the items already in its region
+SWING_STEP = 0.1  # rad: a goal cabinet's door swing is checked at this spacing
 
 
 @dataclass(frozen=True)
@@ -638,6 +640,7 @@ def _settle(
     ]
     seen: Counter[tuple[str, str]] = Counter()
     lid = kitchen.pot.lid
+    goal_bodies = {lit.args[1].partition("::")[0] for lit in roles.goal}
     for _ in range(MAX_ATTEMPTS):
         angles = {
             door: 0.0 if rng.random() < 0.5 else uniform(rng, (0.0, OPEN_FRACTION * upper))
@@ -660,12 +663,38 @@ def _settle(
         world.robot.set_base(*base)
         collisions = world.collisions()
         if not collisions:
+            collisions = _swings_blocked(world, angles, doors, goal_bodies)
+        if not collisions:
             return with_state(scene, angles, poses, base)
         seen.update(collisions)
     worst = ", ".join(f"{a}-{b} ({n}x)" for (a, b), n in seen.most_common(3))
     raise SamplingFailed(
         f"no collision-free initial state in {MAX_ATTEMPTS} attempts (most frequent: {worst})"
     )
+
+
+def _swings_blocked(
+    world: World, angles: dict[str, float], doors: list[tuple[str, float]], bodies: set[str]
+) -> list[tuple[str, str]]:
+    """The doors of `bodies` (the goal regions') that no pull can open, each with what it
+    meets: a pull opens a door at least to `pull.opening_floor`, and the action set has
+    no push, so a door whose swing there meets a neighbour's open door (or anything else
+    standing) leaves its space shut for good. Checked in steps of SWING_STEP."""
+    blocked = []
+    for door, upper in doors:
+        if door.partition("::")[0] not in bodies:
+            continue
+        start = angles[door]
+        end = opening_floor(start, upper)
+        steps = max(1, math.ceil((end - start) / SWING_STEP))
+        for angle in np.linspace(start, end, steps + 1)[1:]:
+            world.set_door(door, float(angle))
+            hits = world.door_hits(door, BLOCKING_DEPTH)
+            if hits:
+                blocked.append((door, hits[0]))
+                break
+        world.set_door(door, start)
+    return blocked
 
 
 @dataclass

@@ -23,6 +23,12 @@ BLOCKING_DEPTH = COLLISION_TOLERANCE / 2  # stricter than the validator, as ever
 BACK_STEPS = 4  # waypoints of the base backing off the handle, APPROACH in all
 
 
+def opening_floor(angle: float, upper: float) -> float:
+    """The least angle a pull opens a door standing at `angle` to (draws go from there to
+    the door's `upper` limit)."""
+    return min(upper, max(angle + 0.5, MIN_OPENING))
+
+
 def handle(ctx: Context, door: str, angle: float):
     """World grasp pose of a door's handle at `angle`: approach into the door face. Leaves
     the door at `angle`."""
@@ -47,7 +53,7 @@ def pull(ctx: Context, action: Action, index: int) -> Step | None:
     body_name, _, link = door.partition("::")
     spec = next(ln for ln in ctx.scene.body(body_name).links if ln.name == link)
     a0 = world.door_angle(door)
-    lo = min(spec.joint.upper, max(a0 + 0.5, MIN_OPENING))
+    lo = opening_floor(a0, spec.joint.upper)
     if lo <= a0 + 0.1:
         ctx.fail(index, Sampler.DOOR_ANGLE)
         return None

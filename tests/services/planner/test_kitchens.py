@@ -310,3 +310,26 @@ def test_what_goes_into_or_out_of_a_pot_the_hand_reaches_from_above(problem_set)
             else:
                 assert radius >= HAND_IN_POT or palm >= depth - HAND_DIP, (seed, name)
     assert taken_out >= 4  # the rule leaves items under lids
+
+
+@pytest.mark.parametrize(
+    ("problem_set", "blocked_before"), [("counter-to-storage", 19), ("sink-to-storage", 20)]
+)
+def test_every_door_of_a_goal_cabinet_can_swing_open(problem_set, blocked_before):
+    """A pull opens a door at least to `opening_floor` and nothing pushes one shut, so a
+    goal cabinet's door whose swing meets a neighbour's open door would leave its space
+    shut for good: the generator draws again (`blocked_before`: a seed whose problem was
+    generated so before, and unsolved)."""
+    from services.planner.refinement.pull import BLOCKING_DEPTH, opening_floor
+
+    for seed in [*range(6), blocked_before]:
+        p = problem(problem_set, seed)
+        goal_bodies = {lit.args[1].partition("::")[0] for lit in p.goal}
+        with World(p.scene) as world:
+            for body in (b for b in p.scene.bodies if b.name in goal_bodies):
+                for link in body.doors:
+                    door, start = f"{body.name}::{link.name}", link.joint.position
+                    end = opening_floor(start, link.joint.upper)
+                    for angle in np.linspace(start, end, 12):
+                        world.set_door(door, float(angle))
+                        assert not world.door_hits(door, BLOCKING_DEPTH), (seed, door, angle)
