@@ -59,6 +59,7 @@ def test_out_of_range_options_are_422_naming_them(client, change, named):
     assert client.get("/v1/queue").json()["queued"] == 0
 
 
+@pytest.mark.slow
 def test_the_largest_options_run_in_a_worker(client, settings):
     options = {
         "k": 5,

@@ -53,7 +53,9 @@ def _counter(problem) -> str:
     return next(r.name for r in problem.scene.regions if r.kind == "surface")
 
 
-@pytest.mark.parametrize("problem_set", ["counter-to-pot", "pot-to-storage"])
+@pytest.mark.parametrize(
+    "problem_set", ["counter-to-pot", pytest.param("pot-to-storage", marks=pytest.mark.slow)]
+)
 def test_the_lid_blocks_the_pot_geometrically(problem_set):
     """The cover check stops a plan that reaches into the covered pot before sampling,
     naming the lid, and lets the same plan through with the lid taken off first. The
@@ -91,7 +93,14 @@ def test_obstacles_in_a_sink_do_not_cover_it():
             assert covered_opening(world, list(_naive(problem).actions)) is None, seed
 
 
-@pytest.mark.parametrize("problem_set", ["counter-to-storage", "pot-to-storage", "sink-to-storage"])
+@pytest.mark.parametrize(
+    "problem_set",
+    [
+        "counter-to-storage",
+        pytest.param("pot-to-storage", marks=pytest.mark.slow),
+        pytest.param("sink-to-storage", marks=pytest.mark.slow),
+    ],
+)
 def test_storage_targets_are_shut_by_their_doors_often(problem_set):
     """Before any sampling, the opening check finds the target's doors shutting the way for
     the goal item (held from the side) in a good share of the problems."""
