@@ -43,7 +43,7 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from datetime import UTC, datetime
 from multiprocessing import get_context
 from pathlib import Path
@@ -425,8 +425,8 @@ class _Samples:
     ids: list[str] = field(default_factory=list)
 
     def add(self, other: _Samples) -> None:
-        for name in ("reads", "submits", "probes", "errors", "ids"):
-            getattr(self, name).extend(getattr(other, name))
+        for f in fields(self):
+            getattr(self, f.name).extend(getattr(other, f.name))
 
 
 async def _clients(url: str, first: int, count: int, seconds: float, probe: bool) -> _Samples:

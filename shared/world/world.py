@@ -150,29 +150,24 @@ class World:
     def door_angle(self, door: str) -> float:
         return self.client.getJointState(*self._door(door))[0]
 
-    def door_hits(self, door: str, depth: float = COLLISION_TOLERANCE) -> list[str]:
-        """The parts the door, at its angle now, penetrates deeper than `depth`: other
-        bodies (not the robot) and the other doors of its own body (its carcass is what it
-        hinges on)."""
+    def door_hits(self, door: str, depth: float = COLLISION_TOLERANCE) -> Iterator[str]:
+        """The parts the door, at its angle now, penetrates deeper than `depth`, lazily
+        (a part once per contact point): other bodies (not the robot), then the other doors
+        of its own body (its carcass is what it hinges on)."""
         body_id, link = self._door(door)
-        body = door.partition("::")[0]
-        others = [(b, None) for b in self.body_ids.values() if b != body_id]
+        body, _, name = door.partition("::")
+        others: list[tuple[int, dict]] = [(b, {}) for b in self.body_ids.values() if b != body_id]
         others += [
-            (body_id, li)
-            for (b, _), li in self.link_indices.items()
-            if b == body
-            and li != link
-            and self.client.getJointInfo(body_id, li)[2] == pb.JOINT_REVOLUTE
+            (body_id, {"linkIndexB": self.link_indices[(body, other.name)]})
+            for other in self.scene.body(body).doors
+            if other.name != name
         ]
-        hits: set[str] = set()
-        for other, other_link in others:
-            extra = {} if other_link is None else {"linkIndexB": other_link}
+        for other, which in others:
             for point in self.client.getClosestPoints(
-                body_id, other, 0.0, linkIndexA=link, **extra
+                body_id, other, 0.0, linkIndexA=link, **which
             ):
                 if point[8] < -depth:
-                    hits.add(self.part(other, point[4]).name)
-        return sorted(hits)
+                    yield self.part(other, point[4]).name
 
     # --- state -----------------------------------------------------------------------
     def state(self) -> WorldState:

@@ -37,11 +37,11 @@ def test_an_opened_door_is_its_own_collision_part(world):
 
 def test_a_swinging_door_names_what_it_meets_and_not_its_own_carcass(world):
     world.set_pose("tomato1", Pose(x=0.0, y=-0.38, z=0.702))  # in the door's swing
-    assert world.door_hits("fridge1::door1") == []
+    assert set(world.door_hits("fridge1::door1")) == set()
     world.set_door("fridge1::door1", 1.0)
-    assert world.door_hits("fridge1::door1") == ["tomato1"]
+    assert set(world.door_hits("fridge1::door1")) == {"tomato1"}
     world.set_pose("tomato1", Pose(x=0.25, y=0.3, z=0.701))  # back on the table
-    assert world.door_hits("fridge1::door1") == []
+    assert set(world.door_hits("fridge1::door1")) == set()
 
 
 def test_saved_restores_the_state_even_after_an_error(world):

@@ -689,9 +689,9 @@ def _swings_blocked(
         steps = max(1, math.ceil((end - start) / SWING_STEP))
         for angle in np.linspace(start, end, steps + 1)[1:]:
             world.set_door(door, float(angle))
-            hits = world.door_hits(door, BLOCKING_DEPTH)
-            if hits:
-                blocked.append((door, hits[0]))
+            hit = next(world.door_hits(door, BLOCKING_DEPTH), None)
+            if hit is not None:
+                blocked.append((door, hit))
                 break
         world.set_door(door, start)
     return blocked

@@ -153,26 +153,9 @@ def _arc(ctx: Context, door: str, a0: float, a1: float, at, pos, approach):
 
 def _door_blocked(ctx: Context, door: str) -> bool:
     """Whether the door, where it stands now, pushes into anything but the robot (the robot
-    is checked by the caller): other bodies, and the other doors of its own body."""
-    world = ctx.world
-    body_name, _, link = door.partition("::")
-    c = world.client
-    fid, li = world.body_ids[body_name], world.link_indices[(body_name, link)]
-    others: list[tuple[int, int | None]] = [(b, None) for b in world.body_ids.values() if b != fid]
-    others += [
-        (fid, world.link_indices[(body_name, other.name)])
-        for other in ctx.scene.body(body_name).links
-        if other.is_door and other.name != link
-    ]
-    for other, other_link in others:
-        points = c.getClosestPoints(fid, other, 0.0, linkIndexA=li, **_link(other_link))
-        for point in points:
-            if point[8] < -BLOCKING_DEPTH:
-                ctx.checker.blame(world.part(other, point[4]).name)
-                return True
-    return False
-
-
-def _link(index: int | None) -> dict:
-    """Query arguments for one link of body B, or (None) all of it."""
-    return {} if index is None else {"linkIndexB": index}
+    is checked by the caller): other bodies, and the other doors of its own body
+    (`World.door_hits`); the first part it meets is blamed."""
+    hit = next(ctx.world.door_hits(door, BLOCKING_DEPTH), None)
+    if hit is not None:
+        ctx.checker.blame(hit)
+    return hit is not None

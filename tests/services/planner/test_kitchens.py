@@ -332,4 +332,5 @@ def test_every_door_of_a_goal_cabinet_can_swing_open(problem_set, blocked_before
                     end = opening_floor(start, link.joint.upper)
                     for angle in np.linspace(start, end, 12):
                         world.set_door(door, float(angle))
-                        assert not world.door_hits(door, BLOCKING_DEPTH), (seed, door, angle)
+                        hits = set(world.door_hits(door, BLOCKING_DEPTH))
+                        assert not hits, (seed, door, angle, hits)
