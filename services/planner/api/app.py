@@ -215,15 +215,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except RedisError as err:
             raise redis_down(err) from None
 
+    def reap_dead() -> bool:
+        try:
+            return store.reap()
+        except RedisError as err:
+            raise redis_down(err) from None
+
     @app.get("/v1/jobs/{job_id}", response_model=JobStatus)
     async def job_status(job_id: str) -> JobStatus:
         """The clients' polling path, on the event loop: two or three local Redis round
         trips, no hop to the thread pool and back (under 50 polling clients the hops and
-        their wait for the GIL were most of a read). A running job is read again in the
-        pool, where the jobs of dead workers are reaped first (`JobStore.reap`)."""
+        their wait for the GIL were most of a read). For a running job the dead workers'
+        jobs are reaped in the pool (`JobStore.reap`), and the job read again if any was."""
         status = read(job_id, reap=False)
-        if status.state == JobState.STARTED:
-            status = await run_in_threadpool(read, job_id)
+        if status.state == JobState.STARTED and await run_in_threadpool(reap_dead):
+            status = read(job_id, reap=False)  # its worker may have been the dead one
         return status
 
     def not_finished(status: JobStatus) -> HTTPException:
