@@ -22,6 +22,9 @@ shipped model, planner API, 2 workers; supervised) and runs, in order:
    target p99 under 50 ms) and of the submissions. Unfinished jobs are canceled at the end.
    The clients run in 2 processes (`Sizes.client_processes`): one process driving all 50
    spent most of a core on them, and the replies waiting for it counted as latency.
+   Beside the clients' latency, the API's own seconds for the same reads (`server_*`,
+   from its `pigi_planner_request_seconds` histogram, read before and after): what the
+   clients measure over that is the wait for a CPU, the network and their own loops.
 
     python bench/chaos.py --out bench/results/chaos.json     # about 20 minutes here
     python bench/chaos.py --quick --out /tmp/chaos.json      # a smoke run: a few minutes
@@ -454,6 +457,44 @@ async def _cancel(url: str, ids: list[str]) -> None:
             await http.delete(f"/v1/jobs/{job_id}")
 
 
+STATUS_ROUTE = ("GET", "/v1/jobs/{job_id}")
+
+
+def _status_buckets(url: str) -> dict[float, float]:
+    """The API's cumulative histogram of status-read seconds: bucket bound -> count."""
+    from prometheus_client.parser import text_string_to_metric_families
+
+    text = httpx.get(f"{url}/metrics", timeout=30).text
+    out: dict[float, float] = {}
+    for family in text_string_to_metric_families(text):
+        if family.name != "pigi_planner_request_seconds":
+            continue
+        for sample in family.samples:
+            labels = sample.labels
+            if sample.name.endswith("_bucket") and (labels["method"], labels["route"]) == (
+                STATUS_ROUTE
+            ):
+                out[float(labels["le"])] = sample.value
+    return out
+
+
+def _histogram_quantile(q: float, before: dict[float, float], after: dict[float, float]):
+    """The q-quantile (0-1) of what was observed between two reads of a cumulative
+    histogram, interpolated within its bucket as Prometheus does; None without samples."""
+    bounds = sorted(after)
+    counts = [after[b] - before.get(b, 0.0) for b in bounds]
+    if not counts or counts[-1] <= 0:
+        return None
+    rank, lower, below = q * counts[-1], 0.0, 0.0
+    for bound, count in zip(bounds, counts, strict=True):
+        if count >= rank:
+            if bound == float("inf"):
+                return lower
+            return lower + (bound - lower) * (rank - below) / max(count - below, 1e-12)
+        lower, below = bound, count
+    return lower
+
+
 def _load(url: str, clients: int, seconds: float, processes: int) -> dict:
     """`clients` polling clients spread over `processes` processes: one Python process
     driving 50 clients spends most of a core on them, and its own queue of replies
@@ -461,6 +502,7 @@ def _load(url: str, clients: int, seconds: float, processes: int) -> dict:
     share = [clients // processes + (i < clients % processes) for i in range(processes)]
     firsts = [sum(share[:i]) for i in range(processes)]
     got = _Samples()
+    server_before = _status_buckets(url)
     with worker_pool(processes, mp_context=get_context("spawn")) as pool:
         parts = [
             pool.submit(_client_process, url, first, n, seconds, first == 0)
@@ -469,6 +511,7 @@ def _load(url: str, clients: int, seconds: float, processes: int) -> dict:
         ]
         for part in parts:
             got.add(part.result())
+    server_after = _status_buckets(url)
     asyncio.run(_cancel(url, got.ids))
     ms = [r * 1000 for r in got.reads]
     return {
@@ -483,11 +526,19 @@ def _load(url: str, clients: int, seconds: float, processes: int) -> dict:
         "status_p99_ms": round(_percentile(ms, 99), 2) if ms else None,
         "status_max_ms": round(max(ms), 2) if ms else None,
         "status_mean_ms": round(statistics.mean(ms), 2) if ms else None,
+        **{
+            f"server_status_p{q}_ms": _ms(_histogram_quantile(q / 100, server_before, server_after))
+            for q in (50, 99)
+        },
         "healthz_p50_ms": round(_percentile([p * 1000 for p in got.probes], 50), 2),
         "healthz_p99_ms": round(_percentile([p * 1000 for p in got.probes], 99), 2),
         "submit_p50_ms": round(_percentile([s * 1000 for s in got.submits], 50), 2),
         "submit_p99_ms": round(_percentile([s * 1000 for s in got.submits], 99), 2),
     }
+
+
+def _ms(seconds: float | None) -> float | None:
+    return None if seconds is None else round(seconds * 1000, 2)
 
 
 def load(state: StackState, sizes: Sizes) -> dict:

@@ -45,4 +45,7 @@ def test_chaos_bench_quick(tmp_path):
     scorer = result["scorer_kill"]
     assert scorer["during"]["finished"] == scorer["during"]["jobs"], scorer
     assert scorer["later_used_scorer"] == scorer["later"]["jobs"], scorer
-    assert result["load"]["errors"] == 0
+    load = result["load"]
+    assert load["errors"] == 0
+    # the API's own share of a status read, from its histogram: under what clients measure
+    assert 0 < load["server_status_p50_ms"] <= load["server_status_p99_ms"]

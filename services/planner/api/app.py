@@ -11,7 +11,8 @@ DELETE /v1/jobs/{id}     cancel: a queued job at once, a running one at its next
 GET  /v1/queue           counts per state and the number of live workers
 GET  /healthz            the process is up
 GET  /readyz             Redis answers and a worker is alive (503 otherwise)
-GET  /metrics            Prometheus; with the local stack, its processes' restarts too
+GET  /metrics            Prometheus; with the local stack, its processes' restarts too;
+                         seconds per request by route (services/planner/api/timing.py)
 GET  /ui                 the dashboard (services/planner/api/ui.py); / redirects there
 
 services.api_guard guards every route but the probes and the dashboard's pages (they
@@ -42,6 +43,7 @@ from services.planner.api import ui
 from services.planner.api.replays import RendererUnavailable, ReplayParams, ReplayRefused, Replays
 from services.planner.api.settings import Settings
 from services.planner.api.store import JobConflict, JobNotFound, JobStore
+from services.planner.api.timing import RequestTiming
 from shared.schemas.jobs import JobAccepted, JobList, JobRequest, JobState, JobStatus, QueueInfo
 from shared.schemas.limits import MAX_NAME
 from shared.schemas.solution import Solution
@@ -137,6 +139,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     replays = Replays(store.connection, settings)
     app.state.settings, app.state.metrics, app.state.store = settings, metrics, store
     guard(app, settings, open_paths=ui.OPEN_PATHS, open_prefixes=ui.OPEN_PREFIXES)
+    app.add_middleware(RequestTiming, registry=metrics.registry)  # outermost: all of it
     ui.add_dashboard(app)
 
     def redis_down(err: RedisError) -> HTTPException:

@@ -223,3 +223,16 @@ def test_the_dashboard_is_served(client):
     assert client.get("/ui/static/style.css").headers["content-type"].startswith("text/css")
     assert client.get("/ui/static/missing.js").status_code == 404
     assert "/ui" not in client.get("/openapi.json").json()["paths"]
+
+
+def test_metrics_time_each_request_by_route_not_by_path(client):
+    """The server's own seconds per request: one series per route template (every job id
+    is one route), and one for paths no route took, so ids never become labels."""
+    for job_id in ("a1", "b2", "c3"):
+        assert client.get(f"/v1/jobs/{job_id}").status_code == 404
+    assert client.get("/no/such/path").status_code == 404
+    metrics = client.get("/metrics").text
+    route = 'method="GET",route="/v1/jobs/{job_id}"'
+    assert f"pigi_planner_request_seconds_count{{{route}}} 3.0" in metrics
+    assert 'pigi_planner_request_seconds_count{method="GET",route="unmatched"} 1.0' in metrics
+    assert "a1" not in metrics and "/no/such/path" not in metrics
