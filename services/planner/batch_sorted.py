@@ -41,6 +41,9 @@ from shared.schemas.outcome import AttemptStatus, PlannerName
 from shared.schemas.solution import PlanAttempt, Solution, Statistics
 
 THRESHOLD = 0.5
+# The authors' rule for a batch the model doubts (NOTES.md): when at most one of its plans
+# passes the threshold, every plan of the batch scored over this floor is refined in turn.
+FALLBACK = 1e-4
 # The draws of a second try (`first_draws`) come from their own stream, which no round uses.
 RETRY_SEED = 7919
 
@@ -50,6 +53,9 @@ class PlannerConfig:
     k: int = 100
     budget: Budget = field(default_factory=Budget)
     threshold: float = THRESHOLD
+    # A batch in which at most one plan passes `threshold` keeps its plans scored over this
+    # floor (`batch_floor`); None: every batch keeps only the plans passing the threshold.
+    fallback: float | None = FALLBACK
     max_batches: int = 3  # K* proposes at most k * max_batches plans
     max_seconds: float | None = None  # overall cap; None plans until the rounds run out
     rounds: int = 3  # passes over all plans, each with fresh refinement samples
@@ -110,6 +116,22 @@ def batch_sizes(config: PlannerConfig) -> list[int]:
     (PIGI on both Fridges sets, 19 of 19 problems: once the first batch's plans fail, the
     next batch's longer ones score low too)."""
     return sorted({config.k, config.k * config.max_batches})
+
+
+def batch_floor(scores: list[float], config: PlannerConfig, first: bool = True) -> float:
+    """The score under which a plan of a batch is set aside: the threshold, or, when at
+    most one plan of the first batch passes it, `config.fallback` (the authors' rule).
+    `scores` are those of the plans the planner would refine (not the ones pulling a door
+    no goal involves). A model that doubts every plan of the first batch still orders
+    them: its best-scored plans below the threshold were the solution on most problems
+    where PIGI asked K* for more, while the further search cost 0.4-1 s and its longer
+    plans scored lower still (docs/model.md). A later batch keeps the threshold: the plans
+    the first set aside, scored higher, go before its doubted ones. A batch of plans
+    scored alike (the Baseline's, 1.0 each) or of known labels (the Oracle's, 0 or 1)
+    keeps what it kept."""
+    if not first or config.fallback is None or sum(s >= config.threshold for s in scores) > 1:
+        return config.threshold
+    return min(config.threshold, config.fallback)
 
 
 def _ordered(plans: list[TaskPlan], scores: list[float]) -> list[tuple[float, TaskPlan]]:
@@ -191,7 +213,7 @@ def plan(
 
         # The scorer's per-problem work (PIGI: images, encoding) runs beside the first K*.
         preparation = Preparation(scorer, problem)
-        for size in batch_sizes(config):
+        for batch, size in enumerate(batch_sizes(config)):
             found = plan_topk(problem, k=size, grasp_fit=config.precheck)
             stats.task_planning_seconds += found.seconds
             fresh = [p for p in found.plans if p.skeleton not in seen]
@@ -209,8 +231,11 @@ def plan(
                     stats.scorer_unavailable = True
                     scores = [1.0] * len(fresh)
                 stats.scoring_seconds += time.perf_counter() - t
-                for score, task_plan in _ordered(fresh, scores):
-                    if score < config.threshold or uninvolved(task_plan):
+                ordered = _ordered(fresh, scores)
+                kept = [s for s, p in ordered if not uninvolved(p)]
+                floor = batch_floor(kept, config, first=batch == 0)
+                for score, task_plan in ordered:
+                    if score < floor or uninvolved(task_plan):
                         deferred.append((score, task_plan))
                         continue
                     solution = second_tries(above=score)  # better-scored plans first

@@ -220,3 +220,59 @@ def test_past_the_first_batch_k_star_is_asked_once_for_all_the_rest(monkeypatch)
     assert asked == [1, 3] == batch_sizes(config)
     assert solution.statistics.candidates[0] == "pick(tomato1) place(tomato1, fridge1::space1)"
     assert batch_sizes(PlannerConfig(k=100, max_batches=1)) == [100]
+
+
+def test_a_batch_the_model_doubts_falls_back_to_its_order():
+    """The authors' rule: a batch where at most one plan passes the threshold keeps every
+    plan scored over the fallback floor; plans scored alike (1.0) or known (0 or 1) keep
+    what they kept."""
+    from services.planner.batch_sorted import FALLBACK, THRESHOLD, batch_floor
+
+    config = PlannerConfig()
+    assert batch_floor([0.4, 0.3, 0.01], config) == FALLBACK
+    assert batch_floor([0.9, 0.3], config) == FALLBACK  # one passes
+    assert batch_floor([0.9, 0.6, 0.3], config) == THRESHOLD
+    assert batch_floor([1.0] * 5, config) == THRESHOLD  # the Baseline's
+    assert batch_floor([1.0, 0.0, 0.0], config) == FALLBACK > 0.0  # the Oracle's zeros stay aside
+    assert batch_floor([0.4, 0.3], replace(config, fallback=None)) == THRESHOLD
+
+
+class _Doubted:
+    """Scores every plan 0.3: under the threshold, all alike."""
+
+    name = "doubted"
+
+    def score(self, problem, plans):
+        return [0.3] * len(plans)
+
+
+def test_a_doubted_batch_is_refined_before_k_star_is_asked_for_more(monkeypatch):
+    """Every plan scored 0.3: with the fallback the first batch's two plans are refined in
+    turn and the pull plan refines without a second search; without it, they wait for
+    K*'s further plans."""
+    from services.planner import batch_sorted
+    from tests.builders import one_fridge_problem
+
+    asked: list[int] = []
+    real = batch_sorted.plan_topk
+
+    def plan_topk(problem, k, **kwargs):
+        asked.append(k)
+        return real(problem, k=k, **kwargs)
+
+    monkeypatch.setattr(batch_sorted, "plan_topk", plan_topk)
+    problem = one_fridge_problem(door_angle=0.0)
+    doubted = _Doubted()
+    config = PlannerConfig(k=2, max_batches=3, max_seconds=60.0)  # K* has 2 plans, not all
+    solution = plan(problem, doubted, config)
+    assert solution.statistics.success and asked == [2]
+    asked.clear()
+    assert plan(problem, doubted, replace(config, fallback=None)).statistics.success
+    assert asked == [2, 6]
+
+
+def test_a_later_batch_keeps_the_threshold():
+    """Its doubted plans go after the first batch's set-aside ones, which scored higher."""
+    from services.planner.batch_sorted import THRESHOLD, batch_floor
+
+    assert batch_floor([0.4, 0.3], PlannerConfig(), first=False) == THRESHOLD
