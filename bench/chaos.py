@@ -26,7 +26,7 @@ shipped model, planner API, 2 workers; supervised) and runs, in order:
    from its `pigi_planner_request_seconds` histogram, read before and after): what the
    clients measure over that is the wait for a CPU, the network and their own loops.
 
-    python bench/chaos.py --out bench/results/chaos.json     # about 20 minutes here
+    python bench/chaos.py --out bench/results/chaos.json     # 5-20 minutes here
     python bench/chaos.py --quick --out /tmp/chaos.json      # a smoke run: a few minutes
 """
 
