@@ -173,7 +173,8 @@ class QueueInfo(BaseModel):
     queued: int
     started: int
     finished: int
-    failed: int
+    failed: int  # ended with an error (not those canceled while running)
     workers: int  # alive: heard from within the service's `worker_alive_seconds`
     workers_busy: int = 0  # of those, running a job
     workers_silent: int = 0  # registered but not heard from lately: dead, or cut off
+    canceled: int = 0  # on request: while waiting, or stopped while running

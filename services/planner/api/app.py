@@ -172,7 +172,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except RedisError:
             info = None
         if info is not None:
-            for state in ("queued", "started", "finished", "failed"):
+            for state in ("queued", "started", "finished", "failed", "canceled"):
                 metrics.jobs.labels(state).set(getattr(info, state))
             metrics.workers.set(info.workers)
             metrics.workers_busy.set(info.workers_busy)

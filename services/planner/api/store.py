@@ -21,7 +21,12 @@ from redis import Redis
 from rq import Callback, Queue, Retry, Worker
 from rq.exceptions import NoSuchJobError
 from rq.job import Job
-from rq.registry import FailedJobRegistry, FinishedJobRegistry, StartedJobRegistry
+from rq.registry import (
+    CanceledJobRegistry,
+    FailedJobRegistry,
+    FinishedJobRegistry,
+    StartedJobRegistry,
+)
 from rq.serializers import JSONSerializer
 from rq.timeouts import TimerDeathPenalty
 from rq.utils import now
@@ -193,8 +198,9 @@ class JobStore:
         job = self.fetch(job_id)
         status = job.get_status()
         if status in ENDED:
+            state = self.describe(job, refresh=False).state  # canceled, not rq's "failed"
             raise JobConflict(
-                f"job {job_id} is {status}; only queued or running jobs can be canceled"
+                f"job {job_id} is {state.value}; only queued or running jobs can be canceled"
             )
         if not request_cancel(self.connection, job_id, self.settings.failure_ttl):
             raise JobConflict(f"job {job_id} is ending on its own; too late to cancel it")
@@ -205,12 +211,13 @@ class JobStore:
         return self.describe(job)
 
     def recent(self, limit: int) -> list[JobStatus]:
-        """Running, then waiting, then the latest finished and failed jobs."""
+        """Running, then waiting, then the latest failed (those canceled while running
+        among them), finished and canceled (while waiting) jobs."""
         self.reap()
         ids: list[str] = []
         ids += self._started().get_job_ids()
         ids += self.queue.get_job_ids()
-        for registry in (FailedJobRegistry, FinishedJobRegistry):
+        for registry in (FailedJobRegistry, FinishedJobRegistry, CanceledJobRegistry):
             reg = registry(self.queue.name, connection=self.connection, serializer=JSONSerializer)
             ids += reg.get_job_ids(-limit, -1)[::-1]  # newest first
         out = []
@@ -223,18 +230,27 @@ class JobStore:
                 continue
         return out
 
+    def _canceled_while_running(self, failed_ids: list[str]) -> int:
+        """Of the failed registry's jobs, those that stopped on request (rq records the stop
+        as a failure; `describe` reports them `canceled`): one round trip for all."""
+        jobs = Job.fetch_many(failed_ids, connection=self.connection, serializer=JSONSerializer)
+        return sum(job is not None and was_canceled(job) for job in jobs)
+
     def info(self) -> QueueInfo:
         self.reap()
         name, conn = self.queue.name, self.connection
         heard_since = now() - timedelta(seconds=self.settings.worker_alive_seconds)
         registered = Worker.all(queue=self.queue)
         alive = [w for w in registered if w.last_heartbeat and w.last_heartbeat >= heard_since]
+        failed = FailedJobRegistry(name, connection=conn, serializer=JSONSerializer).get_job_ids()
+        stopped = self._canceled_while_running(failed)
         return QueueInfo(
             queue=name,
             queued=self.queue.count,
             started=self._started().count,
             finished=FinishedJobRegistry(name, connection=conn).count,
-            failed=FailedJobRegistry(name, connection=conn).count,
+            failed=len(failed) - stopped,
+            canceled=CanceledJobRegistry(name, connection=conn).count + stopped,
             workers=len(alive),
             workers_busy=sum(w.get_state() == "busy" for w in alive),
             workers_silent=len(registered) - len(alive),

@@ -70,8 +70,15 @@ def test_cancel_a_queued_job(client, settings):
     job = client.post("/v1/jobs", json=body).json()
     r = client.delete(job["url"])
     assert r.status_code == 200 and r.json()["state"] == "canceled"
-    assert client.delete(job["url"]).status_code == 409
+    again = client.delete(job["url"])
+    assert again.status_code == 409 and "is canceled;" in again.json()["detail"]
     assert client.delete("/v1/jobs/nope").status_code == 404
+    # listed and counted as what it is
+    listed = client.get("/v1/jobs", params={"status": "canceled"}).json()["jobs"]
+    assert [j["id"] for j in listed] == [job["id"]]
+    info = client.get("/v1/queue").json()
+    assert (info["canceled"], info["queued"], info["failed"]) == (1, 0, 0)
+    assert 'pigi_planner_jobs{state="canceled"} 1.0' in client.get("/metrics").text
 
 
 def test_a_running_job_stopped_on_request_ends_canceled(client, settings):
@@ -88,6 +95,13 @@ def test_a_running_job_stopped_on_request_ends_canceled(client, settings):
     assert status["state"] == "canceled", status
     assert "canceled on request while running, after 0 task plans" in status["error"]
     assert not status["cancel_requested"]
+    # rq keeps it among its failed jobs; the API counts and lists it as canceled
+    info = client.get("/v1/queue").json()
+    assert (info["canceled"], info["failed"]) == (1, 0)
+    listed = client.get("/v1/jobs", params={"status": "canceled"}).json()["jobs"]
+    assert [j["id"] for j in listed] == [job["id"]]
+    again = client.delete(job["url"])
+    assert again.status_code == 409 and "is canceled;" in again.json()["detail"]
 
 
 def test_planners_by_name_and_an_unknown_one_refused(client, settings):

@@ -121,7 +121,7 @@ async function showQueue() {
   const silent = q.workers_silent ? `, ${q.workers_silent} silent` : "";
   document.getElementById("queue").textContent =
     `queue ${q.queue}: ${q.queued} queued, ${q.started} running, ${q.finished} finished, ` +
-    `${q.failed} failed · workers: ${q.workers} live (${q.workers_busy} busy${silent})`;
+    `${q.failed} failed, ${q.canceled} canceled · workers: ${q.workers} live (${q.workers_busy} busy${silent})`;
   return q;
 }
 
