@@ -16,6 +16,7 @@ import json
 from pathlib import Path
 
 from services.cli.arguments import CliError, non_negative, port_or_any
+from services.stack.commands import DEFAULT_PORTS
 
 # --- foreground services -------------------------------------------------------------
 
@@ -61,8 +62,6 @@ def _supervise(args: argparse.Namespace) -> None:
 
 
 def add_service_commands(sub) -> None:
-    from services.stack.commands import DEFAULT_PORTS
-
     planner = sub.add_parser("planner", help="run the planner API (jobs on Redis)")
     planner.add_argument("--host", default="127.0.0.1")
     planner.add_argument("--port", type=port_or_any, default=DEFAULT_PORTS["planner"])
@@ -114,6 +113,10 @@ def _config(args: argparse.Namespace):
         config.model = args.model
     if args.port is not None:
         config.ports["planner"] = args.port
+    for service in ("renderer", "scorer", "redis"):
+        port = getattr(args, f"{service}_port")
+        if port is not None:
+            config.ports[service] = port
     return config
 
 
@@ -231,6 +234,13 @@ def _stack_options(p: argparse.ArgumentParser, workers: int = 2) -> None:
         "missing: no scorer",
     )
     p.add_argument("--port", type=port_or_any, help="planner API port (default 8002; 0: any free)")
+    for service in ("renderer", "scorer", "redis"):
+        p.add_argument(
+            f"--{service}-port",
+            type=port_or_any,
+            help=f"{service} port (default {DEFAULT_PORTS[service]}; 0: any free), so that two "
+            "stacks can run on one machine",
+        )
     p.add_argument("--dir", help="pids and logs (default: $PIGI_STACK_DIR or build/stack)")
     p.add_argument("--no-renderer", action="store_true", help="the scorer renders in-process")
     p.add_argument(

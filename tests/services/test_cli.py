@@ -104,6 +104,20 @@ def test_plan_takes_the_papers_baseline_and_the_precheck_flags():
     assert _plan_config(parsed("--plan-attempts", "7")).budget.attempts == 7
 
 
+def test_up_takes_every_services_port():
+    """Two stacks on one machine: each service's port can be chosen (0: any free one)."""
+    from services.cli.main import build_parser
+    from services.stack.cli import _config
+
+    args = build_parser().parse_args(
+        ["up", "--port", "0", "--renderer-port", "9103", "--scorer-port", "0", "--redis-port", "0"]
+    )
+    assert _config(args).ports == {"planner": 0, "renderer": 9103, "scorer": 0, "redis": 0}
+    assert _config(build_parser().parse_args(["up"])).ports == {}  # the defaults
+    refused = pigi("up", "--scorer-port", "70000")
+    assert refused.returncode == 2 and "--scorer-port" in refused.stderr
+
+
 def test_plan_refuses_an_unknown_planner(tmp_path):
     done = pigi("plan", str(tmp_path / "p.json"), "--planner", "nope")
     assert done.returncode == 2 and "baseline-paper" in done.stderr

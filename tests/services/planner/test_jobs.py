@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from rq import Queue
 from rq.serializers import JSONSerializer
@@ -59,9 +61,11 @@ def test_worker_runs_jobs_as_json_and_reports_progress(redis_url):
     bad.refresh()
     assert bad.get_status() == "failed"
     assert "no-such-set" in bad.latest_result().exc_string
-    # the payload crossed as JSON, not pickle
-    raw = conn.hget(ok.key, "data")
-    assert b"table-to-fridge" in __import__("zlib").decompress(raw)
+    # the payload crossed as JSON, not pickle (a pickle holds the same text, but is no JSON)
+    raw = __import__("zlib").decompress(conn.hget(ok.key, "data"))
+    function, _, args, _ = json.loads(raw)
+    assert function == "services.planner.jobs.run_plan"
+    assert args[0]["request"]["problem_set"] == "table-to-fridge"
 
 
 def test_oracle_job_refines_only_the_labelled_plan():
