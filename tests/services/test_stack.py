@@ -449,6 +449,9 @@ def test_compose_file_is_valid_and_scales_workers():
     services = re.split(r"\n  (?=[a-z])", block)
     assert len(services) == 5, services
     assert all("restart: unless-stopped" in s for s in services), services
+    # only the planner API is published; the rest talk on the compose network
+    published = [s.split(":", 1)[0].strip() for s in services if "\n    ports:" in s]
+    assert published == ["planner-api"], published
     # Scaling needs a worker without a fixed container name or host port.
     worker = re.split(r"\n  (?=[a-z])", config.split("\n  planner-worker:")[1])[0]
     assert "container_name" not in worker and "ports" not in worker
