@@ -41,6 +41,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import response_schema_conformance
 
+from services.planner.dataset.generate import code_version
 from services.stack.stack import StackConfig, down, up
 from tests.strategies.problems import ENDPOINTS, Mutant, judge, mutants
 
@@ -279,6 +280,7 @@ def main() -> None:
             "python": platform.python_version(),
         },
         "wall_seconds": round(time.perf_counter() - wall, 1),
+        "code": code_version(),
         "services": results,
     }
     emit(out, args.out, indent=1)
