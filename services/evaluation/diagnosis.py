@@ -142,12 +142,40 @@ def explain(summary: dict) -> list[str]:
                 "chose a different feasible plan that took longer to refine (e.g. one more "
                 "door pulled), or its samples were less lucky."
             )
+    ceiling = _cut_ceiling(summary)
+    if ceiling:
+        lines.append(ceiling)
     if missed:
         lines.append(
             "- Missed: " + ", ".join(m.replace("_", " ") for m in missed) + ". The causes "
-            "above are the model's ordering unless a baseline or Oracle miss is listed."
+            "above are the model's ordering unless a baseline or Oracle miss is listed, or "
+            "the Oracle itself misses the target."
         )
     return lines
+
+
+CUT_TARGET = "pigi_cuts_mean_vs_baseline_paper_by_80_percent"
+
+
+def _cut_ceiling(summary: dict) -> str | None:
+    """Where PIGI misses the cut against the paper's baseline and the Oracle (the order that
+    refines only feasible plans, at the same refinement costs) misses it too, no order of
+    these plans reaches it: the sentence that says so, else None."""
+    target = summary["targets"].get(CUT_TARGET)
+    oracle = summary["cuts"].get("oracle_vs_baseline_paper_mean")
+    if not target or target["met"] is not False or oracle is None:
+        return None
+    if oracle >= target["at_least"]:
+        return (
+            f"- The Oracle cuts baseline-paper's mean by {100 * oracle:.0f}%: a better order "
+            f"of the same plans would reach the {100 * target['at_least']:.0f}% target."
+        )
+    return (
+        f"- The Oracle itself cuts baseline-paper's mean by only {100 * oracle:.0f}%: no order "
+        f"of these plans reaches the {100 * target['at_least']:.0f}% target at these "
+        "refinement costs; what is left is refinement's speed (and the cost of scoring), "
+        "not the model's order."
+    )
 
 
 def _seeds(seeds: list[int]) -> str:

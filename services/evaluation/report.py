@@ -120,6 +120,8 @@ def _cuts(p: dict) -> dict:
             cuts[f"pigi_share_of_oracle_saving_vs_{_slug(name)}"] = _saving_share(
                 base["mean"], pigi["mean"], oracle["mean"]
             )
+            # what a perfect order reaches at the same refinement costs: a cut's ceiling
+            cuts[f"oracle_vs_{_slug(name)}_mean"] = _cut(oracle["mean"], base["mean"])
     if oracle is not None:
         cuts["pigi_over_oracle_mean"] = _ratio(pigi["mean"], oracle["mean"])
         cuts["pigi_over_oracle_median"] = _ratio(pigi["median"], oracle["median"])

@@ -116,6 +116,19 @@ def test_summary_cuts_and_targets():
     why = "\n".join(explain(s))
     assert "pigi on 1" in why and "On 1 problems (2)" in why and "Missed:" in why
     assert "every solution valid" not in why.split("Missed:")[1]
+    assert c["oracle_vs_baseline_paper_mean"] == pytest.approx(1 - 2.0 / 50.0)
+    assert "The Oracle cuts baseline-paper's mean by 96%: a better order" in why
+
+
+def test_a_cut_the_oracle_misses_too_is_not_blamed_on_the_order():
+    """PIGI as fast as the Oracle, both cutting the paper's baseline by 70%: no order of
+    the same plans reaches 80%, and the summary says so."""
+    rows = _rows({"baseline-paper": (10.0, 10.0), "baseline": (5.0, 5.0),
+                  "pigi": (3.0, 3.0), "oracle": (3.0, 3.0)})  # fmt: skip
+    s = summarise(rows, PLANNERS)
+    assert s["targets"]["pigi_cuts_mean_vs_baseline_paper_by_80_percent"]["met"] is False
+    why = "\n".join(explain(s))
+    assert "The Oracle itself cuts baseline-paper's mean by only 70%: no order" in why
 
 
 def test_the_summary_and_figures_show_four_planners(tmp_path):
@@ -177,6 +190,7 @@ def test_one_colour_per_planner():
                 "pigi_vs_baseline_paper_mean",
                 "pigi_vs_baseline_paper_median",
                 "pigi_share_of_oracle_saving_vs_baseline_paper",
+                "oracle_vs_baseline_paper_mean",
                 "pigi_over_oracle_mean",
                 "pigi_over_oracle_median",
             },
