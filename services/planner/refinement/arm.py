@@ -85,27 +85,39 @@ def _approach_line(ctx: Context, grasp_pos, quat, approach, valid_near, index, d
         q_pre = ctx.ik.solve(pre, quat, seed=q_grasp, restart=False)  # same branch
         if q_pre is None:
             continue
-        line = _cartesian_line(ctx, grasp_pos, quat, approach, q_pre, distance)
         sampler = Sampler.APPROACH
-        if line is not None and all(valid_near(q) for q in line):
+        line = _cartesian_line(ctx, grasp_pos, quat, approach, q_pre, distance, valid_near)
+        if line is not None:
             return q_pre, line
     ctx.fail(index, sampler)
     return None
 
 
-def _cartesian_line(ctx: Context, grasp_pos, quat, approach, q_pre, distance) -> list | None:
+def _cartesian_line(ctx: Context, grasp_pos, quat, approach, q_pre, distance, valid) -> list | None:
     """Joint waypoints moving the hand in a straight line from the pre-grasp to the grasp,
     each solved by IK from the one before (so the path stays on one IK branch), joined in
-    joint space so no joint steps more than MAX_ARM_STEP."""
-    line = [q_pre]
+    joint space so no joint steps more than MAX_ARM_STEP, and every one `valid`; None at
+    the first that is not (or where IK fails). Each piece is checked as it is solved, in
+    the line's order, so a line blocked near its start stops there instead of solving the
+    rest first: the same checks in the same order as checking the whole line after, and IK
+    from a given seed draws nothing (a failing pick spent most of its time on the IK of
+    lines already blocked)."""
+    line = interpolate([q_pre], MAX_ARM_STEP)
+    if not valid(line[0]):
+        return None
+    waypoint = q_pre  # the last IK waypoint: the next one's seed
     steps = max(1, round(distance / APPROACH_STEP))
     for t in range(1, steps + 1):
         target = offset(grasp_pos, approach, -distance * (1 - t / steps))
-        q = ctx.ik.solve(target, quat, seed=line[-1], restart=False)
-        if q is None or max(abs(np.asarray(q) - line[-1])) > MAX_JOINT_JUMP:
+        q = ctx.ik.solve(target, quat, seed=waypoint, restart=False)
+        if q is None or max(abs(np.asarray(q) - waypoint)) > MAX_JOINT_JUMP:
             return None
-        line.append(q)
-    return interpolate(line, MAX_ARM_STEP)
+        piece = interpolate([waypoint, q], MAX_ARM_STEP)[1:]
+        if not all(valid(x) for x in piece):
+            return None
+        line += piece
+        waypoint = q
+    return line
 
 
 def retreat(

@@ -252,3 +252,36 @@ def test_a_placement_blocked_again_is_blamed_again():
             assert _blocked(ctx, "tomato1", into_the_table) == ["table1"]
         assert ctx.checker.seen == {"table1": 3}
         assert _blocked(ctx, "tomato1", Pose(x=0.25, y=0.3, z=0.75)) == []
+
+
+def test_an_approach_line_is_checked_as_it_is_solved():
+    """The straight line into a grasp: checked piece by piece as its IK waypoints are
+    solved. Valid throughout, it is the line solving every waypoint and then joining them
+    gives; blocked at its start, no further waypoint is solved."""
+    from services.planner.refinement.arm import APPROACH, APPROACH_STEP, _cartesian_line
+    from services.planner.refinement.budget import Budget
+    from services.planner.refinement.context import Context
+    from services.planner.refinement.frames import offset
+    from services.planner.refinement.kinematics import NOMINAL_SEEDS, grasp_frame
+    from services.planner.refinement.motion import interpolate
+    from shared.schemas.solution import MAX_ARM_STEP
+    from shared.world import World
+
+    problem = one_fridge_problem(door_angle=2.0)
+    with World(problem.scene) as world:
+        ctx = Context.create(problem, world, Budget(), TaskPlan.parse(PICK_PLACE), seed=0)
+        q_pre = NOMINAL_SEEDS[1]
+        world.robot.set_arm(q_pre)
+        pre, quat = grasp_frame(world)
+        axis = np.array(world.client.getMatrixFromQuaternion(quat)).reshape(3, 3)[:, 2]
+        grasp = offset(pre, axis, APPROACH)  # the hand's own line, from where it stands
+        line = _cartesian_line(ctx, grasp, quat, axis, q_pre, APPROACH, lambda q: True)
+        assert line is not None
+        waypoints, steps = [q_pre], round(APPROACH / APPROACH_STEP)
+        for t in range(1, steps + 1):
+            target = offset(grasp, axis, -APPROACH * (1 - t / steps))
+            waypoints.append(ctx.ik.solve(target, quat, seed=waypoints[-1], restart=False))
+        assert line == interpolate(waypoints, MAX_ARM_STEP)
+        calls, checked = ctx.ik.calls, []
+        blocked = _cartesian_line(ctx, grasp, quat, axis, q_pre, APPROACH, checked.append)
+        assert blocked is None and len(checked) == 1 and ctx.ik.calls == calls
