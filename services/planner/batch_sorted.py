@@ -5,7 +5,8 @@ set aside, the rest refined in descending score (ties: shorter first); the first
 that refines, and whose trajectory the validator accepts, is the solution. When the batch
 is used up, the next comes from K*, in one search for all the rest (`batch_sizes`); when K*
 has no more, the set-aside plans are refined too, at lower priority, so the planner stays
-complete.
+complete. From the authors' code: a first batch in which at most one plan passes the
+threshold keeps every plan scored over `FALLBACK` (`batch_floor`).
 
 Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that would meet
 a failure again (the same action from the same symbolic state, or with the doors and items
