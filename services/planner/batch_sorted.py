@@ -232,11 +232,11 @@ def plan(
                     stats.scorer_unavailable = True
                     scores = [1.0] * len(fresh)
                 stats.scoring_seconds += time.perf_counter() - t
-                ordered = _ordered(fresh, scores)
-                kept = [s for s, p in ordered if not uninvolved(p)]
+                ordered = [(s, p, uninvolved(p)) for s, p in _ordered(fresh, scores)]
+                kept = [s for s, _, idle in ordered if not idle]
                 floor = batch_floor(kept, config, first=batch == 0)
-                for score, task_plan in ordered:
-                    if score < floor or uninvolved(task_plan):
+                for score, task_plan, idle in ordered:
+                    if score < floor or idle:
                         deferred.append((score, task_plan))
                         continue
                     solution = second_tries(above=score)  # better-scored plans first

@@ -102,7 +102,7 @@ def _cartesian_line(ctx: Context, grasp_pos, quat, approach, q_pre, distance, va
     rest first: the same checks in the same order as checking the whole line after, and IK
     from a given seed draws nothing (a failing pick spent most of its time on the IK of
     lines already blocked)."""
-    line = interpolate([q_pre], MAX_ARM_STEP)
+    line = [tuple(q_pre)]
     if not valid(line[0]):
         return None
     waypoint = q_pre  # the last IK waypoint: the next one's seed

@@ -198,22 +198,29 @@ def test_a_plan_pulling_a_door_no_goal_involves_is_set_aside():
     assert _first_refined(problem, scorer, replace(config, demote=False)) == idle
 
 
-def test_past_the_first_batch_k_star_is_asked_once_for_all_the_rest(monkeypatch):
-    """One pick-place plan in the first batch (k=1), refused at the shut door; the next
-    search asks for every plan up to k * max_batches at once, and the pull plan among them
-    refines."""
+@pytest.fixture
+def asked(monkeypatch) -> list[int]:
+    """How many plans each K* search of the planner asked for (the real K* answers)."""
     from services.planner import batch_sorted
-    from services.planner.batch_sorted import batch_sizes
-    from tests.builders import one_fridge_problem
 
-    asked: list[int] = []
+    sizes: list[int] = []
     real = batch_sorted.plan_topk
 
     def plan_topk(problem, k, **kwargs):
-        asked.append(k)
+        sizes.append(k)
         return real(problem, k=k, **kwargs)
 
     monkeypatch.setattr(batch_sorted, "plan_topk", plan_topk)
+    return sizes
+
+
+def test_past_the_first_batch_k_star_is_asked_once_for_all_the_rest(asked):
+    """One pick-place plan in the first batch (k=1), refused at the shut door; the next
+    search asks for every plan up to k * max_batches at once, and the pull plan among them
+    refines."""
+    from services.planner.batch_sorted import batch_sizes
+    from tests.builders import one_fridge_problem
+
     config = PlannerConfig(k=1, max_batches=3)
     solution = plan(one_fridge_problem(door_angle=0.0), BaselineScorer(), config)
     assert solution.statistics.success
@@ -246,21 +253,12 @@ class _Doubted:
         return [0.3] * len(plans)
 
 
-def test_a_doubted_batch_is_refined_before_k_star_is_asked_for_more(monkeypatch):
+def test_a_doubted_batch_is_refined_before_k_star_is_asked_for_more(asked):
     """Every plan scored 0.3: with the fallback the first batch's two plans are refined in
     turn and the pull plan refines without a second search; without it, they wait for
     K*'s further plans."""
-    from services.planner import batch_sorted
     from tests.builders import one_fridge_problem
 
-    asked: list[int] = []
-    real = batch_sorted.plan_topk
-
-    def plan_topk(problem, k, **kwargs):
-        asked.append(k)
-        return real(problem, k=k, **kwargs)
-
-    monkeypatch.setattr(batch_sorted, "plan_topk", plan_topk)
     problem = one_fridge_problem(door_angle=0.0)
     doubted = _Doubted()
     config = PlannerConfig(k=2, max_batches=3, max_seconds=60.0)  # K* has 2 plans, not all
