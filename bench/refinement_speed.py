@@ -6,15 +6,18 @@
   (`collision.boxes_meet`); without it, every pair is queried.
 - `stall`: an IK seed whose round ends over `STALL_DISTANCE` from the target is given up;
   without it, every seed gets all its rounds.
+- `hand`: the free hand is tried at a grasp and along its approach line before any IK
+  (`CollisionChecker.hand_free`); without it, IK is solved for every grasp.
 
-Three configurations: all shortcuts, all but `boxes` (the newest), and none.
+Three configurations: all shortcuts, all but `hand` (the newest), and none.
 
 Refinement depends only on (problem, plan, seed), so both configurations refine exactly
 the same plans. The plans are those the Baseline tries on each problem (its first round).
 Each plan is refined under each, in rotating order, in one process, so machine noise
 hits all alike. `reach` and `boxes` never change an outcome (what they skip cannot
-collide); `stall` may, and the count of plans whose outcome or draw count changed is
-reported.
+collide); `stall` and `hand` may (`hand` skips IK's draws of random seeds, so the later
+draws differ), and the count of plans whose outcome or draw count changed is reported,
+with each configuration's successes.
 
     python bench/refinement_speed.py --seeds 8 --out bench/results/refinement_speed.json
 """
@@ -44,15 +47,20 @@ from services.planner.scoring import BaselineScorer
 from shared.schemas import TaskPlan
 
 SETS = ("table-to-fridge", "fridge-to-fridge")
-SHORTCUTS = ("reach", "boxes", "stall")
+SHORTCUTS = ("reach", "boxes", "stall", "hand")
 # Each configuration by the shortcuts it undoes; the first is the refiner as it is.
-CONFIGS = {"with-shortcuts": (), "without-boxes": ("boxes",), "without": SHORTCUTS}
+CONFIGS = {"with-shortcuts": (), "without-hand": ("hand",), "without": SHORTCUTS}
 
 
 @contextmanager
 def undone(shortcuts: tuple[str, ...]) -> Iterator[None]:
     """The refiner with the named shortcuts undone."""
-    saved = kinematics.STALL_DISTANCE, CollisionChecker.in_reach, collision.boxes_meet
+    saved = (
+        kinematics.STALL_DISTANCE,
+        CollisionChecker.in_reach,
+        collision.boxes_meet,
+        CollisionChecker.hand_free,
+    )
     if "stall" in shortcuts:
         kinematics.STALL_DISTANCE = math.inf
     if "reach" in shortcuts:
@@ -61,10 +69,17 @@ def undone(shortcuts: tuple[str, ...]) -> Iterator[None]:
         )
     if "boxes" in shortcuts:
         collision.boxes_meet = lambda a, b: True
+    if "hand" in shortcuts:
+        CollisionChecker.hand_free = lambda self, *args: True
     try:
         yield
     finally:
-        kinematics.STALL_DISTANCE, CollisionChecker.in_reach, collision.boxes_meet = saved
+        (
+            kinematics.STALL_DISTANCE,
+            CollisionChecker.in_reach,
+            collision.boxes_meet,
+            CollisionChecker.hand_free,
+        ) = saved
 
 
 def tried_plans(problem_set: str, seed: int, max_seconds: float) -> tuple[object, list[TaskPlan]]:
@@ -106,6 +121,9 @@ def summarise(rows: list[dict]) -> dict:
         "plans_whose_outcome_changed": {
             name: sum(outcome(r, name) != outcome(r, names[0]) for r in rows)
             for name in names[1:]
+        },
+        "successes": {
+            name: sum(r[name]["status"] == "success" for r in rows) for name in names
         },
         "seconds": {name: round(v, 2) for name, v in total.items()},
         "ratio_total": {

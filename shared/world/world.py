@@ -16,6 +16,7 @@ from shared.schemas.geometry import Pose
 from shared.schemas.scene import Body, Scene
 from shared.world import bullet
 from shared.world.bullet import pb
+from shared.world.hand import FloatingHand
 from shared.world.robot import Robot
 
 # Penetration deeper than this is a collision; resting contact (distance ~0) is not.
@@ -45,6 +46,9 @@ class Part:
         return self.body if self.link is None else f"{self.body}::{self.link}"
 
 
+NO_ROBOT = "this World was built without the robot (with_robot=False)"
+
+
 class NoRobot(RuntimeError):
     """The World was built without the robot (`with_robot=False`)."""
 
@@ -66,6 +70,7 @@ class World:
     body_ids: dict[str, int] = field(init=False, default_factory=dict)
     link_indices: dict[tuple[str, str], int] = field(init=False, default_factory=dict)
     _robot: Robot | None = field(init=False, default=None, repr=False)
+    _hand: FloatingHand | None = field(init=False, default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.client is None:
@@ -81,8 +86,18 @@ class World:
     @property
     def robot(self) -> Robot:
         if self._robot is None:
-            raise NoRobot("this World was built without the robot (with_robot=False)")
+            raise NoRobot(NO_ROBOT)
         return self._robot
+
+    @property
+    def hand(self) -> FloatingHand:
+        """A free-floating copy of the robot's hand (`hand.py`), loaded on first use and
+        parked far below the scene: no body of the scene, so no query of the World sees it."""
+        if self._robot is None:
+            raise NoRobot(NO_ROBOT)
+        if self._hand is None:
+            self._hand = FloatingHand.load(self.client)
+        return self._hand
 
     def _robot_ids(self) -> tuple[int, ...]:
         return self._robot.body_ids if self._robot is not None else ()

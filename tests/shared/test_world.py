@@ -82,3 +82,39 @@ def test_relations_locate_items():
     assert locate(problem.scene, "tomato1").name == "table1"
     inside = problem.scene.body("fridge1").pose.compose(Pose(x=0.0, z=0.03))
     assert locate(problem.scene, "tomato1", inside).name == "fridge1::space1"
+
+
+def test_the_floating_hand_is_the_arms_hand(world):
+    """Placed by the arm's grasp frame, the free hand's links are where the arm's hand links
+    are, as far from the scene's bodies, in any arm posture."""
+    import numpy as np
+
+    from services.planner.refinement.kinematics import grasp_frame, joint_limits
+
+    c, arm, hand = world.client, world.robot.arm_id, world.hand
+    lower, upper = joint_limits(world)
+    rng = np.random.default_rng(0)
+    compared = 0
+    for _ in range(200):
+        world.robot.set_base(*rng.uniform((-1.0, -1.0, -3.0), (0.5, 1.0, 3.0)))
+        world.robot.set_arm(rng.uniform(lower, upper))
+        hand.place(*grasp_frame(world))
+        assert np.allclose(hand.grasp_frame()[0], grasp_frame(world)[0], atol=1e-9)
+        for arm_link, hand_link in ((9, -1), (10, 0), (11, 1)):  # the hand, the fingers
+            for body in world.body_ids.values():
+                near = c.getClosestPoints(arm, body, 0.05, linkIndexA=arm_link)
+                free = c.getClosestPoints(hand.body, body, 0.05, linkIndexA=hand_link)
+                assert bool(near) == bool(free)
+                if near:
+                    compared += 1
+                    assert min(p[8] for p in near) == pytest.approx(
+                        min(p[8] for p in free), abs=1e-6
+                    )
+    hand.park()
+    assert compared > 20
+    assert world.collisions() == []  # parked, it meets nothing and is no part of the scene
+
+
+def test_a_world_without_the_robot_has_no_hand():
+    with World(one_fridge_problem().scene, with_robot=False) as w, pytest.raises(NoRobot):
+        w.hand  # noqa: B018

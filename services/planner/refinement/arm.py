@@ -7,7 +7,7 @@ import itertools
 
 import numpy as np
 
-from services.planner.refinement.collision import Attachment
+from services.planner.refinement.collision import Attachment, Scope
 from services.planner.refinement.context import Context
 from services.planner.refinement.frames import offset
 from services.planner.refinement.motion import Conf, interpolate, plan_arm_motion
@@ -24,11 +24,17 @@ IK_BRANCHES = 8  # arm postures tried at one grasp before the grasp is given up
 MAX_JOINT_JUMP = 0.6  # rad between IK waypoints 1 cm apart: more means IK changed branch
 
 
-def valid_fn(ctx: Context, held: Attachment | None, allowed: frozenset[str] = frozenset()):
+def valid_fn(
+    ctx: Context,
+    held: Attachment | None,
+    allowed: frozenset[str] = frozenset(),
+    scope: Scope | None = None,
+):
     """Validity of arm configurations at the current base pose (checked already), against
-    the bodies within the arm's reach from it. Only the arm and what it holds move while
-    it is used, so the other bodies' boxes are taken once."""
-    scope = ctx.checker.scope(held)
+    the bodies within the arm's reach from it (`scope`, taken here unless given). Only the
+    arm and what it holds move while it is used, so the other bodies' boxes are taken
+    once."""
+    scope = scope or ctx.checker.scope(held)
 
     def valid(q) -> bool:
         ctx.world.robot.set_arm(q)
@@ -58,10 +64,19 @@ def reach(
 ) -> tuple[list[Conf], list[Conf]] | None:
     """IK at the grasp and pre-grasp (`distance` back along the approach), a
     collision-free straight approach, and an OMPL motion from the tucked arm to the
-    pre-grasp. Returns (motion, approach) paths."""
+    pre-grasp. Returns (motion, approach) paths.
+
+    The hand alone is tried first, at the grasp and along the line: where it does not fit,
+    no arm posture does, and the IK of the line is not solved."""
     ctx.world.robot.set_base(*base)
-    valid_near = valid_fn(ctx, held, allowed)
-    found = _approach_line(ctx, grasp_pos, quat, approach, valid_near, index, distance)
+    scope = ctx.checker.scope(held)
+    targets = line_targets(grasp_pos, approach, distance)
+    frames = [(grasp_pos, quat), *((target, quat) for target in targets[:-1])]
+    if not ctx.checker.hand_free(frames, held, allowed, scope):
+        ctx.fail(index, Sampler.APPROACH)
+        return None
+    valid_near = valid_fn(ctx, held, allowed, scope)
+    found = _approach_line(ctx, grasp_pos, quat, targets, valid_near, index)
     if found is None:
         return None
     q_pre, line = found
@@ -72,29 +87,35 @@ def reach(
     return path, line
 
 
-def _approach_line(ctx: Context, grasp_pos, quat, approach, valid_near, index, distance):
-    """The pre-grasp and a collision-free straight line from it to the grasp, trying up to
-    IK_BRANCHES arm postures at the grasp; None (and the failing step counted) if none
-    works."""
+def line_targets(grasp_pos, approach, distance: float) -> list[tuple[float, float, float]]:
+    """The hand's positions along a straight approach, APPROACH_STEP apart: from the
+    pre-grasp (`distance` back along `approach`) to the grasp itself."""
+    steps = max(1, round(distance / APPROACH_STEP))
+    return [offset(grasp_pos, approach, -distance * (1 - t / steps)) for t in range(steps + 1)]
+
+
+def _approach_line(ctx: Context, grasp_pos, quat, targets, valid_near, index):
+    """The pre-grasp and a collision-free straight line from it to the grasp through
+    `targets`, trying up to IK_BRANCHES arm postures at the grasp; None (and the failing
+    step counted) if none works."""
     sampler = Sampler.INVERSE_KINEMATICS
     for q_grasp in itertools.islice(ctx.ik.solutions(grasp_pos, quat), IK_BRANCHES):
         if not valid_near(q_grasp):
             sampler = Sampler.APPROACH
             continue
-        pre = offset(grasp_pos, approach, -distance)
-        q_pre = ctx.ik.solve(pre, quat, seed=q_grasp, restart=False)  # same branch
+        q_pre = ctx.ik.solve(targets[0], quat, seed=q_grasp, restart=False)  # same branch
         if q_pre is None:
             continue
         sampler = Sampler.APPROACH
-        line = _cartesian_line(ctx, grasp_pos, quat, approach, q_pre, distance, valid_near)
+        line = _cartesian_line(ctx, quat, targets, q_pre, valid_near)
         if line is not None:
             return q_pre, line
     ctx.fail(index, sampler)
     return None
 
 
-def _cartesian_line(ctx: Context, grasp_pos, quat, approach, q_pre, distance, valid) -> list | None:
-    """Joint waypoints moving the hand in a straight line from the pre-grasp to the grasp,
+def _cartesian_line(ctx: Context, quat, targets, q_pre, valid) -> list | None:
+    """Joint waypoints moving the hand in a straight line through `targets`,
     each solved by IK from the one before (so the path stays on one IK branch), joined in
     joint space so no joint steps more than MAX_ARM_STEP, and every one `valid`; None at
     the first that is not (or where IK fails). Each piece is checked as it is solved, in
@@ -106,9 +127,7 @@ def _cartesian_line(ctx: Context, grasp_pos, quat, approach, q_pre, distance, va
     if not valid(line[0]):
         return None
     waypoint = q_pre  # the last IK waypoint: the next one's seed
-    steps = max(1, round(distance / APPROACH_STEP))
-    for t in range(1, steps + 1):
-        target = offset(grasp_pos, approach, -distance * (1 - t / steps))
+    for target in targets[1:]:
         q = ctx.ik.solve(target, quat, seed=waypoint, restart=False)
         if q is None or max(abs(np.asarray(q) - waypoint)) > MAX_JOINT_JUMP:
             return None

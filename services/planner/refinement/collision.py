@@ -177,6 +177,54 @@ class CollisionChecker:
             self.blame(hit)
         return hit is None
 
+    def hand_free(
+        self,
+        frames: Iterable[tuple[tuple[float, float, float], tuple[float, float, float, float]]],
+        attachment: Attachment | None,
+        allowed: frozenset[str],
+        scope: Scope,
+    ) -> bool:
+        """Whether the free-floating hand (`World.hand`), and the item it holds, fit at every
+        grasp frame of `frames` (position, orientation) in turn, against the bodies of
+        `scope`; stops at the first collision, counted as `free` counts it. The rule of the
+        arm's hand links in `_hits`: the held item and the `allowed` parts may touch the
+        hand. An arm carries its hand to a frame only where this hand fits, so a grasp or an
+        approach line refused here needs no inverse kinematics."""
+        world, c = self.world, self.world.client
+        hand = world.hand
+        held = world.body_ids[attachment.body] if attachment else None
+        bodies = [b for b in scope.bodies if b != held]
+        try:
+            for position, orientation in frames:
+                hand.place(position, orientation)
+                hit = next(self._part_hits(hand.body, allowed, bodies, scope.still), None)
+                if hit is None and attachment is not None:
+                    pose = c.multiplyTransforms(position, orientation, *attachment.grasp_to_body)
+                    c.resetBasePositionAndOrientation(held, *pose)
+                    hit = next(self._part_hits(held, frozenset(), bodies, scope.still), None)
+                if hit is not None:
+                    self.blame(hit)
+                    return False
+            return True
+        finally:
+            hand.park()
+
+    def _part_hits(
+        self, part: int, allowed: frozenset[str], bodies: list[int], still: Mapping[int, list[Box]]
+    ) -> Iterator[str]:
+        """The world's parts among `bodies` that the body `part` penetrates, but `allowed`,
+        lazily; `still` holds boxes taken already."""
+        world, c = self.world, self.world.client
+        box = hull(link_boxes(c, part))
+        for body_id in bodies:
+            if not touches(box, still[body_id] if body_id in still else link_boxes(c, body_id)):
+                continue
+            for point in c.getClosestPoints(part, body_id, distance=0.0):
+                if point[8] < -COLLISION_TOLERANCE:
+                    name = world.part(body_id, point[4]).name
+                    if name not in allowed:
+                        yield name
+
     def _hits(
         self,
         attachment: Attachment | None,

@@ -258,7 +258,7 @@ def test_an_approach_line_is_checked_as_it_is_solved():
     """The straight line into a grasp: checked piece by piece as its IK waypoints are
     solved. Valid throughout, it is the line solving every waypoint and then joining them
     gives; blocked at its start, no further waypoint is solved."""
-    from services.planner.refinement.arm import APPROACH, APPROACH_STEP, _cartesian_line
+    from services.planner.refinement.arm import APPROACH, _cartesian_line, line_targets
     from services.planner.refinement.budget import Budget
     from services.planner.refinement.context import Context
     from services.planner.refinement.frames import offset
@@ -275,13 +275,43 @@ def test_an_approach_line_is_checked_as_it_is_solved():
         pre, quat = grasp_frame(world)
         axis = np.array(world.client.getMatrixFromQuaternion(quat)).reshape(3, 3)[:, 2]
         grasp = offset(pre, axis, APPROACH)  # the hand's own line, from where it stands
-        line = _cartesian_line(ctx, grasp, quat, axis, q_pre, APPROACH, lambda q: True)
+        targets = line_targets(grasp, axis, APPROACH)
+        assert np.allclose(targets[0], pre) and np.allclose(targets[-1], grasp)
+        line = _cartesian_line(ctx, quat, targets, q_pre, lambda q: True)
         assert line is not None
-        waypoints, steps = [q_pre], round(APPROACH / APPROACH_STEP)
-        for t in range(1, steps + 1):
-            target = offset(grasp, axis, -APPROACH * (1 - t / steps))
+        waypoints = [q_pre]
+        for target in targets[1:]:
             waypoints.append(ctx.ik.solve(target, quat, seed=waypoints[-1], restart=False))
         assert line == interpolate(waypoints, MAX_ARM_STEP)
         calls, checked = ctx.ik.calls, []
-        blocked = _cartesian_line(ctx, grasp, quat, axis, q_pre, APPROACH, checked.append)
+        blocked = _cartesian_line(ctx, quat, targets, q_pre, checked.append)
         assert blocked is None and len(checked) == 1 and ctx.ik.calls == calls
+
+
+def test_a_hand_that_does_not_fit_is_refused_before_any_inverse_kinematics():
+    """The free hand is tried at the grasp and along its line first: a grasp sunk into the
+    table top is refused, blamed on the table, with no IK solved; a grasp in open air goes
+    on to IK."""
+    from services.planner.refinement import arm
+    from services.planner.refinement.budget import Budget
+    from services.planner.refinement.context import Context
+    from services.planner.refinement.frames import gripper_orientation
+    from shared.world import World
+
+    problem = one_fridge_problem(door_angle=2.0)
+    down, across = np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])
+    quat = gripper_orientation(down, across)
+    with World(problem.scene) as world:
+        ctx = Context.create(problem, world, Budget(), TaskPlan.parse(PICK_PLACE), seed=0)
+        base = (-0.25, 0.5, 0.0)
+        sunk = (0.35, 0.5, 0.65)  # the table top is at 0.7, away from the fridge
+        assert arm.reach(ctx, base, sunk, quat, down, 0, None, frozenset()) is None
+        assert ctx.ik.calls == 0
+        assert ctx.failures[(0, Sampler.APPROACH)] == 1
+        assert ctx.checker.seen == {"table1": 1}
+        world.robot.set_base(*base)
+        assert ctx.checker.hand_free(
+            [(sunk, quat)], None, frozenset({"table1"}), ctx.checker.scope()
+        )
+        arm.reach(ctx, base, (0.35, 0.5, 0.85), quat, down, 0, None, frozenset())
+        assert ctx.ik.calls > 0
