@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from shared.assets import FOODS, FRIDGES, TABLES
+from shared.domain.relations import region_frame
 from shared.schemas import AABB, Literal, Pose, Problem, RobotConfig, Scene
 from shared.world.robot import TUCKED_ARM
 
@@ -45,6 +46,26 @@ def one_fridge_problem(door_angle: float = 0.0, seed: int = 0) -> Problem:
         seed=seed,
         scene=scene,
         goal=[Literal(predicate="In", args=("tomato1", "fridge1::space1"))],
+    )
+
+
+def tomato_in_the_fridge(door_angle: float = 0.0) -> Problem:
+    """`one_fridge_problem` with the tomato inside the fridge, 10 cm behind its front, and
+    the goal to put it on the table: a pick from a space."""
+    problem = one_fridge_problem(door_angle=door_angle)
+    scene = problem.scene
+    space = scene.region("fridge1::space1")
+    hx, _, hz = space.half_extents
+    at = region_frame(scene, space).compose(Pose(x=hx - 0.1, z=-hz + 0.001))
+    bodies = [
+        b.model_copy(update={"pose": Pose(x=at.x, y=at.y, z=at.z)}) if b.name == "tomato1" else b
+        for b in scene.bodies
+    ]
+    return problem.model_copy(
+        update={
+            "scene": scene.model_copy(update={"bodies": bodies}),
+            "goal": [Literal(predicate="On", args=("tomato1", "table1"))],
+        }
     )
 
 

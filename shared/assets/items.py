@@ -144,10 +144,14 @@ class ItemAsset:
     def width_across(self, p: dict, angle: float) -> float:
         """Horizontal extent along a direction `angle` rad from the item's own x axis: what
         the fingers must span when they close along that direction."""
+        return float(self.widths_across(p, np.asarray(angle)))
+
+    def widths_across(self, p: dict, angles: np.ndarray) -> np.ndarray:
+        """`width_across` at each of `angles` at once (the grasp sampler scans headings)."""
         if self.form in _BOXY:
             kx, ky = _BOXY[self.form]
-            return float(2 * (p[kx] * abs(np.cos(angle)) + p[ky] * abs(np.sin(angle))))
-        return 2 * self.footprint_radius(p)
+            return 2 * (p[kx] * np.abs(np.cos(angles)) + p[ky] * np.abs(np.sin(angles)))
+        return np.full(np.shape(angles), 2 * self.footprint_radius(p))
 
     def narrowest_across(self, p: dict, lo: float, hi: float) -> float:
         """The least `width_across` over directions from `lo` to `hi` rad: between multiples

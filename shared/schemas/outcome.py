@@ -36,6 +36,7 @@ class Sampler(StrEnum):
     PULL_RETREAT = "pull retreat"
     OPENING = "opening"  # the precheck: the front of a space is shut by its doors
     COVER = "cover"  # the precheck: an open-top space (a basin, a pot) is covered over
+    HAND = "hand"  # the precheck: no drawn grasp's hand fits at a pick from a space
     VALIDATION = "validation"  # the validator's replay of a refined plan
 
 
@@ -77,6 +78,8 @@ def describe(
         return f"{status}: the validator refused the refined plan: {violation}"
     if status == AttemptStatus.PRECHECK and sampler == Sampler.COVER:
         return f"{status}: {where}: the way in from above is covered by " + ", ".join(colliding)
+    if status == AttemptStatus.PRECHECK and sampler == Sampler.HAND:
+        return f"{status}: {where}: no grasp's hand fits past " + ", ".join(colliding)
     if status == AttemptStatus.PRECHECK and sampler == Sampler.GRASP_WIDTH:
         return f"{status}: {where}: no grasp fits " + ", ".join(colliding) + " for its next place"
     if status == AttemptStatus.PRECHECK:

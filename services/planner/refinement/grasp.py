@@ -118,11 +118,12 @@ def fitting_heading(
     def fits(t: float) -> bool:
         return asset.width_across(params, t + math.pi / 2 - yaw) <= MAX_GRASP_WIDTH
 
+    steps = np.arange(int(math.pi / 2 / FIT_STEP) + 1)
+
     def nearest(sign: float) -> float | None:
-        for k in range(int(math.pi / 2 / FIT_STEP) + 1):
-            if fits(t := theta + sign * k * FIT_STEP):
-                return t
-        return None
+        headings = theta + sign * steps * FIT_STEP
+        fitting = asset.widths_across(params, headings + math.pi / 2 - yaw) <= MAX_GRASP_WIDTH
+        return float(headings[np.argmax(fitting)]) if fitting.any() else None
 
     edges = [(sign, t) for sign in (1.0, -1.0) if (t := nearest(sign)) is not None]
     if not edges:

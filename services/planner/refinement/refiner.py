@@ -19,6 +19,7 @@ from services.planner.refinement.collision import Attachment
 from services.planner.refinement.context import Context, Step
 from services.planner.refinement.covered import covered_opening
 from services.planner.refinement.fitting import unfitting_pick
+from services.planner.refinement.hand_passage import blocked_hand
 from services.planner.refinement.opening import shut_opening
 from services.planner.refinement.outcome import Refinement
 from services.planner.refinement.pick import pick
@@ -34,8 +35,8 @@ __all__ = ["Budget", "Refiner"]
 
 class Refiner:
     """Refines task plans of one problem in its own World. `precheck` runs the checks
-    before sampling (the opening, the cover and the grasp fit; off: the paper's baseline,
-    sampling alone)."""
+    before sampling (the opening, the cover, the grasp fit and, where they pass, the hand;
+    off: the paper's baseline, sampling alone)."""
 
     def __init__(
         self,
@@ -91,6 +92,8 @@ class Refiner:
                 shut = min(
                     (f for f in found if f is not None), key=lambda f: f.action, default=None
                 )
+                if shut is None:  # the costlier check, where the others pass the plan
+                    shut = blocked_hand(ctx)
                 if shut is not None:
                     return Refinement.precheck(plan, time.perf_counter() - start, shut)
             status = AttemptStatus.FAILURE

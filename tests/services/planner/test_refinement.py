@@ -315,3 +315,27 @@ def test_a_hand_that_does_not_fit_is_refused_before_any_inverse_kinematics():
         )
         arm.reach(ctx, base, (0.35, 0.5, 0.85), quat, down, 0, None, frozenset())
         assert ctx.ik.calls > 0
+
+
+PICK_OUT = "pick(tomato1) place(tomato1, table1)"
+
+
+def test_a_pick_no_hand_fits_is_refused_before_sampling():
+    """The fridge's door stands 0.8 rad open: a bar thinner than the tomato passes the
+    front (the opening check says nothing), the hand with its open fingers does not. The
+    hand check refuses the pick at once, naming the door; refinement alone, without the
+    prechecks, fails there too. Opened wider, or pulled first, the door is no refusal."""
+    from tests.builders import tomato_in_the_fridge
+
+    ajar = tomato_in_the_fridge(door_angle=0.8)
+    with Refiner(ajar) as refiner:
+        result = refiner.refine(TaskPlan.parse(PICK_OUT))
+        pulled = refiner.refine(TaskPlan.parse(f"pull(fridge1::door1) {PICK_OUT}"))
+    assert result.status == AttemptStatus.PRECHECK and result.sampler == Sampler.HAND
+    assert result.failed_action == 0 and result.colliding[0] == "fridge1::door1"
+    assert "no grasp's hand fits past fridge1::door1" in result.reason()
+    assert pulled.sampler != Sampler.HAND  # the pulled door is left out of the check
+    with Refiner(ajar, precheck=False) as refiner:
+        assert not refiner.refine(TaskPlan.parse(PICK_OUT)).success
+    with Refiner(tomato_in_the_fridge(door_angle=1.3)) as refiner:
+        assert refiner.refine(TaskPlan.parse(PICK_OUT)).success
