@@ -14,7 +14,8 @@ with probability 0.5, else open at a uniform fraction of the first OPEN_FRACTION
 range); the pot always has its lid on, and for counter-to-pot sometimes an object inside;
 the sink holds more than two objects in the sink sets; a goal item always fits its
 target's footprint. Doors, items and the robot are resampled until the initial state is
-collision-free, with a bounded number of attempts.
+collision-free, with a bounded number of attempts; a kitchen whose storage goal is shut by
+doors none of which the robot can pull is drawn again (`openable.py`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from services.planner.problems.errors import SamplingFailed
+from services.planner.problems.openable import unopenable_goal
 from services.planner.problems.state import item_names, label_stem, rounded, with_state
 from services.planner.refinement.place import MIN_LEVEL_Z
 from services.planner.refinement.pull import BLOCKING_DEPTH, opening_floor
@@ -215,7 +217,10 @@ def _generate(spec: KitchensSet, seed: int, rng: np.random.Generator) -> Problem
     )
     with World(scene) as world:
         scene = _settle(world, scene, kitchen, items, roles, rng)
-    return Problem(problem_set=spec.name, seed=seed, scene=scene, goal=roles.goal)
+    problem = Problem(problem_set=spec.name, seed=seed, scene=scene, goal=roles.goal)
+    if (space := unopenable_goal(problem)) is not None:
+        raise SamplingFailed(f"{space} is shut and none of its doors can be pulled")
+    return problem
 
 
 # --- the kitchen ------------------------------------------------------------------------

@@ -334,3 +334,17 @@ def test_every_door_of_a_goal_cabinet_can_swing_open(problem_set, blocked_before
                         world.set_door(door, float(angle))
                         hits = set(world.door_hits(door, BLOCKING_DEPTH))
                         assert not hits, (seed, door, angle, hits)
+
+
+def test_a_goal_space_no_pull_can_open_is_found():
+    """The generator's last check (`openable.py`): a goal space its door shuts is openable
+    when the door's pull refines, and not when no pull can (here: no draws at all); a
+    space its door leaves open needs no pull."""
+    from services.planner.problems.openable import unopenable_goal
+    from services.planner.refinement.budget import Budget
+    from tests.builders import one_fridge_problem
+
+    shut, no_draws = one_fridge_problem(door_angle=0.0), Budget(attempts=0)
+    assert unopenable_goal(shut) is None
+    assert unopenable_goal(shut, budget=no_draws) == "fridge1::space1"
+    assert unopenable_goal(one_fridge_problem(door_angle=2.0), budget=no_draws) is None

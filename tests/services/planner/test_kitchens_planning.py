@@ -145,11 +145,11 @@ GOLDEN = {
         "pick(medicine1) place(medicine1, cabinet2::space1) pick(yogurt1) place(yogurt1, sink1::basin)",
     ),
     "counter-to-storage": (
-        3,
-        "pull(cabinet3::door1) pick(bottle1) place(bottle1, cabinet3::space1) "
-        "pick(orange1) place(orange1, cabinet3::space1)",
-        "pick(bottle1) place(bottle1, cabinet3::space1) "
-        "pick(orange1) place(orange1, cabinet3::space1)",  # the cabinet shut
+        4,
+        "pull(cabinet3::door1) pick(pepper1) place(pepper1, cabinet3::space1) "
+        "pull(cabinet2::door1) pick(bottle1) place(bottle1, cabinet2::space1)",
+        "pick(pepper1) place(pepper1, cabinet3::space1) "
+        "pick(bottle1) place(bottle1, cabinet2::space1)",  # cabinet2 shut
     ),
     "pot-to-storage": (
         3,
