@@ -1,16 +1,16 @@
-"""A storage goal the robot can never open is drawn again.
+"""A storage goal the robot cannot open is drawn again.
 
 A goal space whose front its own doors shut (the opening check, nothing pulled) is reached
-only through a pull of one of those doors first. Each such door's pull is refined alone
-from the initial state, as the planner would refine it (the refiner, its default budget,
-a fixed seed); when none refines, no plan reaches the space, and the problem is
-unsolvable as drawn. The Kitchens generator then draws again (`counter-to-storage` seed 12
-was such a problem: one leaf's pull arc took the robot into the next cabinet's open door,
-and the other leaf's approach met the open leaf; 900 plans refused or failed).
-
-The pulls are refined, not predicted: their outcome is what the planner would meet. A
-door whose pull fails here by the draws alone would make a feasible problem drawn again;
-the draws are the planner's own, so the same pull fails there first.
+only through a pull of one of those doors first (the domain pulls no other body's doors).
+Each such door's pull is refined alone from the initial state, as the planner refines it
+(the refiner with its default budget), under up to TRIES seeds; when none refines in all
+those tries (each a whole plan's budget of draws), the problem is one the planner solves,
+if ever, by luck, and the Kitchens generator draws another kitchen. On the first 30 seeds
+of the three storage sets it redraws 4 of 90: `counter-to-storage` 12 and 21 and
+`pot-to-storage` 19, which the Baseline never solved (a pull arc into a neighbour's open
+door; a wall cabinet's handles out of reach), and `sink-to-storage` 1, whose pull refined
+under 0 of 8 seeds alone and once in the Baseline's first plan. One seed was not enough:
+it redrew 3 problems more whose doors pull under 5-6 seeds of 8.
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ from services.planner.refinement.place import placement
 from services.planner.refinement.refiner import Refiner
 from shared.schemas import Action, ActionName, Problem, RegionKind, TaskPlan
 
-SEED = 0  # the pulls' draws, and the opening check's placements
+SEED = 0  # the opening check's placements
+TRIES = 8  # seeds under which each door's pull is refined before the space is given up
 
 
 def unopenable_goal(problem: Problem, budget: Budget | None = None) -> str | None:
@@ -32,7 +33,7 @@ def unopenable_goal(problem: Problem, budget: Budget | None = None) -> str | Non
     None. `budget`: the refiner's for the pulls (default: its own)."""
     scene = problem.scene
     rng = np.random.default_rng(SEED)
-    with Refiner(problem, budget=budget, seed=SEED) as refiner:
+    with Refiner(problem, budget=budget) as refiner:
         for literal in problem.goal:
             if literal.predicate != "In":
                 continue
@@ -50,7 +51,8 @@ def unopenable_goal(problem: Problem, budget: Budget | None = None) -> str | Non
             )
             if shut is None:
                 continue
-            pulls = (TaskPlan.parse(f"pull({region.body}::{door.name})") for door in doors)
-            if not any(refiner.refine(pull).success for pull in pulls):
+            pulls = [TaskPlan.parse(f"pull({region.body}::{door.name})") for door in doors]
+            tries = (refiner.refine(pull, seed=k) for k in range(TRIES) for pull in pulls)
+            if not any(result.success for result in tries):
                 return space
     return None
