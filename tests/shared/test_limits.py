@@ -8,7 +8,7 @@ import json
 import pytest
 
 from services.cli.main import main as pigi
-from services.planner.problems import PROBLEM_SETS, generate_problem
+from services.planner.problems import PROBLEM_SETS
 from shared.schemas import Problem, Scene
 from shared.schemas.io import SchemaError, parse
 from shared.schemas.jobs import JobRequest
@@ -19,6 +19,7 @@ from shared.schemas.limits import (
     scene_over_limit,
 )
 from tests.builders import one_fridge_problem
+from tests.generated import generated
 
 NAN, INF = float("nan"), float("inf")
 
@@ -128,7 +129,7 @@ def test_job_options_are_bounded():
 def test_generated_problems_validate(problem_set):
     """The generator builds through the validating schemas; the JSON reads back equal."""
     for seed in [*range(12), 100000, 100001, 100002, MAX_SEED]:
-        problem = generate_problem(problem_set, seed)
+        problem = generated(problem_set, seed)
         text = problem.model_dump_json()
         assert Problem.model_validate_json(text).model_dump_json() == text
         assert scene_over_limit(problem.scene, 128, 1024) is None

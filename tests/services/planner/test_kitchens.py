@@ -7,7 +7,6 @@ from __future__ import annotations
 import itertools
 import math
 from collections import Counter
-from functools import cache
 
 import numpy as np
 import pytest
@@ -27,6 +26,7 @@ from shared.assets import BASE_CABINETS, FRIDGES, ITEMS, TALL_CABINETS, WALL_CAB
 from shared.domain.relations import locate
 from shared.schemas import Category, Problem, RegionKind
 from shared.world import World
+from tests.generated import generated
 
 SEEDS = range(30)
 STORAGE_SETS = ("counter-to-storage", "pot-to-storage", "sink-to-storage")
@@ -34,9 +34,7 @@ LIFT = 0.001
 CARCASSES = {**BASE_CABINETS, **WALL_CABINETS, **TALL_CABINETS, **FRIDGES}
 
 
-@cache
-def problem(problem_set: str, seed: int) -> Problem:
-    return generate_problem(problem_set, seed)
+problem = generated  # each (set, seed) generated once per test process
 
 
 def in_region(p: Problem, region_name: str) -> list[str]:

@@ -6,8 +6,6 @@ while their blocked plan fails."""
 
 from __future__ import annotations
 
-from functools import cache
-
 import numpy as np
 import pytest
 
@@ -23,9 +21,10 @@ from shared.schemas import TaskPlan
 from shared.schemas.outcome import AttemptStatus, Sampler
 from shared.schemas.solution import PlanAttempt
 from shared.world import World
+from tests.generated import generated
 
 SEEDS = range(10)
-_generate = cache(generate_problem)
+_generate = generated  # each (set, seed) generated once per test process
 
 
 def _naive(problem) -> TaskPlan:
