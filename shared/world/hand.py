@@ -9,14 +9,12 @@ carries it. The refiner asks this copy first, and solves IK only for hands that 
 from __future__ import annotations
 
 import functools
-import hashlib
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import pybullet_data
 
-from shared.world.robot import FINGER_OPEN
+from shared.world.robot import FINGER_OPEN, written_model
 
 # From pybullet_data's panda.urdf: the fingers' joints and the grasp target, in the hand's
 # frame (the grasp target is the composed model's GRASP_LINK).
@@ -58,13 +56,7 @@ def hand_model_path() -> Path:
         + finger("right_finger", -1.0)
         + "</robot>\n"
     )
-    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
-    path = Path(tempfile.gettempdir()) / f"pigi-floating-hand-{digest}.urdf"
-    if not path.exists():
-        partial = path.with_suffix(f".{digest}.tmp")
-        partial.write_text(text)
-        partial.replace(path)  # atomic: concurrent workers never read half a file
-    return path
+    return written_model("pigi-floating-hand", text)
 
 
 @dataclass

@@ -69,8 +69,14 @@ def model_path() -> Path:
         f'<box size="{MAST_WIDTH} {MAST_WIDTH} {MAST_LENGTH}"/></geometry></collision>\n    '
     )
     text = text.replace('<link name="panda_link0">', f'<link name="panda_link0">\n    {mast}', 1)
+    return written_model("pigi-mobile-panda", text)
+
+
+def written_model(stem: str, text: str) -> Path:
+    """A URDF's text written once per machine into the temp directory, named `stem` and a
+    hash of the text."""
     digest = hashlib.sha256(text.encode()).hexdigest()[:12]
-    path = Path(tempfile.gettempdir()) / f"pigi-mobile-panda-{digest}.urdf"
+    path = Path(tempfile.gettempdir()) / f"{stem}-{digest}.urdf"
     if not path.exists():
         partial = path.with_suffix(f".{digest}.tmp")
         partial.write_text(text)

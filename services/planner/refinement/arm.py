@@ -71,8 +71,7 @@ def reach(
     ctx.world.robot.set_base(*base)
     scope = ctx.checker.scope(held)
     targets = line_targets(grasp_pos, approach, distance)
-    frames = [(grasp_pos, quat), *((target, quat) for target in targets[:-1])]
-    if not ctx.checker.hand_free(frames, held, allowed, scope):
+    if not ctx.checker.hand_free(hand_frames(quat, targets), held, allowed, scope):
         ctx.fail(index, Sampler.APPROACH)
         return None
     valid_near = valid_fn(ctx, held, allowed, scope)
@@ -92,6 +91,13 @@ def line_targets(grasp_pos, approach, distance: float) -> list[tuple[float, floa
     pre-grasp (`distance` back along `approach`) to the grasp itself."""
     steps = max(1, round(distance / APPROACH_STEP))
     return [offset(grasp_pos, approach, -distance * (1 - t / steps)) for t in range(steps + 1)]
+
+
+def hand_frames(quat, targets: list[tuple[float, float, float]]) -> list:
+    """The grasp frames the hand passes on a straight approach through `targets` (from
+    `line_targets`): the grasp itself first, where a blocked hand is most often met, then
+    the line from the pre-grasp in."""
+    return [(targets[-1], quat), *((target, quat) for target in targets[:-1])]
 
 
 def _approach_line(ctx: Context, grasp_pos, quat, targets, valid_near, index):

@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import replace
 
-from services.planner.refinement.arm import SPACE_APPROACH, line_targets
+from services.planner.refinement.arm import SPACE_APPROACH, hand_frames, line_targets
 from services.planner.refinement.collision import CollisionChecker, Scope, link_boxes
 from services.planner.refinement.context import Context
 from services.planner.refinement.frames import gripper_orientation
@@ -66,7 +66,6 @@ def _some_hand_fits(ctx: Context, step: Passage) -> bool:
             position = grasp.centre(pose.x, pose.y, pose.z)
             quat = gripper_orientation(grasp.approach, grasp.opening)
             targets = line_targets(position, grasp.approach, SPACE_APPROACH)
-            frames = [(position, quat), *((target, quat) for target in targets[:-1])]
-            if ctx.checker.hand_free(frames, None, step.pulled, scope):
+            if ctx.checker.hand_free(hand_frames(quat, targets), None, step.pulled, scope):
                 return True
     return False
