@@ -63,8 +63,12 @@ def test_the_sets_are_registered():
 
 
 @pytest.mark.parametrize("problem_set", KITCHENS_SETS)
-def test_same_seed_same_problem(problem_set):
-    for seed in (0, 5, 100000):
+@pytest.mark.parametrize(
+    "seeds",
+    [pytest.param((0, 100000), id="fast"), pytest.param((5,), id="5", marks=pytest.mark.slow)],
+)
+def test_same_seed_same_problem(problem_set, seeds):
+    for seed in seeds:
         a = generate_problem(problem_set, seed).model_dump_json()
         assert generate_problem(problem_set, seed).model_dump_json() == a
         assert generate_problem(problem_set, seed + 1).model_dump_json() != a
