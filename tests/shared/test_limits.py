@@ -125,10 +125,17 @@ def test_job_options_are_bounded():
     )
 
 
+@pytest.mark.parametrize(
+    "seeds",
+    [
+        pytest.param((0, 1, 100000, MAX_SEED), id="fast"),
+        pytest.param((*range(2, 12), 100001, 100002), id="more", marks=pytest.mark.slow),
+    ],
+)
 @pytest.mark.parametrize("problem_set", PROBLEM_SETS)
-def test_generated_problems_validate(problem_set):
+def test_generated_problems_validate(problem_set, seeds):
     """The generator builds through the validating schemas; the JSON reads back equal."""
-    for seed in [*range(12), 100000, 100001, 100002, MAX_SEED]:
+    for seed in seeds:
         problem = generated(problem_set, seed)
         text = problem.model_dump_json()
         assert Problem.model_validate_json(text).model_dump_json() == text

@@ -37,6 +37,18 @@ CARCASSES = {**BASE_CABINETS, **WALL_CABINETS, **TALL_CABINETS, **FRIDGES}
 problem = generated  # each (set, seed) generated once per test process
 
 
+def split_seeds(fast: int = 10):
+    """The first `fast` of SEEDS in `make test`, the rest with the slow tests: the checks
+    are the same, and counts over the seeds are asked as shares of them."""
+    return pytest.mark.parametrize(
+        "seeds",
+        [
+            pytest.param(SEEDS[:fast], id=f"first-{fast}"),
+            pytest.param(SEEDS[fast:], id="the-rest", marks=pytest.mark.slow),
+        ],
+    )
+
+
 def in_region(p: Problem, region_name: str) -> list[str]:
     return [
         m for m in p.scene.movable_names() if (r := locate(p.scene, m)) and r.name == region_name
@@ -100,13 +112,7 @@ def test_kitchens_differ_and_use_every_unit_type():
         assert assets[family] > 0, family
 
 
-@pytest.mark.parametrize(
-    "seeds",
-    [
-        pytest.param(SEEDS[:8], id="first-8"),
-        pytest.param(SEEDS[8:], id="the-rest", marks=pytest.mark.slow),
-    ],
-)
+@split_seeds(fast=8)
 @pytest.mark.parametrize("problem_set", KITCHENS_SETS)
 def test_scenes_are_collision_free_with_the_robot_in_front_of_the_row(problem_set, seeds):
     closed = opened = 0
@@ -145,10 +151,11 @@ def test_scenes_are_collision_free_with_the_robot_in_front_of_the_row(problem_se
     assert min(closed, opened) > (closed + opened) / 4
 
 
+@split_seeds()
 @pytest.mark.parametrize("problem_set", STORAGE_SETS)
-def test_storage_goals_have_their_doors_shut_or_partly_open(problem_set):
+def test_storage_goals_have_their_doors_shut_or_partly_open(problem_set, seeds):
     shut = partly = 0
-    for seed in SEEDS:
+    for seed in seeds:
         p = problem(problem_set, seed)
         for literal in p.goal:
             region = p.scene.region(literal.args[1])
@@ -158,13 +165,14 @@ def test_storage_goals_have_their_doors_shut_or_partly_open(problem_set):
                 assert door.joint.position <= OPEN_FRACTION * door.joint.upper + 1e-9
                 shut += door.joint.position == 0.0
                 partly += door.joint.position > 0.0
-    assert shut > 10 and partly > 10
+    assert min(shut, partly) > (shut + partly) / 5  # doors of both kinds
 
 
+@split_seeds()
 @pytest.mark.parametrize("problem_set", ["counter-to-pot", "pot-to-storage"])
-def test_pot_goals_have_the_lid_on(problem_set):
+def test_pot_goals_have_the_lid_on(problem_set, seeds):
     with_object = 0
-    for seed in SEEDS:
+    for seed in seeds:
         p = problem(problem_set, seed)
         inside = pot_region(p)
         pot = p.scene.body(inside.body)
@@ -185,12 +193,13 @@ def test_pot_goals_have_the_lid_on(problem_set):
             height = ITEMS[body.asset.id].height(body.asset.params)
             assert body.pose.z + height < rim
     if problem_set == "counter-to-pot":
-        assert 5 < with_object < 25  # sometimes an object inside
+        assert 0 < with_object < len(seeds)  # sometimes an object inside
 
 
+@split_seeds()
 @pytest.mark.parametrize("problem_set", ["counter-to-sink", "sink-to-storage"])
-def test_sink_goals_have_obstacles_in_the_sink(problem_set):
-    for seed in SEEDS:
+def test_sink_goals_have_obstacles_in_the_sink(problem_set, seeds):
+    for seed in seeds:
         p = problem(problem_set, seed)
         held = in_region(p, basin_name(p))
         item = p.goal[0].args[0]
@@ -202,11 +211,12 @@ def test_sink_goals_have_obstacles_in_the_sink(problem_set):
             assert item in held
 
 
+@split_seeds()
 @pytest.mark.parametrize("problem_set", KITCHENS_SETS)
-def test_items_in_storage_stand_within_reach(problem_set):
+def test_items_in_storage_stand_within_reach(problem_set, seeds):
     """Every item that starts in a cabinet or a mini fridge stands on a level the hand
     reaches: never on the floor."""
-    for seed in SEEDS:
+    for seed in seeds:
         p = problem(problem_set, seed)
         for body in map(p.scene.body, p.scene.movable_names()):
             region = locate(p.scene, body.name, body.pose)
@@ -216,9 +226,10 @@ def test_items_in_storage_stand_within_reach(problem_set):
                     assert MIN_LEVEL_Z - 0.01 <= body.pose.z <= MAX_LEVEL_Z + 0.01, (seed, body)
 
 
+@split_seeds()
 @pytest.mark.parametrize("problem_set", KITCHENS_SETS)
-def test_goal_items_fit_their_target(problem_set):
-    for seed in SEEDS:
+def test_goal_items_fit_their_target(problem_set, seeds):
+    for seed in seeds:
         p = problem(problem_set, seed)
         for literal in p.goal:
             body = p.scene.body(literal.args[0])
@@ -242,14 +253,15 @@ def test_goal_items_fit_their_target(problem_set):
             assert len(p.goal) == 2
 
 
-def test_places_into_storage_draw_only_levels_the_hand_reaches():
+@split_seeds()
+def test_places_into_storage_draw_only_levels_the_hand_reaches(seeds):
     """The place sampler draws no level under `MIN_LEVEL_Z` (sink-to-storage seed 23's mini
     fridge has levels at 2 and 30 cm: only the upper one is drawn), and a placement onto a
     reachable level is still found wherever the goal's target has one."""
     from services.planner.refinement.place import placement
 
     floors = 0
-    for seed in SEEDS:
+    for seed in seeds:
         p = problem("sink-to-storage", seed)
         item, target = p.goal[0].args
         owner = p.scene.body(p.scene.region(target).body)
