@@ -65,7 +65,7 @@ def _generalisation(args: argparse.Namespace) -> None:
 
 def _common(p: argparse.ArgumentParser) -> None:
     from services.evaluation.study import Budget
-    from services.scorer.losses import LOSSES
+    from services.scorer.loss_names import LOSSES
     from services.scorer.metrics import SELECTABLE
 
     b = Budget()

@@ -10,8 +10,10 @@ from __future__ import annotations
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from services.scorer.data import Example
+if TYPE_CHECKING:  # torch comes with the data, not with the CLI's parsers
+    from services.scorer.data import Example
 
 
 @dataclass(frozen=True)

@@ -4,15 +4,20 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING
 
 from services.cli.arguments import non_negative, non_negative_float, positive
-from services.scorer.inference import Scorer
-from services.scorer.inference import load_scorer as _load
+
+if TYPE_CHECKING:
+    from services.scorer.inference import Scorer
 
 
 def load_scorer(model_path: str, renderer_url: str | None = None) -> Scorer:
-    """The PIGINet scorer (name "pigi") from a checkpoint, for `pigi plan --model PATH`."""
-    return _load(model_path, renderer_url=renderer_url)
+    """The PIGINet scorer (name "pigi") from a checkpoint, for `pigi plan --model PATH`.
+    torch is imported here, not with the CLI: commands without a model start quickly."""
+    from services.scorer.inference import load_scorer as load
+
+    return load(model_path, renderer_url=renderer_url)
 
 
 def _train(args: argparse.Namespace) -> None:
@@ -81,7 +86,7 @@ def _train(args: argparse.Namespace) -> None:
 
 def add_train_parser(subparsers) -> argparse.ArgumentParser:
     """Add `train` to `pigi`'s subparsers; sets `run=` to the handler."""
-    from services.scorer.losses import LOSSES
+    from services.scorer.loss_names import LOSSES
     from services.scorer.metrics import SELECTABLE
 
     p = subparsers.add_parser("train", help="train the PIGINet feasibility scorer")

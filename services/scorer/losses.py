@@ -21,13 +21,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-RANKING = ("pairwise", "listwise")
-LOSSES = ("bce", *RANKING, *(f"bce+{r}" for r in RANKING))
-
-
-def check(loss: str) -> None:
-    if loss not in LOSSES:
-        raise ValueError(f"loss: unknown loss {loss!r}; choose one of {', '.join(LOSSES)}")
+from services.scorer.loss_names import RANKING
 
 
 def cost_gains(
@@ -97,7 +91,7 @@ def total_loss(
     exclude: torch.Tensor | None = None,
     gain: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """`loss` as named in LOSSES, given the model's (positive-weighted) BCE; `exclude`
+    """`loss` as named in `loss_names.LOSSES`, given the model's (positive-weighted) BCE; `exclude`
     and `gain` shape the ranking term only (BCE still sees every plan alike)."""
     head, _, rank = loss.partition("+")
     if head in RANKING:

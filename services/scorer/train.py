@@ -29,7 +29,7 @@ from services.scorer.data import (
     summary,
 )
 from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
-from services.scorer.losses import check as check_loss
+from services.scorer.loss_names import check as check_loss
 from services.scorer.losses import cost_gains, total_loss
 from services.scorer.metrics import SELECTABLE, Ranked, classification, planning
 from services.scorer.model import PigiConfig, PigiNet, shuffled_tags
@@ -63,7 +63,7 @@ class TrainConfig:
     # there to order a problem's plans, and a classifier that is accurate at 0.5 can still
     # put an infeasible plan first.
     select: str = "top1"
-    loss: str = "bce"  # or a ranking loss over each problem's plans (losses.LOSSES)
+    loss: str = "bce"  # or a ranking loss over each problem's plans (loss_names.LOSSES)
     rank_weight: float = 1.0  # the ranking term's weight in "bce+<ranking>"
     # Leave the plans the opening check refuses (no sampling, no cost to the planner) out of
     # the ranking term, so it ranks feasible plans above the infeasible ones that cost time.

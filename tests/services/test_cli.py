@@ -203,3 +203,16 @@ def test_replay_writes_a_gif_and_refuses_what_it_cannot_write(tmp_path):
     assert "write a .gif or an .mp4" in line
     line = _error_line(pigi("replay", str(solution), "--out", str(out), "--camera", "side"))
     assert "no camera 'side'" in line and "front" in line
+
+
+def test_commands_without_a_model_do_not_import_torch():
+    """The parser and the planning commands leave torch for the commands that load or
+    train a model, so that `pigi` answers a usage error or a task-plan list quickly."""
+    probe = (
+        "import sys; from services.cli.main import build_parser; build_parser(); "
+        "import services.planner.batch_sorted, services.planner.problems; "
+        "print('torch' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False"

@@ -7,7 +7,8 @@ import math
 import pytest
 import torch
 
-from services.scorer.losses import LOSSES, check, cost_gains, ranking_loss, total_loss
+from services.scorer.loss_names import LOSSES, check
+from services.scorer.losses import cost_gains, ranking_loss, total_loss
 from services.scorer.metrics import Ranked, infeasible_before, planning, refine_seconds
 from services.scorer.train import selection_key
 
