@@ -122,7 +122,11 @@ class Renderer:
         used = sorted({raw.renderer for raw in raws}) if raws else [self.renderer]
         return RenderResult("+".join(used), digest, segments, views)
 
+    def problem_cameras(self, problem) -> list[CameraSpec]:
+        """A problem's cameras: its problem set's preset, close-ups on its goal."""
+        preset = preset_for_problem_set(problem.problem_set)
+        return cameras_for(preset, problem.scene, problem_focus(problem))
+
     def render_problem(self, problem) -> RenderResult:
         """A problem's scene from its problem set's preset cameras, close-ups on its goal."""
-        preset = preset_for_problem_set(problem.problem_set)
-        return self.render(problem.scene, preset, focus=problem_focus(problem))
+        return self.render(problem.scene, self.problem_cameras(problem))

@@ -24,7 +24,12 @@ from shared.schemas.scene import Category, Region, RegionKind, Scene
 Preset = Callable[[Scene, Sequence[str]], list[CameraSpec]]
 
 FRIDGES_FOV = 45.0
-FRIDGES_SIZE = (640, 480)
+# 320x240, a quarter of 640x480's pixels and of its render time (TinyRenderer is
+# raster-bound: 22 ms against 84 ms a frame here), rendered while K* runs beside it. The
+# crops are 64 px whatever the view: doors and spaces span 30-70 px of it, tables 80-160,
+# food 6-12 (upsampled, as at 640x480, where they span twice that). The shipped model's
+# scores moved by 0.005 on average when its crops came from this size (docs/model.md).
+FRIDGES_SIZE = (320, 240)
 # Looking down on the scene from in front (-x), a little from the side, like a person
 # standing behind the robot: table tops and open fridge interiors are both visible.
 FRIDGES_DIRECTION = (1.0, 0.12, -0.55)

@@ -8,6 +8,7 @@ writes). Each problem's crops are rendered once and kept in
 from __future__ import annotations
 
 import gzip
+import hashlib
 import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -95,11 +96,12 @@ def cached_crops(
     dataset: str | Path, examples: list[Example], crop_size: int = 64, progress: bool = False
 ) -> dict[str, dict[str, list[np.ndarray]]]:
     """Each example's crops by key, rendering only those not yet in the dataset's cache.
-    A cached entry is kept only for the problem it was rendered from (its digest is stored
-    beside it): a seed whose problem changed, or a cache from before digests, is rendered
-    again."""
+    A cached entry is kept only for the problem and the cameras it was rendered from (their
+    digest is stored beside it): a seed whose problem changed, a preset whose cameras
+    changed (their size, say), or a cache from before digests, is rendered again."""
     from services.renderer import Renderer
-    from services.scorer.prepared import problem_digest
+
+    renderer = Renderer(crop_size=crop_size)
 
     file = Path(dataset) / "cache" / f"scorer-crops-{crop_size}.npz"
     stored: dict[str, np.ndarray] = {}
@@ -114,10 +116,9 @@ def cached_crops(
             continue
         key, name = k.split("|", 1)
         out.setdefault(key, {})[name] = list(arr)
-    wanted = {e.key: problem_digest(e.problem) for e in examples}
+    wanted = {e.key: crop_digest(e.problem, renderer) for e in examples}
     missing = [e for e in examples if e.key not in out or digests.get(e.key) != wanted[e.key]]
     if missing:
-        renderer = Renderer(crop_size=crop_size)
         iterator = missing
         if progress:
             from tqdm import tqdm
@@ -135,7 +136,13 @@ def cached_crops(
     return out
 
 
-_DIGEST = "digest|"  # cache entries holding the problem digest each key was rendered from
+_DIGEST = "digest|"  # cache entries holding the digest each key was rendered from
+
+
+def crop_digest(problem: Problem, renderer) -> str:
+    """sha256 of the problem's JSON and of the cameras `renderer` sees it from."""
+    cameras = [c.model_dump_json() for c in renderer.problem_cameras(problem)]
+    return hashlib.sha256("\n".join([problem.model_dump_json(), *cameras]).encode()).hexdigest()
 
 
 def split_by_problem(

@@ -54,6 +54,13 @@ def test_a_cached_seed_whose_problem_changed_is_rendered_again(tiny_dataset, tmp
     changed = [dataclasses.replace(examples[0], problem=regenerated)]  # same key
     cached_crops(tmp_path, changed)
     assert len(rendered) == 2
+    # the same problem seen by cameras of another size (the preset changed) is rendered again
+    from services.renderer import presets
+
+    width, height = presets.FRIDGES_SIZE
+    monkeypatch.setattr(presets, "FRIDGES_SIZE", (width // 2, height // 2))
+    cached_crops(tmp_path, changed)
+    assert len(rendered) == 3
 
 
 @pytest.mark.slow
