@@ -86,6 +86,7 @@ def summarise(rows: list[dict]) -> dict:
         "success_rate": round(len(solved) / len(rows), 3),
         "valid_solutions": sum(r["valid"] is True for r in solved),
         "invalid_refinements_refused": sum(r.get("invalid_refinements", 0) for r in rows),
+        "mean_total_seconds": round(statistics.mean(r["total_seconds"] for r in rows), 2),
         "median_total_seconds": round(statistics.median(r["total_seconds"] for r in rows), 2),
         "median_seconds_per_successful_refinement": round(
             statistics.median(r["success_refinement_seconds"] for r in solved), 3

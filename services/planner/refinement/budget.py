@@ -14,6 +14,8 @@ class Budget:
     # Halved from 60 and 4,000 once the opening check took the hopeless plans: on 20
     # seeds per set the planner then solves every problem in 120 s, where the double budget
     # misses two fridge-to-fridge problems (bench/planning_baseline.py compares both).
+    # Measured again with the free hand and the hand precheck (c6b45c5, 40 seeds per
+    # Fridges set): both solve all, the double budget 5% and 32% slower on the mean.
     attempts: int = 30  # candidate draws over the whole plan
     samples_per_action: int = 6  # candidate draws before an action gives up (backtracks)
     motion_checks: int = 2000  # validity checks per OMPL query
