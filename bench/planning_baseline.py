@@ -1,8 +1,10 @@
 """Baseline planner over seeds per Fridges set: success, refinement cost, wasted plans.
 
-Two configurations in one run, interleaved per problem so machine noise hits both alike:
-the default per-plan refinement budget and double it. Results per problem are
-appended to a JSON-lines file as they finish, so a rerun resumes where it stopped.
+Configurations in one run, interleaved per problem so machine noise hits them alike: the
+default per-plan refinement budget and double it (the default pair), and, asked for with
+`--configs`, `paper-baseline` (the paper's planner: how many infeasible plans the problems
+themselves put before the solution). Results per problem are appended to a JSON-lines
+file as they finish, so a rerun resumes where it stopped.
 
     python bench/planning_baseline.py --seeds 20 --workers 2 --out bench/results/planning_baseline.json
 
@@ -31,7 +33,7 @@ from services.planner.batch_sorted import PlannerConfig, plan
 from services.planner.problems import PROBLEM_SETS, REFINABLE_SETS, generate_problem
 from services.planner.scoring import BaselineScorer
 from services.planner.validator import verdict
-from shared.schemas.outcome import AttemptStatus, Sampler
+from shared.schemas.outcome import AttemptStatus, PlannerName, Sampler
 from shared.schemas.solution import PlanAttempt
 from shared.worker_pool import worker_pool
 
@@ -41,6 +43,12 @@ CONFIGS = {
     "default-budget": DEFAULT,
     "double-budget": replace(
         DEFAULT, budget=replace(DEFAULT.budget, attempts=60, motion_checks=4000)
+    ),
+    # The paper's baseline (length order, sampling only: no prechecks, nothing set aside),
+    # for how hard the problems are before our planner's checks: the infeasible plans it
+    # refines before the solution are those the problems make fail.
+    "paper-baseline": PlannerConfig.from_options(
+        planner=PlannerName.BASELINE_PAPER, max_seconds=MAX_SECONDS
     ),
 }
 
@@ -115,7 +123,9 @@ def main() -> None:
         "--workers", type=int, default=1, help="problems run at once, each in its own process"
     )
     parser.add_argument(
-        "--configs", default=",".join(CONFIGS), help=f"comma-separated, of {', '.join(CONFIGS)}"
+        "--configs",
+        default="default-budget,double-budget",
+        help=f"comma-separated, of {', '.join(CONFIGS)} (default: %(default)s)",
     )
     parser.add_argument(
         "--summarise-only", action="store_true", help="write the JSON from the rows so far"
