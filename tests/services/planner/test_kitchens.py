@@ -193,7 +193,9 @@ def test_pot_goals_have_the_lid_on(problem_set, seeds):
             height = ITEMS[body.asset.id].height(body.asset.params)
             assert body.pose.z + height < rim
     if problem_set == "counter-to-pot":
-        assert 0 < with_object < len(seeds)  # sometimes an object inside
+        # sometimes an object inside: as before the split, over a sixth and under five
+        # sixths of the problems (5 < n < 25 of 30)
+        assert len(seeds) / 6 < with_object < 5 * len(seeds) / 6
 
 
 @split_seeds()
