@@ -115,14 +115,16 @@ def fitting_heading(
     random, then up to FIT_JITTER further round while they still span it; None if no
     heading within a quarter turn fits."""
 
-    def fits(t: float) -> bool:
-        return asset.width_across(params, t + math.pi / 2 - yaw) <= MAX_GRASP_WIDTH
+    def fits(headings) -> np.ndarray:
+        """Whether the fingers span the item at each heading (one or an array)."""
+        across = np.asarray(headings) + math.pi / 2 - yaw
+        return asset.widths_across(params, across) <= MAX_GRASP_WIDTH
 
     steps = np.arange(int(math.pi / 2 / FIT_STEP) + 1)
 
     def nearest(sign: float) -> float | None:
         headings = theta + sign * steps * FIT_STEP
-        fitting = asset.widths_across(params, headings + math.pi / 2 - yaw) <= MAX_GRASP_WIDTH
+        fitting = fits(headings)
         return float(headings[np.argmax(fitting)]) if fitting.any() else None
 
     edges = [(sign, t) for sign in (1.0, -1.0) if (t := nearest(sign)) is not None]
