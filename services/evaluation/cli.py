@@ -6,7 +6,8 @@ import argparse
 import shlex
 from pathlib import Path
 
-from services.cli.arguments import CliError, positive, positive_float, unit_interval
+from services.cli.arguments import CliError, bounded_int, positive, positive_float, unit_interval
+from shared.schemas.limits import MAX_SEED
 
 
 def _evaluate(args: argparse.Namespace) -> None:
@@ -35,6 +36,7 @@ def _evaluate(args: argparse.Namespace) -> None:
         if not Path(args.model).exists():
             raise CliError(f"--model: no checkpoint at {args.model}")
     config = EvaluateConfig(
+        oracle_labels=_given_labels(args, planners),
         problem_set=args.problem_set,
         n=args.n,
         out=Path(args.out),
@@ -47,6 +49,7 @@ def _evaluate(args: argparse.Namespace) -> None:
             max_seconds=args.max_seconds or MAX_SECONDS,
             threshold=THRESHOLD if args.threshold is None else args.threshold,
             first_draws=args.first_draws,
+            seed=args.refine_seed,
         ),
     )
     from services.planner.dataset.generate import code_version
@@ -57,6 +60,37 @@ def _evaluate(args: argparse.Namespace) -> None:
     print((config.out / "summary.md").read_text())
     if summary["problems"] == 0:
         raise CliError("no problem has a row for every planner")
+
+
+def _given_labels(
+    args: argparse.Namespace, planners: tuple[str, ...]
+) -> dict[str, dict[str, float]] | None:
+    """The Oracle's labels from `--oracle-labels`, with one entry for every problem asked
+    for; None when not given."""
+    from services.evaluation.run import read_labels
+    from services.planner.dataset.seeds import TEST_SEED_START
+
+    if args.oracle_labels is None:
+        return None
+    if "oracle" not in planners:
+        raise CliError("--oracle-labels: the labels are the Oracle's; add oracle to --planners")
+    try:
+        labels = read_labels(Path(args.oracle_labels))
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise CliError(
+            f"--oracle-labels: {args.oracle_labels} is not an oracle_labels.json ({error})"
+        ) from None
+    missing = [
+        key
+        for key in (f"{args.problem_set}:{TEST_SEED_START + i}" for i in range(args.n))
+        if not isinstance(labels.get(key), dict)
+    ]
+    if missing:
+        raise CliError(
+            f"--oracle-labels: {args.oracle_labels} has no labels for {missing[0]}"
+            + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else "")
+        )
+    return labels
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -75,6 +109,10 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--threshold", str(args.threshold)]
     if args.first_draws is not None:
         words += ["--first-draws", str(args.first_draws)]
+    if getattr(args, "refine_seed", 0):
+        words += ["--refine-seed", str(args.refine_seed)]
+    if getattr(args, "oracle_labels", None):
+        words += ["--oracle-labels", args.oracle_labels]
     return shlex.join(words)
 
 
@@ -108,6 +146,18 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
         type=positive,
         help="every planner: draws for each plan's first try, a plan out of them tried "
         "again with the whole budget after the others of its pass (default: off)",
+    )
+    p.add_argument(
+        "--refine-seed",
+        type=bounded_int(0, MAX_SEED, "a seed"),
+        default=0,
+        help="every planner: the refinement draws' seed (default: %(default)s)",
+    )
+    p.add_argument(
+        "--oracle-labels",
+        help="the Oracle refines by this oracle_labels.json (another run's) and no Baseline "
+        "runs to label for it; with another --refine-seed, an Oracle that knows which plans "
+        "are feasible but not how this run's draws fall",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_evaluate)

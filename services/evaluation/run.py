@@ -7,7 +7,10 @@ back to back (interleaved per problem, so machine noise hits all alike), with th
 k and budgets. The Oracle refines only what a labelling run found feasible for that very
 problem: the Baseline's run is that labelling run (it refines plans in length order
 until one succeeds), and its labels are recorded in `oracle_labels.json`, so the Oracle
-can be rerun on its own (`pigi plan --planner oracle --labels ...`).
+can be rerun on its own (`pigi plan --planner oracle --labels ...`). Given labels
+(`oracle_labels`: another run's `oracle_labels.json`), the Oracle refines by those and no
+Baseline runs for it: with another refinement seed (`planner.seed`), the Oracle then knows
+which plans are feasible but not how this run's draws fall.
 
 Rows are appended to `results.jsonl` as each problem finishes; a rerun skips finished
 (problem, planner) pairs.
@@ -48,6 +51,9 @@ class EvaluateConfig:
     planner: PlannerConfig = field(
         default_factory=lambda: PlannerConfig.from_options(max_seconds=MAX_SECONDS)
     )
+    # The Oracle's labels from another run (`read_labels`), keyed as `oracle_labels.json`;
+    # None: this run's Baseline labels each problem.
+    oracle_labels: dict[str, dict[str, float]] | None = None
 
     def planner_config(self, planner: str) -> PlannerConfig:
         """The shared k, budgets and cap, with this planner's own precheck and demotion
@@ -60,11 +66,17 @@ class EvaluateConfig:
         return [TEST_SEED_START + i for i in range(self.n)]
 
     def order(self) -> list[str]:
-        """Baseline first when the Oracle runs: its run labels the problem for the Oracle."""
+        """Baseline first when the Oracle runs on this run's labels: the Baseline's run
+        labels the problem for it."""
         chosen = list(self.planners)
-        if "oracle" in chosen:
+        if "oracle" in chosen and self.oracle_labels is None:
             chosen = ["baseline", *[p for p in chosen if p != "baseline"]]
         return chosen
+
+
+def read_labels(path: Path) -> dict[str, dict[str, float]]:
+    """The labels an `oracle_labels.json` holds, by problem key (`set:seed`)."""
+    return json.loads(path.read_text())["labels"]
 
 
 def oracle_labels(solution: Solution) -> dict[str, float]:
@@ -189,9 +201,11 @@ def evaluate_problem(
         if planner == "oracle" and labels is None:
             raise RuntimeError(f"seed {seed}: no oracle labels recorded and no baseline run")
         solution = run(problem, planner, labels)
-        if planner == "baseline":
+        if planner == "baseline" and config.oracle_labels is None:
             labels = oracle_labels(solution)
-        rows.append(row_of(problem, planner, solution, config.via))
+        rows.append(
+            {**row_of(problem, planner, solution, config.via), "refine_seed": config.planner.seed}
+        )
     return rows, labels
 
 
@@ -216,7 +230,11 @@ def evaluate(config: EvaluateConfig, progress: bool = True) -> list[dict]:
     done: dict[int, set[str]] = {}
     for r in rows:
         done.setdefault(r["seed"], set()).add(r["planner"])
-    labels = json.loads(labels_path.read_text())["labels"] if labels_path.exists() else {}
+    if config.oracle_labels is not None:  # given: recorded beside the rows they made
+        labels = dict(config.oracle_labels)
+        labels_path.write_text(json.dumps({"labels": labels}, indent=1) + "\n")
+    else:
+        labels = read_labels(labels_path) if labels_path.exists() else {}
     todo = [s for s in config.seeds() if not set(config.order()) <= done.get(s, set())]
     bar = tqdm(total=len(todo), desc=f"evaluate {config.problem_set}", disable=not progress)
     context = get_context("spawn")

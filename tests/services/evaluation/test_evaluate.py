@@ -4,13 +4,14 @@ resumption, the summary's arithmetic, and the files a reader looks at."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from services.evaluation.diagnosis import explain
 from services.evaluation.report import markdown, summarise, write
-from services.evaluation.run import EvaluateConfig, evaluate, read_rows
+from services.evaluation.run import EvaluateConfig, evaluate, read_labels, read_rows
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset.seeds import TEST_SEED_START
 
@@ -438,3 +439,70 @@ def test_an_oracle_miss_where_the_baseline_missed_too_is_told_as_no_label():
     assert "The Oracle had no feasible label on 1:" in why
     rows[2] = _row(1, "baseline", 10.0, 3)  # the Baseline solved it: a refinement miss
     assert "no feasible label" not in "\n".join(explain(summarise(rows, PLANNERS)))
+
+
+def test_given_oracle_labels_need_no_baseline_run_and_must_cover_the_problems(tmp_path, capsys):
+    from services.cli.main import main
+
+    key = f"table-to-fridge:{TEST_SEED_START}"
+    given = {key: {"pick(a) place(a, b)": 1.0}}
+    config = EvaluateConfig(problem_set="table-to-fridge", n=1, out=tmp_path,
+                            planners=("pigi", "oracle"), oracle_labels=given)  # fmt: skip
+    assert config.order() == ["pigi", "oracle"]  # nobody labels: the labels are given
+    assert replace(config, oracle_labels=None).order() == ["baseline", "pigi", "oracle"]
+
+    labels = tmp_path / "oracle_labels.json"
+    labels.write_text(json.dumps({"labels": given}))
+    base = ["evaluate", "--problem-set", "table-to-fridge", "--out", str(tmp_path / "o")]
+    assert main([*base, "--planners", "baseline", "--oracle-labels", str(labels)]) == 2
+    assert "--oracle-labels" in capsys.readouterr().err and not (tmp_path / "o").exists()
+    assert main([*base, "--n", "2", "--planners", "oracle", "--oracle-labels", str(labels)]) == 2
+    err = capsys.readouterr().err
+    assert f"no labels for table-to-fridge:{TEST_SEED_START + 1}" in err
+    (tmp_path / "bad.json").write_text("not json")
+    assert main([*base, "--planners", "oracle", "--oracle-labels", str(tmp_path / "bad.json")]) == 2
+    assert "--oracle-labels" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main([*base, "--refine-seed", "-1"])
+    assert "--refine-seed" in capsys.readouterr().err
+
+
+def test_the_reproduce_command_carries_the_refine_seed_and_given_labels():
+    import argparse
+
+    from services.evaluation.cli import _command
+
+    args = argparse.Namespace(problem_set="fridge-to-fridge", n=5, planners="pigi,oracle",
+                              out="o", model="m.pt", via="process", workers=1,
+                              max_seconds=None, threshold=None, first_draws=None,
+                              refine_seed=0, oracle_labels=None)  # fmt: skip
+    assert "--refine-seed" not in _command(args) and "--oracle-labels" not in _command(args)
+    args.refine_seed, args.oracle_labels = 1, "docs/results/fridge-to-fridge/oracle_labels.json"
+    assert _command(args).endswith(
+        "--refine-seed 1 --oracle-labels docs/results/fridge-to-fridge/oracle_labels.json"
+    )
+
+
+@pytest.mark.slow  # it plans
+def test_an_oracle_on_given_labels_refines_with_this_runs_draws(tmp_path):
+    first = EvaluateConfig(
+        problem_set="table-to-fridge",
+        n=1,
+        out=tmp_path / "first",
+        planners=("oracle",),
+        planner=PlannerConfig.from_options(k=10, plan_attempts=20, max_seconds=60.0),
+    )
+    evaluate(first, progress=False)
+    labels = read_labels(tmp_path / "first" / "oracle_labels.json")
+    again = replace(
+        first,
+        out=tmp_path / "again",
+        oracle_labels=labels,
+        planner=replace(first.planner, seed=1),
+    )
+    rows = evaluate(again, progress=False)
+    assert [(r["planner"], r["refine_seed"]) for r in rows] == [("oracle", 1)]
+    assert read_labels(tmp_path / "again" / "oracle_labels.json") == labels  # recorded
+    known = labels[f"table-to-fridge:{TEST_SEED_START}"]
+    if rows[0]["success"] and rows[0]["plans_refined"] == 1:  # the labels' feasible plan first
+        assert known[rows[0]["plan"]] == 1.0
