@@ -132,13 +132,27 @@ class Replay:
             return "robot"
         return self.world.part(body_id, link).name
 
-    def _contacts(self, handle: str | None) -> list[str]:
+    def _moving(self, segment: Segment) -> frozenset[int]:
+        """The bodies a segment moves from one waypoint to the next: the robot, the item
+        in its hand and the body whose door it swings. Nothing else moves within it."""
+        moving = {self.base, self.arm}
+        if self.held is not None:
+            moving.add(self.world.body_ids[self.held.body])
+        if segment.door is not None and segment.door_angles:
+            moving.add(self.world.body_ids[segment.door.partition("::")[0]])
+        return frozenset(moving)
+
+    def _contacts(self, handle: str | None, moving: frozenset[int] | None = None) -> list[str]:
+        """What touches what it may not. Only pairs with a body in `moving` (None: every
+        pair): a pair of bodies that stood still since the last check touches as it did."""
         ids = [*self.world.body_ids.values(), self.base, self.arm]
         held = self.world.body_ids[self.held.body] if self.held else None
         bad: list[str] = []
         for i, a in enumerate(ids):
             for b in ids[i + 1 :]:
                 if {a, b} == {self.base, self.arm}:
+                    continue
+                if moving is not None and a not in moving and b not in moving:
                     continue
                 for p in self.c.getClosestPoints(a, b, distance=0.0):
                     if p[8] >= -PENETRATION:
@@ -147,6 +161,8 @@ class Replay:
                         continue
                     bad.append(f"{self._name(a, p[3])} with {self._name(b, p[4])}")
         for body, a, b in self.door_pairs:
+            if moving is not None and body not in moving:
+                continue
             if any(p[8] < -PENETRATION for p in self.c.getClosestPoints(body, body, 0.0, a, b)):
                 bad.append(f"{self._name(body, a)} with {self._name(body, b)}")
         for la in range(1, GRASP_LINK):  # panda_link1 on; link0 rides the torso
@@ -190,6 +206,7 @@ class Replay:
             where = f"segment {k} ({segment.kind} of action {segment.action})"
             self._join(segment, where)
             self._grasp_state(segment, where)
+            moving = self._moving(segment)
             for i in range(len(segment)):
                 self.at = Step(index, k, i, segment.action)
                 base, arm, angle = segment.waypoint(i)
@@ -200,7 +217,8 @@ class Replay:
                 self._set(base, arm, segment.door, angle)
                 if i == 0 and segment.grasped_handle:
                     self._check_handle(segment.grasped_handle, where)
-                bad = self._contacts(segment.grasped_handle)
+                # Every pair at a segment's first waypoint; after it, what the segment moves.
+                bad = self._contacts(segment.grasped_handle, None if i == 0 else moving)
                 if bad:
                     raise Violation(f"{at}: collision: {bad[0]}")
                 if i > 0:

@@ -142,3 +142,63 @@ def test_the_refiner_refuses_a_held_item_grazing_deeper_than_its_margin():
         hand = c.invertTransform(*grasp_frame(world))
         held = Attachment("tomato1", c.multiplyTransforms(*hand, (x, y, hi), (0, 0, 0, 1)))
         assert not CollisionChecker(world).free(held, base_moved=False)
+
+
+def test_what_a_segment_moves_is_checked_at_every_waypoint(solved):
+    """After a segment's first waypoint only pairs with a moving body are checked: the
+    robot, what it holds and the body whose door it swings must all be among them."""
+    from services.planner.validator import Replay
+
+    with Replay(solved) as replay:
+        ids = replay.world.body_ids
+        kinds = set()
+        for step in replay.steps():
+            segment = solved.segments[step.segment]
+            moving = replay._moving(segment)
+            assert {replay.base, replay.arm} <= moving
+            if replay.held is not None:
+                assert ids[replay.held.body] in moving
+                kinds.add("held")
+            if segment.door is not None:
+                assert ids[segment.door.partition("::")[0]] in moving
+                kinds.add("pull")
+        assert kinds == {"held", "pull"}  # the plan pulls, picks and places
+
+
+def _exhaustive(monkeypatch):
+    from services.planner.validator import Replay
+
+    every = Replay._contacts
+    monkeypatch.setattr(Replay, "_contacts", lambda self, handle, moving=None: every(self, handle))
+
+
+@pytest.mark.parametrize("kind", ["pull", "arm", "base", "approach"])
+def test_checking_the_moving_pairs_finds_what_checking_every_pair_finds(solved, kind, monkeypatch):
+    """Waypoints pushed into the scene mid-segment: the same verdict, word for word, as
+    when every pair is checked at every waypoint."""
+    verdicts = []
+    for shift in (0.6, 1.0, -0.6):
+        tampered = solved.model_copy(deep=True)
+        segment = _long(tampered, kind)
+        middle = len(segment) // 2
+        if len(segment.base) > 1:
+            x, y, yaw = segment.base[middle]
+            segment.base[middle] = (x + shift, y, yaw)
+        else:
+            q = list(segment.arm[middle])
+            q[1] += shift
+            segment.arm[middle] = tuple(q)
+        verdicts.append(tampered)
+    with monkeypatch.context() as m:
+        _exhaustive(m)
+        expected = [_verdict(t) for t in verdicts]
+    assert [_verdict(t) for t in verdicts] == expected
+    assert any("collision" in v for v in expected)  # the tampering did reach into something
+
+
+def _verdict(solution) -> str:
+    try:
+        validate(solution)
+    except Violation as violation:
+        return str(violation)
+    return "valid"
