@@ -1,15 +1,18 @@
 """What demoting plans after a refinement failure is worth, measured on labelled datasets.
 
-Four rules, compared on the same plans in one run, all `FailedSteps` from the planner:
+Five rules, compared on the same plans in one run, all `FailedSteps` from the planner:
 - `prefix`: a plan is demoted when it starts with the actions up to one that failed (the
   first rule, `FailedSteps()` without a task);
 - `step`: when it takes an action from a symbolic state where that action failed, however
   the state was reached (`FailedSteps(task, blame=False)`, the rule before blame);
 - `blame`: when it takes the failed action with the doors and items the failure blamed as
-  they were then (the whole state where it blamed none: `FailedSteps(task, grasp=False)`);
+  they were then (the whole state where it blamed none: `FailedSteps(task, grasp=False,
+  frame=False)`);
 - `grasp`: `blame`, and a first pick the grasp-fit precheck refused is met by every plan
-  that picks the item where it stands for the same next place, the planner's rule now
-  (the datasets predate that precheck and hold no such refusal: it equals `blame` here).
+  that picks the item where it stands for the same next place (the datasets predate that
+  precheck and hold no such refusal: it equals `blame` here);
+- `frame`: `grasp`, and a blamed pick from a space or place into one keyed on its space's
+  own doors too, the planner's rule now.
 
 Each solved problem's clean-labelled plans are walked in the length-order baseline's order,
 each failure recorded as it comes. Per rule: the plans it covers, how many of those have a
@@ -50,8 +53,9 @@ RULES: dict[str, Callable[[Task], FailedSteps | None]] = {
     "none": lambda task: None,
     "prefix": lambda task: FailedSteps(),
     "step": lambda task: FailedSteps(task, blame=False),
-    "blame": lambda task: FailedSteps(task, grasp=False),
-    "grasp": lambda task: FailedSteps(task),
+    "blame": lambda task: FailedSteps(task, grasp=False, frame=False),
+    "grasp": lambda task: FailedSteps(task, frame=False),
+    "frame": lambda task: FailedSteps(task),
 }
 Walk = list[tuple[TaskPlan, LabelledPlan]]
 _ACTION = re.compile(r"\w+: action (\d+) ")

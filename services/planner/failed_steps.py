@@ -11,7 +11,11 @@ in the way, an item on the path). When some of those are things a plan can chang
 it can pull, an item it can move), the step that failed is the action with *those* parts as
 they were: a plan that takes the same action with the blamed doors and items as they were
 meets the same obstacle, whatever else it pulled first; one that pulled a blamed door is a
-new try. Without such parts, the whole symbolic state counts.
+new try. Without such parts, the whole symbolic state counts. A pick from a space or a
+place into one counts its space's own doors too, blamed or not (`frame`): they frame the
+opening the hand goes through, so a plan that pulled another of them reaches in another
+way (the failure names the three parts hit most, and the neighbour's doors, hit often,
+can crowd out the one that decided it).
 
 One failure says more than its state (`grasp=True`): a pick the precheck refused because
 no grasp could hold the item for its next place (`Sampler.GRASP_WIDTH`, `fitting.py`)
@@ -116,11 +120,13 @@ class _Plan:
 class FailedSteps:
     """The failures refinement has met in one problem, and which plans would meet them
     again. `blame=False` keys every failure on the whole state (the rule before blame);
-    `grasp=False` keys a pick no grasp fits as any other failure."""
+    `grasp=False` keys a pick no grasp fits as any other failure; `frame=False` keys a
+    blamed pick or place on the blamed parts alone, not on its space's doors too."""
 
     task: Task | None = None
     blame: bool = True
     grasp: bool = True
+    frame: bool = True
     _failures: list[_Failure] = field(default_factory=list)
     _plans: dict[str, _Plan] = field(default_factory=dict)  # by skeleton: asked about often
 
@@ -151,7 +157,25 @@ class FailedSteps:
         # The parts the failure blames that a plan can change, the acted-on ones aside (an
         # item picked always meets itself).
         parts = frozenset(colliding) & self._changeable if self.blame else frozenset()
-        self._failures.append(_Failure(step, parts - set(step.action.args)))
+        parts -= set(step.action.args)
+        if parts and self.frame:
+            parts |= self._framing(step)
+        self._failures.append(_Failure(step, parts))
+
+    def _framing(self, step: _Step) -> Parts:
+        """The doors of the body whose space a pick takes from or a place puts into: they
+        frame the opening the hand goes through, whatever the failure blamed most."""
+        action = step.action
+        region = None
+        if action.name == ActionName.PLACE:
+            region = action.args[1]
+        elif action.name == ActionName.PICK and step.state is not None:
+            item = action.args[0]
+            region = next((f[2] for f in step.state if f[0] == "at" and f[1] == item), None)
+        if region is None or "::" not in region:
+            return frozenset()
+        body = region.split("::")[0] + "::"
+        return frozenset(part for part in self._changeable if part.startswith(body))
 
     def covers(self, task_plan: TaskPlan) -> bool:
         """Whether the plan would meet a failure again (the failed plan itself included)."""

@@ -91,8 +91,9 @@ def test_a_step_that_failed_more_often_counts_more(task):
 
 def test_a_blamed_door_left_as_it_was_meets_the_failure_again(task):
     """The place failed with fridge2::door2 in the way: any plan that places there with
-    that door as it was meets it again, whatever else it pulled; pulling it is a new try."""
-    failed = FailedSteps(task)
+    that door as it was meets it again, whatever else it pulled; pulling it is a new try.
+    (Without `frame`: the place's own fridge's other doors are left out too.)"""
+    failed = FailedSteps(task, frame=False)
     failed.record(
         plan(f"pull(fridge2::door1) {GOAL}"), AttemptStatus.TIMEOUT, 2, ["fridge2::door2"]
     )
@@ -131,3 +132,45 @@ def test_failures_met_are_counted_once_each_as_they_come(task):
     failed.record(blocked, AttemptStatus.TIMEOUT, 1, ["fridge1::door2"])
     assert failed.failures(blocked) == 2  # the new failure is looked at on the next ask
     assert failed.failures(plan(f"pull(fridge2::door1) {GOAL}")) == 1
+
+
+def test_a_blamed_place_counts_the_doors_of_the_space_it_goes_into(task):
+    """The place into fridge2 failed blaming fridge1's door (hit most on the way): a plan
+    that placed there with fridge2's own doors as they were meets it again, one that
+    pulled another of fridge2's doors reaches in another way."""
+    failed = FailedSteps(task)
+    tried = plan(f"pull(fridge2::door1) pull(fridge1::door1) {GOAL}")
+    failed.record(tried, AttemptStatus.TIMEOUT, 3, ["fridge1::door1", "fridge1"])
+    assert failed.covers(plan(f"pull(fridge1::door1) pull(fridge2::door1) {GOAL}"))  # a twin
+    assert not failed.covers(plan(f"pull(fridge2::door1) pull(fridge2::door2) {GOAL}"))
+    assert not failed.covers(
+        plan(f"pull(fridge2::door2) pull(fridge2::door1) pull(fridge1::door1) {GOAL}")
+    )
+    assert not failed.covers(plan(f"pull(fridge2::door1) {GOAL}"))  # the blamed door shut
+    # Keyed on the blamed door alone, the plan that also pulled fridge2's other door met it.
+    blamed = FailedSteps(task, frame=False)
+    blamed.record(tried, AttemptStatus.TIMEOUT, 3, ["fridge1::door1", "fridge1"])
+    assert blamed.covers(
+        plan(f"pull(fridge2::door2) pull(fridge2::door1) pull(fridge1::door1) {GOAL}")
+    )
+
+
+def test_a_blamed_pick_counts_the_doors_of_the_space_it_takes_from():
+    """fridge-to-fridge 6: bottle1 goes from fridge2 (two doors) into fridge1. A pick out
+    of fridge2 that failed blaming fridge1's door keys on fridge2's doors too."""
+    task = ground(generate_problem("fridge-to-fridge", 6))
+    move = "pick(bottle1) place(bottle1, fridge1::space1)"
+    tried = plan(f"pull(fridge2::door1) pull(fridge1::door1) pull(fridge1::door2) {move}")
+    failed = FailedSteps(task)
+    failed.record(tried, AttemptStatus.TIMEOUT, 3, ["fridge1::door1"])
+    assert failed.covers(
+        plan(f"pull(fridge1::door1) pull(fridge2::door1) pull(fridge1::door2) {move}")
+    )
+    other_door = plan(
+        f"pull(fridge2::door1) pull(fridge2::door2) pull(fridge1::door1) pull(fridge1::door2) "
+        f"{move}"
+    )
+    assert not failed.covers(other_door)
+    blamed = FailedSteps(task, frame=False)
+    blamed.record(tried, AttemptStatus.TIMEOUT, 3, ["fridge1::door1"])
+    assert blamed.covers(other_door)
