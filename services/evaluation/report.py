@@ -48,6 +48,10 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
         by_seed.setdefault(r["seed"], {})[r["planner"]] = r
     seeds = sorted(s for s, got in by_seed.items() if all(p in got for p in planners))
     out: dict = {"problems": len(seeds), "seeds": seeds, "planners": {}}
+    # the refinement draws' seeds (rows from before the field drew from 0)
+    out["refine_seeds"] = sorted(
+        {by_seed[s][p].get("refine_seed", 0) for s in seeds for p in planners}
+    )
     for p in planners:
         mine = [by_seed[s][p] for s in seeds]
         solved = [r for r in mine if r["success"]]
@@ -216,6 +220,7 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
         "paper's baseline (length order, sampling only); `baseline` is ours (length order "
         "with the opening check).",
         "",
+        *_draws(summary.get("refine_seeds", [0])),
         f"Reproduce: `{command}`",
         "",
         "| planner | success | valid / invalid / unchecked | mean s | median s | std s | "
@@ -258,6 +263,17 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
         "Figures: [runtime.png](runtime.png), [false_positives.png](false_positives.png).",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _draws(seeds: list[int]) -> list[str]:
+    """A line when refinement drew from another seed than the default's 0."""
+    if seeds in ([], [0]):
+        return []
+    return [
+        f"Refinement draws from seed {', '.join(map(str, seeds))}. An Oracle on another run's "
+        "labels (`--oracle-labels`) knows which plans refined there, not how these draws fall.",
+        "",
+    ]
 
 
 def _headline(c: dict, paper_note: bool = True) -> list[str]:

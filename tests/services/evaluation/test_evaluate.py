@@ -506,3 +506,13 @@ def test_an_oracle_on_given_labels_refines_with_this_runs_draws(tmp_path):
     known = labels[f"table-to-fridge:{TEST_SEED_START}"]
     if rows[0]["success"] and rows[0]["plans_refined"] == 1:  # the labels' feasible plan first
         assert known[rows[0]["plan"]] == 1.0
+
+
+def test_a_summary_says_when_refinement_drew_from_another_seed():
+    rows = _rows({"baseline": (3.0, 2.0), "pigi": (2.0, 1.0), "oracle": (1.5, 1.0)})
+    plain = summarise(rows, ["baseline", "pigi", "oracle"])
+    assert plain["refine_seeds"] == [0]  # rows from before the field drew from 0
+    assert "Refinement draws from seed" not in markdown("table-to-fridge", plain, "pigi ...")
+    redrawn = summarise([{**r, "refine_seed": 1} for r in rows], ["baseline", "pigi", "oracle"])
+    assert redrawn["refine_seeds"] == [1]
+    assert "Refinement draws from seed 1." in markdown("table-to-fridge", redrawn, "pigi ...")
