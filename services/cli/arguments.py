@@ -20,6 +20,7 @@ def bounded_int(low: int, high: int | None = None, what: str = "") -> Callable[[
             raise argparse.ArgumentTypeError(f"must be {span}, got {value}")
         return value
 
+    check.__name__ = "integer"  # argparse's word for a value that is not one
     return check
 
 

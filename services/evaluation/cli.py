@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+from dataclasses import replace
 from pathlib import Path
 
 from services.cli.arguments import CliError, bounded_int, positive, positive_float, unit_interval
@@ -12,7 +13,7 @@ from shared.schemas.limits import MAX_SEED
 
 def _evaluate(args: argparse.Namespace) -> None:
     from services.evaluation.report import write
-    from services.evaluation.run import MAX_SECONDS, EvaluateConfig, evaluate
+    from services.evaluation.run import MAX_SECONDS, EvaluateConfig, evaluate, mismatch
     from services.planner.batch_sorted import THRESHOLD, PlannerConfig
     from services.planner.problems import PROBLEM_SETS
     from shared.schemas.outcome import PlannerName
@@ -36,7 +37,6 @@ def _evaluate(args: argparse.Namespace) -> None:
         if not Path(args.model).exists():
             raise CliError(f"--model: no checkpoint at {args.model}")
     config = EvaluateConfig(
-        oracle_labels=_given_labels(args, planners),
         problem_set=args.problem_set,
         n=args.n,
         out=Path(args.out),
@@ -52,6 +52,9 @@ def _evaluate(args: argparse.Namespace) -> None:
             seed=args.refine_seed,
         ),
     )
+    config = replace(config, oracle_labels=_given_labels(args, config))
+    if (why := mismatch(config)) is not None:
+        raise CliError(f"--out: {why}")
     from services.planner.dataset.generate import code_version
 
     code = code_version()  # before the run: what the rows are made by
@@ -62,29 +65,20 @@ def _evaluate(args: argparse.Namespace) -> None:
         raise CliError("no problem has a row for every planner")
 
 
-def _given_labels(
-    args: argparse.Namespace, planners: tuple[str, ...]
-) -> dict[str, dict[str, float]] | None:
-    """The Oracle's labels from `--oracle-labels`, with one entry for every problem asked
-    for; None when not given."""
+def _given_labels(args: argparse.Namespace, config) -> dict[str, dict[str, float]] | None:
+    """The Oracle's labels from `--oracle-labels`, with an entry for every problem of
+    `config`; None when not given."""
     from services.evaluation.run import read_labels
-    from services.planner.dataset.seeds import TEST_SEED_START
 
     if args.oracle_labels is None:
         return None
-    if "oracle" not in planners:
+    if "oracle" not in config.planners:
         raise CliError("--oracle-labels: the labels are the Oracle's; add oracle to --planners")
     try:
         labels = read_labels(Path(args.oracle_labels))
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        raise CliError(
-            f"--oracle-labels: {args.oracle_labels} is not an oracle_labels.json ({error})"
-        ) from None
-    missing = [
-        key
-        for key in (f"{args.problem_set}:{TEST_SEED_START + i}" for i in range(args.n))
-        if not isinstance(labels.get(key), dict)
-    ]
+    except ValueError as error:
+        raise CliError(f"--oracle-labels: {error}") from None
+    missing = [key for key in config.label_keys() if key not in labels]
     if missing:
         raise CliError(
             f"--oracle-labels: {args.oracle_labels} has no labels for {missing[0]}"
@@ -109,9 +103,9 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--threshold", str(args.threshold)]
     if args.first_draws is not None:
         words += ["--first-draws", str(args.first_draws)]
-    if getattr(args, "refine_seed", 0):
+    if args.refine_seed:
         words += ["--refine-seed", str(args.refine_seed)]
-    if getattr(args, "oracle_labels", None):
+    if args.oracle_labels:
         words += ["--oracle-labels", args.oracle_labels]
     return shlex.join(words)
 

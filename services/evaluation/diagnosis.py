@@ -90,10 +90,15 @@ def explain(summary: dict) -> list[str]:
         missed = {(u["planner"], u["seed"]) for u in d["unsolved"]}
         blind = sorted(s for p, s in missed if p == "oracle" and ("baseline", s) in missed)
         if blind:
+            labeller = (
+                "run whose labels it was given"
+                if summary.get("labels_given")
+                else "Baseline's run, which labels its problem for it,"
+            )
             lines.append(
                 f"- The Oracle had no feasible label on {', '.join(map(str, blind))}: the "
-                "Baseline's run, which labels its problem for it, found no plan that refines, "
-                "so the Oracle refined in length order like the Baseline."
+                f"{labeller} found no plan that refines, so the Oracle refined in length order "
+                "like the Baseline."
             )
     if d.get("not_valid"):
         cases = ", ".join(

@@ -52,6 +52,9 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
     out["refine_seeds"] = sorted(
         {by_seed[s][p].get("refine_seed", 0) for s in seeds for p in planners}
     )
+    out["labels_given"] = any(
+        by_seed[s][p].get("labels_given", False) for s in seeds for p in planners
+    )
     for p in planners:
         mine = [by_seed[s][p] for s in seeds]
         solved = [r for r in mine if r["success"]]
@@ -220,7 +223,7 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
         "paper's baseline (length order, sampling only); `baseline` is ours (length order "
         "with the opening check).",
         "",
-        *_draws(summary.get("refine_seeds", [0])),
+        *_draws(summary.get("refine_seeds", [0]), summary.get("labels_given", False)),
         f"Reproduce: `{command}`",
         "",
         "| planner | success | valid / invalid / unchecked | mean s | median s | std s | "
@@ -265,15 +268,17 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _draws(seeds: list[int]) -> list[str]:
-    """A line when refinement drew from another seed than the default's 0."""
-    if seeds in ([], [0]):
-        return []
-    return [
-        f"Refinement draws from seed {', '.join(map(str, seeds))}. An Oracle on another run's "
-        "labels (`--oracle-labels`) knows which plans refined there, not how these draws fall.",
-        "",
-    ]
+def _draws(seeds: list[int], given: bool) -> list[str]:
+    """Where the draws and the Oracle's labels came from, when not the default's."""
+    words = []
+    if seeds not in ([], [0]):
+        words.append(f"Refinement draws from seed {', '.join(map(str, seeds))}.")
+    if given:
+        words.append(
+            "The Oracle refines by another run's labels (`--oracle-labels`)"
+            + (": it knows which plans refined there, not how these draws fall." if words else ".")
+        )
+    return [" ".join(words), ""] if words else []
 
 
 def _headline(c: dict, paper_note: bool = True) -> list[str]:

@@ -65,6 +65,15 @@ class EvaluateConfig:
     def seeds(self) -> list[int]:
         return [TEST_SEED_START + i for i in range(self.n)]
 
+    def label_keys(self) -> list[str]:
+        """The problems' keys in `oracle_labels.json`."""
+        return [_key(self, seed) for seed in self.seeds()]
+
+    def draws(self) -> dict:
+        """What each row records of where its draws and the Oracle's labels came from: a
+        rerun into the same `out` must match it (`mismatch`)."""
+        return {"refine_seed": self.planner.seed, "labels_given": self.oracle_labels is not None}
+
     def order(self) -> list[str]:
         """Baseline first when the Oracle runs on this run's labels: the Baseline's run
         labels the problem for it."""
@@ -75,8 +84,20 @@ class EvaluateConfig:
 
 
 def read_labels(path: Path) -> dict[str, dict[str, float]]:
-    """The labels an `oracle_labels.json` holds, by problem key (`set:seed`)."""
-    return json.loads(path.read_text())["labels"]
+    """The labels an `oracle_labels.json` holds, by problem key (`set:seed`); ValueError,
+    naming what is wrong, for a file that is not one."""
+    try:
+        labels = json.loads(path.read_text()).get("labels")
+    except (OSError, ValueError, AttributeError) as error:
+        raise ValueError(f"{path} is not an oracle_labels.json ({error})") from None
+    if not isinstance(labels, dict):
+        raise ValueError(f"{path}: labels: expected an object of problem keys")
+    for key, known in labels.items():
+        if not isinstance(known, dict) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in known.values()
+        ):
+            raise ValueError(f"{path}: labels.{key}: expected an object of plans and numbers")
+    return labels
 
 
 def oracle_labels(solution: Solution) -> dict[str, float]:
@@ -203,14 +224,33 @@ def evaluate_problem(
         solution = run(problem, planner, labels)
         if planner == "baseline" and config.oracle_labels is None:
             labels = oracle_labels(solution)
-        rows.append(
-            {**row_of(problem, planner, solution, config.via), "refine_seed": config.planner.seed}
-        )
+        rows.append({**row_of(problem, planner, solution, config.via), **config.draws()})
     return rows, labels
 
 
 def _key(config: EvaluateConfig, seed: int) -> str:
     return f"{config.problem_set}:{seed}"  # services.planner.scoring.problem_key
+
+
+def mismatch(config: EvaluateConfig) -> str | None:
+    """Why the rows already in `config.out` are not this run's to resume (other draws, or
+    the Oracle's labels from elsewhere), or None. Rows from before the fields drew from
+    seed 0 on their own Baseline's labels."""
+    want = config.draws()
+    for row in read_rows(config.out / "results.jsonl"):
+        if row["problem_set"] != config.problem_set:
+            continue
+        have = {
+            "refine_seed": row.get("refine_seed", 0),
+            "labels_given": row.get("labels_given", False),
+        }
+        if have != want:
+            source = "given labels" if have["labels_given"] else "its own run's labels"
+            return (
+                f"{config.out} holds rows drawn from refine seed {have['refine_seed']}, the "
+                f"Oracle on {source}; use another --out"
+            )
+    return None
 
 
 def read_rows(path: Path) -> list[dict]:
@@ -231,7 +271,9 @@ def evaluate(config: EvaluateConfig, progress: bool = True) -> list[dict]:
     for r in rows:
         done.setdefault(r["seed"], set()).add(r["planner"])
     if config.oracle_labels is not None:  # given: recorded beside the rows they made
-        labels = dict(config.oracle_labels)
+        labels = {
+            k: config.oracle_labels[k] for k in config.label_keys() if k in config.oracle_labels
+        }
         labels_path.write_text(json.dumps({"labels": labels}, indent=1) + "\n")
     else:
         labels = read_labels(labels_path) if labels_path.exists() else {}
@@ -254,7 +296,8 @@ def evaluate(config: EvaluateConfig, progress: bool = True) -> list[dict]:
         }
         for future in as_completed(futures):
             new_rows, labelled = future.result()
-            if labelled is not None:  # labels first: a row never lacks its oracle's labels
+            if labelled is not None and config.oracle_labels is None:
+                # labels first: a row never lacks its oracle's labels
                 labels[_key(config, futures[future])] = labelled
                 labels_path.write_text(json.dumps({"labels": labels}, indent=1) + "\n")
             for row in new_rows:

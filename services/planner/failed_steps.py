@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 from shared.domain.symbolic import Fact, State, Task
+from shared.domain.symbols import SEPARATOR
 from shared.schemas import TaskPlan
 from shared.schemas.outcome import AttemptStatus, Sampler
 from shared.schemas.plan import Action, ActionName, next_place
@@ -88,7 +89,9 @@ class _Step:
 @dataclass(frozen=True)
 class _Failure:
     step: _Step
-    parts: Parts  # the blamed parts a plan can change; empty: the whole state counts
+    # the blamed parts a plan can change (and, with `frame`, its space's doors); empty: the
+    # whole state counts
+    parts: Parts
     grasp: bool = False  # a first pick no grasp fits: its item and next place count
 
     @cached_property
@@ -169,13 +172,13 @@ class FailedSteps:
         region = None
         if action.name == ActionName.PLACE:
             region = action.args[1]
-        elif action.name == ActionName.PICK and step.state is not None:
-            item = action.args[0]
-            region = next((f[2] for f in step.state if f[0] == "at" and f[1] == item), None)
-        if region is None or "::" not in region:
+        elif action.name == ActionName.PICK:
+            facts = step.about(frozenset({action.args[0]}))[0]
+            region = next((f[2] for f in facts if f[0] == "at"), None)
+        body, separator, _ = (region or "").partition(SEPARATOR)
+        if not separator:  # a table or a counter: no doors
             return frozenset()
-        body = region.split("::")[0] + "::"
-        return frozenset(part for part in self._changeable if part.startswith(body))
+        return frozenset(part for part in self._changeable if part.startswith(body + SEPARATOR))
 
     def covers(self, task_plan: TaskPlan) -> bool:
         """Whether the plan would meet a failure again (the failed plan itself included)."""

@@ -352,7 +352,8 @@ def test_the_reproduce_command_carries_a_threshold_and_first_draws_that_were_set
 
     args = argparse.Namespace(problem_set="fridge-to-fridge", n=5, planners="pigi", out="o",
                               model="m.pt", via="process", workers=1, max_seconds=None,
-                              threshold=None, first_draws=None)  # fmt: skip
+                              threshold=None, first_draws=None, refine_seed=0,
+                              oracle_labels=None)  # fmt: skip
     assert "--threshold" not in _command(args) and "--first-draws" not in _command(args)
     args.threshold = 0.0
     assert _command(args).endswith("--threshold 0.0")
@@ -459,9 +460,23 @@ def test_given_oracle_labels_need_no_baseline_run_and_must_cover_the_problems(tm
     assert main([*base, "--n", "2", "--planners", "oracle", "--oracle-labels", str(labels)]) == 2
     err = capsys.readouterr().err
     assert f"no labels for table-to-fridge:{TEST_SEED_START + 1}" in err
-    (tmp_path / "bad.json").write_text("not json")
-    assert main([*base, "--planners", "oracle", "--oracle-labels", str(tmp_path / "bad.json")]) == 2
-    assert "--oracle-labels" in capsys.readouterr().err
+    for bad in ("not json", '{"labels": []}', '{"labels": null}', "[1]",
+                json.dumps({"labels": {key: {"pick(a) place(a, b)": "x"}}})):  # fmt: skip
+        (tmp_path / "bad.json").write_text(bad)
+        assert (
+            main([*base, "--planners", "oracle", "--oracle-labels", str(tmp_path / "bad.json")])
+            == 2
+        )
+        assert "--oracle-labels" in capsys.readouterr().err
+    # Rows drawn otherwise are not this run's to resume.
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "results.jsonl").write_text(json.dumps({**_row(TEST_SEED_START, "oracle", 1.0, 0),
+                                                   "refine_seed": 0}) + "\n")  # fmt: skip
+    resume = [*base, "--n", "1", "--planners", "oracle", "--oracle-labels", str(labels)]
+    assert main([*resume, "--refine-seed", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "error: --out:" in err and "refine seed 0" in err and "its own run's labels" in err
     with pytest.raises(SystemExit):
         main([*base, "--refine-seed", "-1"])
     assert "--refine-seed" in capsys.readouterr().err
@@ -501,18 +516,31 @@ def test_an_oracle_on_given_labels_refines_with_this_runs_draws(tmp_path):
         planner=replace(first.planner, seed=1),
     )
     rows = evaluate(again, progress=False)
-    assert [(r["planner"], r["refine_seed"]) for r in rows] == [("oracle", 1)]
+    assert [(r["planner"], r["refine_seed"], r["labels_given"]) for r in rows] == [
+        ("oracle", 1, True)
+    ]
     assert read_labels(tmp_path / "again" / "oracle_labels.json") == labels  # recorded
     known = labels[f"table-to-fridge:{TEST_SEED_START}"]
-    if rows[0]["success"] and rows[0]["plans_refined"] == 1:  # the labels' feasible plan first
-        assert known[rows[0]["plan"]] == 1.0
+    assert rows[0]["success"]  # scored by the given labels: its plan's score is its label
+    assert rows[0]["solution_score"] == known.get(rows[0]["plan"], 0.0)
 
 
-def test_a_summary_says_when_refinement_drew_from_another_seed():
+def test_a_summary_says_where_the_draws_and_the_oracles_labels_came_from():
     rows = _rows({"baseline": (3.0, 2.0), "pigi": (2.0, 1.0), "oracle": (1.5, 1.0)})
-    plain = summarise(rows, ["baseline", "pigi", "oracle"])
-    assert plain["refine_seeds"] == [0]  # rows from before the field drew from 0
-    assert "Refinement draws from seed" not in markdown("table-to-fridge", plain, "pigi ...")
-    redrawn = summarise([{**r, "refine_seed": 1} for r in rows], ["baseline", "pigi", "oracle"])
+    planners = ["baseline", "pigi", "oracle"]
+
+    def text(**fields):
+        summary = summarise([{**r, **fields} for r in rows], planners)
+        return summary, markdown("table-to-fridge", summary, "pigi ...")
+
+    plain, words = text()  # rows from before the fields: seed 0, their own run's labels
+    assert plain["refine_seeds"] == [0] and plain["labels_given"] is False
+    assert "Refinement draws" not in words and "--oracle-labels" not in words
+    redrawn, words = text(refine_seed=1)
     assert redrawn["refine_seeds"] == [1]
-    assert "Refinement draws from seed 1." in markdown("table-to-fridge", redrawn, "pigi ...")
+    assert "Refinement draws from seed 1." in words and "--oracle-labels" not in words
+    _, words = text(refine_seed=1, labels_given=True)
+    assert "Refinement draws from seed 1. The Oracle refines by another run's labels" in words
+    assert "not how these draws fall" in words
+    _, words = text(labels_given=True)
+    assert "Refinement draws" not in words and "another run's labels (`--oracle-labels`)." in words

@@ -202,3 +202,31 @@ def _verdict(solution) -> str:
     except Violation as violation:
         return str(violation)
     return "valid"
+
+
+def test_a_swinging_door_meets_what_stands_in_its_way_mid_segment(solved, monkeypatch):
+    """No robot in the pair: the door, swung by the pull, hits an item set where the door
+    passes halfway through its swing (clear of it at the segment's first waypoint)."""
+    import numpy as np
+
+    from shared.assets import FOODS
+    from shared.schemas import Pose
+    from shared.world import World
+
+    pull = next(s for s in solved.segments if s.kind == "pull")
+    halfway = len(pull.door_angles) // 2
+    body, _, link = pull.door.partition("::")
+    with World(solved.problem.scene) as world:
+        world.set_door(pull.door, pull.door_angles[halfway])
+        lo, hi = world.client.getAABB(world.body_ids[body], world.link_indices[(body, link)])
+    x, y, z = ((a + b) / 2 for a, b in zip(lo, hi, strict=True))
+    item = FOODS["food-01"].build("pepper9", {"r": 0.02}, Pose(x=x, y=y, z=z - 0.02),
+                                  np.random.default_rng(0))  # fmt: skip
+    blocked = solved.model_copy(deep=True)
+    blocked.problem.scene.bodies.append(item)
+    verdict = _verdict(blocked)
+    assert f"(pull of action {pull.action}), waypoint {halfway}" in verdict
+    assert verdict.endswith(f"collision: {pull.door} with pepper9")
+    with monkeypatch.context() as m:
+        _exhaustive(m)
+        assert _verdict(blocked) == verdict
