@@ -6,9 +6,13 @@ import argparse
 import shlex
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from services.cli.arguments import CliError, bounded_int, positive, positive_float, unit_interval
 from shared.schemas.limits import MAX_SEED
+
+if TYPE_CHECKING:
+    from services.evaluation.run import EvaluateConfig
 
 
 def _evaluate(args: argparse.Namespace) -> None:
@@ -65,10 +69,12 @@ def _evaluate(args: argparse.Namespace) -> None:
         raise CliError("no problem has a row for every planner")
 
 
-def _given_labels(args: argparse.Namespace, config) -> dict[str, dict[str, float]] | None:
+def _given_labels(
+    args: argparse.Namespace, config: EvaluateConfig
+) -> dict[str, dict[str, float]] | None:
     """The Oracle's labels from `--oracle-labels`, with an entry for every problem of
     `config`; None when not given."""
-    from services.evaluation.run import read_labels
+    from services.planner.scoring import read_labels
 
     if args.oracle_labels is None:
         return None

@@ -28,6 +28,7 @@ from pathlib import Path
 
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset.seeds import TEST_SEED_START
+from services.planner.scoring import read_labels
 from shared.schemas import Problem
 from shared.schemas.outcome import PlannerName
 from shared.schemas.solution import Solution
@@ -81,23 +82,6 @@ class EvaluateConfig:
         if "oracle" in chosen and self.oracle_labels is None:
             chosen = ["baseline", *[p for p in chosen if p != "baseline"]]
         return chosen
-
-
-def read_labels(path: Path) -> dict[str, dict[str, float]]:
-    """The labels an `oracle_labels.json` holds, by problem key (`set:seed`); ValueError,
-    naming what is wrong, for a file that is not one."""
-    try:
-        labels = json.loads(path.read_text()).get("labels")
-    except (OSError, ValueError, AttributeError) as error:
-        raise ValueError(f"{path} is not an oracle_labels.json ({error})") from None
-    if not isinstance(labels, dict):
-        raise ValueError(f"{path}: labels: expected an object of problem keys")
-    for key, known in labels.items():
-        if not isinstance(known, dict) or not all(
-            isinstance(v, int | float) and not isinstance(v, bool) for v in known.values()
-        ):
-            raise ValueError(f"{path}: labels.{key}: expected an object of plans and numbers")
-    return labels
 
 
 def oracle_labels(solution: Solution) -> dict[str, float]:

@@ -84,15 +84,7 @@ class OracleScorer:
 
     @classmethod
     def from_file(cls, path: str | Path) -> OracleScorer:
-        path = Path(path)
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            raise ValueError(f"{path}: cannot read oracle labels: {err}") from None
-        labels = data.get("labels") if isinstance(data, dict) else None
-        if not isinstance(labels, dict):
-            raise ValueError(f"{path}: labels: expected an object of problem keys")
-        return cls(labels)
+        return cls(read_labels(Path(path)))
 
     def score(self, problem: Problem, plans: list[TaskPlan]) -> list[float]:
         key = problem_key(problem)
@@ -100,3 +92,21 @@ class OracleScorer:
             raise KeyError(f"oracle has no labels for problem {key}")
         known = self.labels[key]
         return [float(known.get(p.skeleton, 0.0)) for p in plans]
+
+
+def read_labels(path: Path) -> dict[str, dict[str, float]]:
+    """The labels an `oracle_labels.json` holds, by problem key (`set:seed`); ValueError,
+    naming what is wrong, for a file that is not one."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: cannot read oracle labels: {err}") from None
+    labels = data.get("labels") if isinstance(data, dict) else None
+    if not isinstance(labels, dict):
+        raise ValueError(f"{path}: labels: expected an object of problem keys")
+    for key, known in labels.items():
+        if not isinstance(known, dict) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in known.values()
+        ):
+            raise ValueError(f"{path}: labels.{key}: expected an object of plans and numbers")
+    return labels

@@ -11,9 +11,10 @@ import pytest
 
 from services.evaluation.diagnosis import explain
 from services.evaluation.report import markdown, summarise, write
-from services.evaluation.run import EvaluateConfig, evaluate, read_labels, read_rows
+from services.evaluation.run import EvaluateConfig, evaluate, read_rows
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset.seeds import TEST_SEED_START
+from services.planner.scoring import read_labels
 
 
 def _row(seed: int, planner: str, total: float, fps: int, success: bool = True) -> dict:

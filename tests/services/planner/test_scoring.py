@@ -61,3 +61,18 @@ def test_scorers_without_prepare_need_nothing():
     assert preparation.seconds == 0.0
     solution = plan(one_fridge_problem(door_angle=2.0), BaselineScorer(), PlannerConfig(seed=0))
     assert solution.statistics.success and solution.statistics.scoring_preparation_seconds == 0.0
+
+
+def test_a_label_file_that_is_not_one_names_what_is_wrong(tmp_path):
+    import pytest
+
+    from services.planner.scoring import OracleScorer
+
+    path = tmp_path / "labels.json"
+    for text, wrong in (("nope", "cannot read"), ('{"labels": []}', "labels:"),
+                        ('{"labels": {"s:1": {"p": "x"}}}', "labels.s:1")):  # fmt: skip
+        path.write_text(text)
+        with pytest.raises(ValueError, match=wrong):
+            OracleScorer.from_file(path)
+    path.write_text('{"labels": {"s:1": {"p": 1, "q": 0.0}}}')
+    assert OracleScorer.from_file(path).labels == {"s:1": {"p": 1, "q": 0.0}}
