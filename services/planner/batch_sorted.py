@@ -12,7 +12,8 @@ Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that w
 a failure again (the same action from the same symbolic state, or with the doors and items
 the failure blamed as they were) is set aside too (`failed_steps.py`), and refined after
 the set-aside plans that meet none; so is a plan that pulls a door of a body no goal
-involves (`_uninvolved_pulls`), refined after the set-aside plans that pull none.
+involves (`_uninvolved_pulls`), refined after the set-aside plans that pull none. When every plan has failed, later rounds refine them
+again with fresh samples, best-scored first (`round_order`), not in the first pass's order.
 
 Ours, optional (`first_draws`): a plan's first try gets fewer candidate draws than the
 budget. Most feasible plans refine within a third of the draws, while an infeasible plan
@@ -59,7 +60,7 @@ class PlannerConfig:
     fallback: float | None = FALLBACK
     max_batches: int = 3  # K* proposes at most k * max_batches plans
     max_seconds: float | None = None  # overall cap; None plans until the rounds run out
-    rounds: int = 3  # passes over all plans, each with fresh refinement samples
+    rounds: int = 3  # passes over the plans, each with fresh samples (later ones: round_order)
     seed: int = 0
     # The checks before sampling, and K* told which items no side grasp carries through a
     # front (off: the paper's baseline, which knows neither).
@@ -275,10 +276,10 @@ def plan(
         if solution is not None:
             return _finish(solution, stats, start)
         # Refinement samples: a plan that failed may refine with fresh samples. Go round
-        # again, in the same order, with new seeds, while rounds and time remain.
-        ranked = list({a.plan: (a.score, TaskPlan.parse(a.plan)) for a in stats.attempts}.values())
+        # again, with new seeds, while rounds and time remain.
         for round_ in range(1, config.rounds):
             refiner.seed = config.seed + round_
+            ranked = round_order(stats.attempts, failed.failures if config.demote else None)
             for score, task_plan in ranked:
                 if out_of_time():
                     break
@@ -287,6 +288,30 @@ def plan(
                     return _finish(solution, stats, start)
     stats.total_seconds = time.perf_counter() - start
     return Solution(problem=problem, planner=scorer.name, statistics=stats)
+
+
+def round_order(
+    attempts: list[PlanAttempt], failures: Callable[[TaskPlan], int] | None = None
+) -> list[tuple[float, TaskPlan]]:
+    """The plans a later round refines again, in its order: best-scored first, then (with
+    `failures`, demotion's count) those meeting fewer recorded failures, then shorter.
+    Every plan has failed once by then, so its score is still the best guess of its odds;
+    the first pass's order (its batches, what it set aside) no longer says anything. The
+    plans a precheck refused go last: a precheck's draws (the placements it tries through
+    an opening) come from the round's seed, so one may pass them another time, but seldom."""
+    plans: dict[str, tuple[float, TaskPlan]] = {}
+    refused: set[str] = set()
+    for a in attempts:
+        plans.setdefault(a.plan, (a.score, TaskPlan.parse(a.plan)))
+        if a.status == AttemptStatus.PRECHECK:
+            refused.add(a.plan)
+
+    def key(sp: tuple[float, TaskPlan]) -> tuple:
+        score, task_plan = sp
+        met = failures(task_plan) if failures else 0
+        return (task_plan.skeleton in refused, -score, met, len(task_plan))
+
+    return sorted(plans.values(), key=key)
 
 
 def _uninvolved_pulls(problem: Problem) -> Callable[[TaskPlan], bool]:

@@ -15,6 +15,7 @@ from shared.domain.symbolic import ground
 from shared.schemas import TaskPlan
 from shared.schemas.jobs import PlanOptions
 from shared.schemas.outcome import AttemptStatus, PlannerName
+from shared.schemas.solution import PlanAttempt
 
 
 @pytest.mark.parametrize("planner", list(PlannerName))
@@ -274,3 +275,62 @@ def test_a_later_batch_keeps_the_threshold():
     from services.planner.batch_sorted import THRESHOLD, batch_floor
 
     assert batch_floor([0.4, 0.3], PlannerConfig(), first=False) == THRESHOLD
+
+
+def _tried(plan: str, score: float, status: AttemptStatus) -> PlanAttempt:
+    return PlanAttempt(plan=plan, score=score, status=status, seconds=0.1)
+
+
+def test_a_later_round_goes_best_scored_first_and_the_prechecked_plans_last():
+    """Each plan once, in descending score (ties: fewer recorded failures, then shorter),
+    whatever order the first pass tried them in; the plans a precheck refused after the
+    rest (its draws are the round's: it may pass another time)."""
+    from services.planner.batch_sorted import round_order
+
+    pull = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
+    both = "pull(fridge1::door1) pull(fridge1::door2) pick(tomato1) place(tomato1, fridge1::space1)"
+    direct = "pick(tomato1) place(tomato1, fridge1::space1)"
+    regrasp = "pick(tomato1) place(tomato1, table1) pick(tomato1) place(tomato1, fridge1::space1)"
+    attempts = [
+        _tried(direct, 0.9, AttemptStatus.PRECHECK),
+        _tried(both, 0.2, AttemptStatus.FAILURE),
+        _tried(regrasp, 0.6, AttemptStatus.TIMEOUT),
+        _tried(pull, 0.2, AttemptStatus.FAILURE),
+        _tried(regrasp, 0.6, AttemptStatus.FAILURE),  # a second try: still one plan
+    ]
+    order = [p.skeleton for _, p in round_order(attempts)]
+    assert order == [regrasp, pull, both, direct]  # the two at 0.2: the shorter first
+    fewer = {both: 0, pull: 2, regrasp: 1, direct: 0}
+    order = [p.skeleton for _, p in round_order(attempts, lambda p: fewer[p.skeleton])]
+    assert order == [regrasp, both, pull, direct]  # at 0.2: fewer failures met first
+
+
+class _ByRank:
+    """Scores the plans by their rank in K*'s list, the first lowest: the first pass's
+    order is not the score's."""
+
+    name = "ranked"
+
+    def score(self, problem, plans):
+        return [0.5 + 0.4 * i / len(plans) for i in range(len(plans))]
+
+
+def test_the_planners_later_rounds_follow_round_order():
+    """On a problem whose every plan fails (a budget of two draws, fewer than any plan
+    needs), each later round refines every plan once, best-scored first and those a
+    precheck refused before it last, not in the first pass's order (its batches)."""
+    problem = generate_problem("table-to-fridge", 1)
+    config = PlannerConfig.from_options(plan_attempts=2, max_seconds=60.0)
+    stats = plan(problem, _ByRank(), replace(config, k=4, max_batches=2)).statistics
+    assert not stats.success
+    first = list(dict.fromkeys(a.plan for a in stats.attempts))
+    n = len(first)
+    assert len(stats.attempts) == n * config.rounds  # every plan, every round
+    for r in range(1, config.rounds):
+        tried = stats.attempts[r * n : (r + 1) * n]
+        assert sorted(a.plan for a in tried) == sorted(first)
+        refused = {a.plan for a in stats.attempts[: r * n] if a.status == AttemptStatus.PRECHECK}
+        keys = [(a.plan in refused, -a.score) for a in tried]
+        assert keys == sorted(keys)
+    scores = [a.score for a in stats.attempts[:n]]
+    assert scores != sorted(scores, reverse=True)  # the first pass went batch by batch
