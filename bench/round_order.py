@@ -1,22 +1,25 @@
-"""The order of the planner's later rounds, compared in one run.
+"""The order of the planner's tries after its first pass, compared in one run.
 
-When every candidate failed its first pass, the planner goes round again with fresh
-refinement samples (`PlannerConfig.rounds`). Two orders for those rounds:
-- `tried`: every plan tried, in the order the first pass tried it (its batches first,
-  what it set aside after), precheck refusals included (the order before `round_order`);
-- `score`: `batch_sorted.round_order`, the planner's now: best-scored first, then fewer
-  recorded failures, then shorter, without the plans a precheck refused (deterministic).
+When every candidate failed its first try, the planner tries each again with fresh
+refinement samples, once per round (`PlannerConfig.rounds`). Two orders for those tries:
+- `rounds`: round by round, each over every plan in the order the first pass first tried
+  it (its batches first, what it set aside after), precheck refusals included (the order
+  before `batch_sorted.retries`);
+- `odds`: `batch_sorted.retries`, the planner's now: the likeliest tries first (the score
+  read as odds, each failure cutting them as a feasible plan's failure rate says), the plans
+  a precheck refused last.
 
 The problems: generated seeds of a problem set (`--problem-set`, `--seeds`; keep them off
 the training and test ranges), or those of a dataset where K* was asked for more than its
-first batch (`--dataset`: the record holds more candidates than k). Each problem is planned
-by each planner under `tried` first; the first pass is the same under both orders (the
-draws are the plan's and the seed's), so only a problem that reached a later round is
-planned again under `score`, in the same worker. The rows say how many plans the later
-rounds refined and what they cost.
+first batch (`--dataset`: the record holds more candidates than k). Later rounds are rare at
+the planner's budget (none in 60 fresh fridge-to-fridge seeds), so `--plan-attempts` can
+make them common: with fewer draws a feasible plan fails its first try more often. Each
+problem is planned by each planner under `rounds` first; the first pass is the same under
+both orders (the draws are the plan's and the seed's), so only a problem that reached a
+later round is planned again under `odds`, in the same worker.
 
-    python bench/round_order.py --problem-set fridge-to-fridge --seeds 400:500 \\
-        --planners baseline,pigi --workers 2 --out bench/results/round_order.json
+    python bench/round_order.py --problem-set fridge-to-fridge --seeds 400:430 \\
+        --plan-attempts 10 --planners baseline,pigi --workers 2 --out bench/results/round_order.json
 """
 
 from __future__ import annotations
@@ -43,17 +46,18 @@ from shared.schemas.dataset import RecordStatus
 from shared.schemas.outcome import PlannerName
 from shared.schemas.solution import PlanAttempt
 
-ORDERS = ("tried", "score")
+ORDERS = ("rounds", "odds")
 
 
-def tried_order(
-    attempts: list[PlanAttempt], failures: Callable[[TaskPlan], int] | None = None
-) -> list[tuple[float, TaskPlan]]:
-    """The order before `round_order`: each plan tried, as the first pass first tried it."""
-    return list({a.plan: (a.score, TaskPlan.parse(a.plan)) for a in attempts}.values())
+def round_by_round(
+    attempts: list[PlanAttempt], rounds: int, failures: Callable[[TaskPlan], int] | None = None
+) -> list[tuple[float, TaskPlan, int]]:
+    """The order before `retries`: round by round, each plan as the first pass first tried it."""
+    plans = list({a.plan: (a.score, TaskPlan.parse(a.plan)) for a in attempts}.values())
+    return [(s, tp, r) for r in range(1, rounds) for s, tp in plans]
 
 
-_ROUND_ORDER = batch_sorted.round_order
+_RETRIES = batch_sorted.retries
 _SCORERS: dict = {}
 
 
@@ -69,9 +73,11 @@ def _scorer(planner: str, model: str):
     return _SCORERS["pigi"]
 
 
-def _planned(problem, planner: str, order: str, model: str, max_seconds: float) -> dict:
-    batch_sorted.round_order = tried_order if order == "tried" else _ROUND_ORDER
-    config = PlannerConfig.from_options(planner=planner, max_seconds=max_seconds)
+def _planned(problem, planner: str, order: str, model: str, max_seconds: float, draws) -> dict:
+    batch_sorted.retries = round_by_round if order == "rounds" else _RETRIES
+    config = PlannerConfig.from_options(
+        planner=planner, max_seconds=max_seconds, plan_attempts=draws
+    )
     solution = batch_sorted.plan(problem, _scorer(planner, model), config)
     stats = solution.statistics
     first_pass = len(dict.fromkeys(a.plan for a in stats.attempts))
@@ -91,11 +97,11 @@ def _planned(problem, planner: str, order: str, model: str, max_seconds: float) 
 
 
 def run_one(job: tuple) -> list[dict]:
-    """The problem under `tried`, and under `score` too when a later round ran."""
-    problem, planner, model, max_seconds = job
-    rows = [_planned(problem, planner, "tried", model, max_seconds)]
+    """The problem under `rounds`, and under `odds` too when a later round ran."""
+    problem, planner, model, max_seconds, draws = job
+    rows = [_planned(problem, planner, "rounds", model, max_seconds, draws)]
     if rows[0]["later_round"]:
-        rows.append(_planned(problem, planner, "score", model, max_seconds))
+        rows.append(_planned(problem, planner, "odds", model, max_seconds, draws))
     return rows
 
 
@@ -107,11 +113,11 @@ def _summary(rows: list[dict]) -> dict:
         pairs = {
             r["seed"]: {o: x for x in mine if x["seed"] == r["seed"] for o in [x["order"]]}
             for r in mine
-            if r["order"] == "score"
+            if r["order"] == "odds"
         }
         per: dict = {
             "problems": len({r["seed"] for r in mine}),
-            "solved": sum(r["success"] for r in mine if r["order"] == "tried"),
+            "solved": sum(r["success"] for r in mine if r["order"] == "rounds"),
             "reached_a_later_round": len(pairs),
         }
         for order in ORDERS:
@@ -128,9 +134,9 @@ def _summary(rows: list[dict]) -> dict:
                 ),
                 "solved": sum(r["success"] for r in of),
             }
-        if pairs and per["tried"]["total_seconds_mean"]:
-            per["score_over_tried_mean"] = round(
-                per["score"]["total_seconds_mean"] / per["tried"]["total_seconds_mean"], 3
+        if pairs and per["rounds"]["total_seconds_mean"]:
+            per["odds_over_rounds_mean"] = round(
+                per["odds"]["total_seconds_mean"] / per["rounds"]["total_seconds_mean"], 3
             )
         out[planner] = per
     return out
@@ -145,6 +151,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--model", default="models/fridges.pt")
     ap.add_argument("--k", type=int, default=PlannerConfig().k)
     ap.add_argument("--max-seconds", type=float, default=120.0)
+    ap.add_argument(
+        "--plan-attempts", type=int, default=None, help="draws per plan (fewer: more later rounds)"
+    )
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
@@ -158,7 +167,11 @@ def main(argv: list[str] | None = None) -> None:
     else:
         start, stop = (int(x) for x in args.seeds.split(":"))
         problems = [generate_problem(args.problem_set, s) for s in range(start, stop)]
-    jobs = [(p, planner, args.model, args.max_seconds) for p in problems for planner in planners]
+    jobs = [
+        (p, planner, args.model, args.max_seconds, args.plan_attempts)
+        for p in problems
+        for planner in planners
+    ]
     rows: list[dict] = []
     with get_context("spawn").Pool(args.workers, maxtasksperchild=8) as pool:
         for out in tqdm(pool.imap_unordered(run_one, jobs), total=len(jobs), desc="round order"):
@@ -171,6 +184,7 @@ def main(argv: list[str] | None = None) -> None:
             "problems": args.dataset or f"{args.problem_set} {args.seeds}",
             "seeds": [p.seed for p in problems],
             "max_seconds": args.max_seconds,
+            "plan_attempts": args.plan_attempts,
             "summary": _summary(rows),
             "rows": rows,
         },

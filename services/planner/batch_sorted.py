@@ -12,8 +12,10 @@ Ours, beyond the paper (`demote`, on except for `baseline-paper`): a plan that w
 a failure again (the same action from the same symbolic state, or with the doors and items
 the failure blamed as they were) is set aside too (`failed_steps.py`), and refined after
 the set-aside plans that meet none; so is a plan that pulls a door of a body no goal
-involves (`_uninvolved_pulls`), refined after the set-aside plans that pull none. When every plan has failed, later rounds refine them
-again with fresh samples, best-scored first (`round_order`), not in the first pass's order.
+involves (`_uninvolved_pulls`), refined after the set-aside plans that pull none. When
+every plan has failed, each is tried again with fresh samples, the likeliest tries first
+(`retries`): a plan scored sure is tried in every round before a doubted one is tried
+again.
 
 Ours, optional (`first_draws`): a plan's first try gets fewer candidate draws than the
 budget. Most feasible plans refine within a third of the draws, while an infeasible plan
@@ -48,6 +50,9 @@ THRESHOLD = 0.5
 FALLBACK = 1e-4
 # The draws of a second try (`first_draws`) come from their own stream, which no round uses.
 RETRY_SEED = 7919
+# How often a feasible plan fails one refinement at the default budget: a plan labelled
+# feasible refined again in 69-71% of fresh tries (bench/label_repeat.py, both Fridges sets).
+FEASIBLE_FAILS = 0.3
 
 
 @dataclass(frozen=True)
@@ -60,7 +65,7 @@ class PlannerConfig:
     fallback: float | None = FALLBACK
     max_batches: int = 3  # K* proposes at most k * max_batches plans
     max_seconds: float | None = None  # overall cap; None plans until the rounds run out
-    rounds: int = 3  # passes over the plans, each with fresh samples (later ones: round_order)
+    rounds: int = 3  # tries of each plan, each with fresh samples (after the first: retries)
     seed: int = 0
     # The checks before sampling, and K* told which items no side grasp carries through a
     # front (off: the paper's baseline, which knows neither).
@@ -275,43 +280,58 @@ def plan(
         solution = second_tries()
         if solution is not None:
             return _finish(solution, stats, start)
-        # Refinement samples: a plan that failed may refine with fresh samples. Go round
-        # again, with new seeds, while rounds and time remain.
-        for round_ in range(1, config.rounds):
-            refiner.seed = config.seed + round_
-            ranked = round_order(stats.attempts, failed.failures if config.demote else None)
-            for score, task_plan in ranked:
-                if out_of_time():
-                    break
-                solution = attempt(score, task_plan, first=False)
-                if solution is not None:
-                    return _finish(solution, stats, start)
+        # Refinement samples: a plan that failed may refine with fresh samples. Each plan
+        # is tried again with new seeds, one per round, the likeliest tries first.
+        counts = failed.failures if config.demote else None
+        for score, task_plan, round_ in retries(stats.attempts, config.rounds, counts):
+            if out_of_time():
+                break
+            solution = attempt(score, task_plan, first=False, seed=config.seed + round_)
+            if solution is not None:
+                return _finish(solution, stats, start)
     stats.total_seconds = time.perf_counter() - start
     return Solution(problem=problem, planner=scorer.name, statistics=stats)
 
 
-def round_order(
-    attempts: list[PlanAttempt], failures: Callable[[TaskPlan], int] | None = None
-) -> list[tuple[float, TaskPlan]]:
-    """The plans a later round refines again, in its order: best-scored first, then (with
-    `failures`, demotion's count) those meeting fewer recorded failures, then shorter.
-    Every plan has failed once by then, so its score is still the best guess of its odds;
-    the first pass's order (its batches, what it set aside) no longer says anything. The
-    plans a precheck refused go last: a precheck's draws (the placements it tries through
-    an opening) come from the round's seed, so one may pass them another time, but seldom."""
+def retry_odds(score: float, failed: int) -> float:
+    """The odds that a plan is feasible after `failed` failed refinements, its score read as
+    the odds before any: a feasible plan fails a refinement `FEASIBLE_FAILS` of the time,
+    an infeasible one always. A score of 1 (the Baseline's, a label the Oracle knows) stays
+    1; a score of 0 stays 0."""
+    p = min(max(score, 0.0), 1.0)
+    kept = p * FEASIBLE_FAILS**failed
+    doubt = 1.0 - p
+    return kept / (kept + doubt) if kept + doubt > 0 else 0.0
+
+
+def retries(
+    attempts: list[PlanAttempt], rounds: int, failures: Callable[[TaskPlan], int] | None = None
+) -> list[tuple[float, TaskPlan, int]]:
+    """The tries after the first pass, once every plan has failed: each plan tried once more
+    in each round 1..rounds-1 (its draws from the round's seed), as (score, plan, round), the
+    likeliest first (`retry_odds` after the tries before it), then the earlier round, then
+    (with `failures`, demotion's count) the plan meeting fewer recorded failures, then the
+    shorter. So a plan the scorer is sure of is tried in every round before a doubted one is
+    tried again (the Baseline's plans, all scored alike, go round by round), and the first
+    pass's order (its batches, what it set aside) counts no more. The plans a precheck
+    refused go last: a precheck's draws (the placements it tries through an opening) are the
+    round's, so one may pass them another time, but seldom."""
     plans: dict[str, tuple[float, TaskPlan]] = {}
     refused: set[str] = set()
     for a in attempts:
         plans.setdefault(a.plan, (a.score, TaskPlan.parse(a.plan)))
         if a.status == AttemptStatus.PRECHECK:
             refused.add(a.plan)
+    met = {skeleton: failures(tp) if failures else 0 for skeleton, (_, tp) in plans.items()}
 
-    def key(sp: tuple[float, TaskPlan]) -> tuple:
-        score, task_plan = sp
-        met = failures(task_plan) if failures else 0
-        return (task_plan.skeleton in refused, -score, met, len(task_plan))
+    def key(item: tuple[float, TaskPlan, int]) -> tuple:
+        score, task_plan, round_ = item
+        skeleton = task_plan.skeleton
+        odds = retry_odds(score, round_)
+        return (skeleton in refused, -odds, round_, met[skeleton], len(task_plan))
 
-    return sorted(plans.values(), key=key)
+    tries = [(s, tp, r) for s, tp in plans.values() for r in range(1, rounds)]
+    return sorted(tries, key=key)
 
 
 def _uninvolved_pulls(problem: Problem) -> Callable[[TaskPlan], bool]:

@@ -281,56 +281,87 @@ def _tried(plan: str, score: float, status: AttemptStatus) -> PlanAttempt:
     return PlanAttempt(plan=plan, score=score, status=status, seconds=0.1)
 
 
-def test_a_later_round_goes_best_scored_first_and_the_prechecked_plans_last():
-    """Each plan once, in descending score (ties: fewer recorded failures, then shorter),
-    whatever order the first pass tried them in; the plans a precheck refused after the
-    rest (its draws are the round's: it may pass another time)."""
-    from services.planner.batch_sorted import round_order
+def test_the_odds_of_a_retry_fall_with_each_failure_but_never_for_a_sure_plan():
+    from services.planner.batch_sorted import FEASIBLE_FAILS, retry_odds
+
+    assert retry_odds(0.5, 0) == 0.5
+    assert retry_odds(0.5, 1) == pytest.approx(FEASIBLE_FAILS / (FEASIBLE_FAILS + 1))
+    assert retry_odds(0.9, 2) < retry_odds(0.9, 1) < 0.9
+    assert retry_odds(1.0, 5) == 1.0 and retry_odds(0.0, 1) == 0.0
+    assert retry_odds(1.3, 1) == 1.0  # a score past 1 is read as sure
+
+
+def test_the_tries_after_the_first_pass_go_likeliest_first():
+    """Each plan once per later round; the likeliest try first (a plan scored 0.9 is tried a
+    third time before one scored 0.3 a second: 0.9 after two failures is about 0.45),
+    ties by round, then fewer recorded failures, then shorter; the plans a precheck
+    refused after all the rest (its draws are the round's: it may pass another time)."""
+    from services.planner.batch_sorted import retries
 
     pull = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
     both = "pull(fridge1::door1) pull(fridge1::door2) pick(tomato1) place(tomato1, fridge1::space1)"
     direct = "pick(tomato1) place(tomato1, fridge1::space1)"
     regrasp = "pick(tomato1) place(tomato1, table1) pick(tomato1) place(tomato1, fridge1::space1)"
     attempts = [
-        _tried(direct, 0.9, AttemptStatus.PRECHECK),
-        _tried(both, 0.2, AttemptStatus.FAILURE),
-        _tried(regrasp, 0.6, AttemptStatus.TIMEOUT),
-        _tried(pull, 0.2, AttemptStatus.FAILURE),
-        _tried(regrasp, 0.6, AttemptStatus.FAILURE),  # a second try: still one plan
+        _tried(direct, 0.95, AttemptStatus.PRECHECK),
+        _tried(both, 0.3, AttemptStatus.FAILURE),
+        _tried(regrasp, 0.9, AttemptStatus.TIMEOUT),
+        _tried(pull, 0.3, AttemptStatus.FAILURE),
+        _tried(regrasp, 0.9, AttemptStatus.FAILURE),  # a second try: still one plan
     ]
-    order = [p.skeleton for _, p in round_order(attempts)]
-    assert order == [regrasp, pull, both, direct]  # the two at 0.2: the shorter first
+    order = [(tp.skeleton, r) for _, tp, r in retries(attempts, 3)]
+    assert order == [
+        (regrasp, 1),
+        (regrasp, 2),
+        (pull, 1),  # the two at 0.3: the shorter first
+        (both, 1),
+        (pull, 2),
+        (both, 2),
+        (direct, 1),
+        (direct, 2),
+    ]
     fewer = {both: 0, pull: 2, regrasp: 1, direct: 0}
-    order = [p.skeleton for _, p in round_order(attempts, lambda p: fewer[p.skeleton])]
-    assert order == [regrasp, both, pull, direct]  # at 0.2: fewer failures met first
+    order = [(tp.skeleton, r) for _, tp, r in retries(attempts, 2, lambda p: fewer[p.skeleton])]
+    assert order == [(regrasp, 1), (both, 1), (pull, 1), (direct, 1)]  # fewer failures met first
+    # scored alike (the Baseline's), the tries go round by round
+    alike = [_tried(p, 1.0, AttemptStatus.FAILURE) for p in (both, pull)]
+    assert [(tp.skeleton, r) for _, tp, r in retries(alike, 3)] == [
+        (pull, 1),
+        (both, 1),
+        (pull, 2),
+        (both, 2),
+    ]
 
 
-class _ByRank:
-    """Scores the plans by their rank in K*'s list, the first lowest: the first pass's
-    order is not the score's."""
+class _Sure:
+    """Scores one plan 1.0 (a label the Oracle knows), every other 0.6."""
 
-    name = "ranked"
+    name = "sure"
+
+    def __init__(self, sure: str) -> None:
+        self.sure = sure
 
     def score(self, problem, plans):
-        return [0.5 + 0.4 * i / len(plans) for i in range(len(plans))]
+        return [1.0 if p.skeleton == self.sure else 0.6 for p in plans]
 
 
-def test_the_planners_later_rounds_follow_round_order():
+def test_a_plan_the_scorer_is_sure_of_is_tried_in_every_round_first():
     """On a problem whose every plan fails (a budget of two draws, fewer than any plan
-    needs), each later round refines every plan once, best-scored first and those a
-    precheck refused before it last, not in the first pass's order (its batches)."""
+    needs), the tries after the first pass follow `retries`: the sure plan, which the first
+    pass reached only in K*'s second batch, in each round first, then the others, each plan
+    once a round."""
+    from services.planner.batch_sorted import retries
+
     problem = generate_problem("table-to-fridge", 1)
+    sure = "pull(fridge2::door1) pull(fridge2::door2) pick(pepper1) place(pepper1, fridge2::space1)"
     config = PlannerConfig.from_options(plan_attempts=2, max_seconds=60.0)
-    stats = plan(problem, _ByRank(), replace(config, k=4, max_batches=2)).statistics
+    stats = plan(problem, _Sure(sure), replace(config, k=4, max_batches=2)).statistics
     assert not stats.success
     first = list(dict.fromkeys(a.plan for a in stats.attempts))
     n = len(first)
-    assert len(stats.attempts) == n * config.rounds  # every plan, every round
-    for r in range(1, config.rounds):
-        tried = stats.attempts[r * n : (r + 1) * n]
-        assert sorted(a.plan for a in tried) == sorted(first)
-        refused = {a.plan for a in stats.attempts[: r * n] if a.status == AttemptStatus.PRECHECK}
-        keys = [(a.plan in refused, -a.score) for a in tried]
-        assert keys == sorted(keys)
-    scores = [a.score for a in stats.attempts[:n]]
-    assert scores != sorted(scores, reverse=True)  # the first pass went batch by batch
+    assert first.index(sure) > 0  # K*'s second batch: the first pass tried it late
+    later = [a.plan for a in stats.attempts[n:]]
+    assert len(later) == n * (config.rounds - 1)  # every plan, every later round
+    assert later[: config.rounds - 1] == [sure] * (config.rounds - 1)
+    expected = [tp.skeleton for _, tp, _ in retries(stats.attempts[:n], config.rounds)]
+    assert sorted(later) == sorted(expected)
