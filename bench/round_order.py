@@ -39,6 +39,7 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from services.evaluation.run import scorer_for
 from services.planner import batch_sorted
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset.generate import code_version
@@ -61,19 +62,6 @@ def round_by_round(
 
 
 _RETRIES = batch_sorted.retries
-_SCORERS: dict = {}
-
-
-def _scorer(planner: str, model: str):
-    from services.planner.scoring import BaselineScorer
-
-    if planner != PlannerName.PIGI.value:
-        return BaselineScorer(name=planner)
-    if "pigi" not in _SCORERS:
-        from services.scorer.cli import load_scorer
-
-        _SCORERS["pigi"] = load_scorer(model)
-    return _SCORERS["pigi"]
 
 
 def _planned(problem, planner: str, order: str, model: str, max_seconds: float, draws) -> dict:
@@ -81,7 +69,7 @@ def _planned(problem, planner: str, order: str, model: str, max_seconds: float, 
     config = PlannerConfig.from_options(
         planner=planner, max_seconds=max_seconds, plan_attempts=draws
     )
-    solution = batch_sorted.plan(problem, _scorer(planner, model), config)
+    solution = batch_sorted.plan(problem, scorer_for(planner, problem, model), config)
     stats = solution.statistics
     first_pass = len(dict.fromkeys(a.plan for a in stats.attempts))
     return {
@@ -114,7 +102,7 @@ def _summary(rows: list[dict]) -> dict:
     for planner in dict.fromkeys(r["planner"] for r in rows):
         mine = [r for r in rows if r["planner"] == planner]
         pairs = {
-            r["seed"]: {o: x for x in mine if x["seed"] == r["seed"] for o in [x["order"]]}
+            r["seed"]: {x["order"]: x for x in mine if x["seed"] == r["seed"]}
             for r in mine
             if r["order"] == "odds"
         }

@@ -135,21 +135,30 @@ def _code() -> str:
 _SCORERS: dict[str, object] = {}  # per worker process: the pigi model loads once
 
 
-def _in_process(config: EvaluateConfig) -> Callable:
-    from services.planner.batch_sorted import plan
+def scorer_for(
+    planner: str, problem: Problem, model: str | None, labels: dict[str, float] | None = None
+):
+    """The scorer `planner` plans `problem` with in this process: length order for the
+    Baselines, `labels` for the Oracle, the checkpoint at `model` for PIGI (loaded once per
+    process)."""
     from services.planner.scoring import BaselineScorer, OracleScorer, problem_key
 
-    def run(problem: Problem, planner: str, labels: dict[str, float] | None) -> Solution:
-        if planner in (PlannerName.BASELINE, PlannerName.BASELINE_PAPER):
-            scorer = BaselineScorer(name=planner)
-        elif planner == PlannerName.ORACLE:
-            scorer = OracleScorer({problem_key(problem): labels or {}})
-        else:
-            if "pigi" not in _SCORERS:
-                from services.scorer.cli import load_scorer
+    if planner in (PlannerName.BASELINE, PlannerName.BASELINE_PAPER):
+        return BaselineScorer(name=planner)
+    if planner == PlannerName.ORACLE:
+        return OracleScorer({problem_key(problem): labels or {}})
+    if "pigi" not in _SCORERS:
+        from services.scorer.cli import load_scorer
 
-                _SCORERS["pigi"] = load_scorer(config.model)
-            scorer = _SCORERS["pigi"]
+        _SCORERS["pigi"] = load_scorer(model)
+    return _SCORERS["pigi"]
+
+
+def _in_process(config: EvaluateConfig) -> Callable:
+    from services.planner.batch_sorted import plan
+
+    def run(problem: Problem, planner: str, labels: dict[str, float] | None) -> Solution:
+        scorer = scorer_for(planner, problem, config.model, labels)
         return plan(problem, scorer, config.planner_config(planner))
 
     return run
