@@ -15,7 +15,7 @@ first batch (`--dataset`: the record holds more candidates than k). Later rounds
 none in 60 fresh fridge-to-fridge seeds (400-459) at the planner's budget, nor in the 14
 training problems with more than k candidates, and 1 in 30 (seed 421) with a third of the
 draws (`--plan-attempts 10`, `bench/results/round_order.json`), where both orders took 1-6
-plans and under a second. The one test problem that reaches them, fridge-to-fridge 100032,
+plans and 0.7-1.2 s. The one test problem that reaches them, fridge-to-fridge 100032,
 is in the README. Each
 problem is planned by each planner under `rounds` first; the first pass is the same under
 both orders (the draws are the plan's and the seed's), so only a problem that reached a
