@@ -20,6 +20,8 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+import numpy as np
+
 from shared.domain.relations import holds
 from shared.schemas import Pose
 from shared.schemas.solution import (
@@ -46,6 +48,27 @@ GRASP_REACH = 0.06  # the grasp frame must be this close to what it picks up
 HANDLE_REACH = FINGER_OPEN
 
 
+# The arm's link pairs that can touch: panda_link1 on (link0 rides the torso), three links
+# apart or more, not both of the hand (its links are one rigid piece with the fingers).
+SELF_PAIRS = tuple(
+    (la, lb)
+    for la in range(1, GRASP_LINK)
+    for lb in range(la + 3, GRASP_LINK + 1)
+    if not {la, lb} <= HAND
+)
+
+
+_FIRST, _SECOND = (np.array(side) for side in zip(*SELF_PAIRS, strict=True))
+
+
+def _boxes_meet(client, arm: int) -> list[tuple[int, int]]:
+    """The pairs of SELF_PAIRS whose links' boxes overlap as the arm stands."""
+    boxes = np.array([client.getAABB(arm, link) for link in range(GRASP_LINK + 1)])
+    lower, upper = boxes[:, 0], boxes[:, 1]
+    meet = np.all((lower[_FIRST] <= upper[_SECOND]) & (lower[_SECOND] <= upper[_FIRST]), axis=1)
+    return [SELF_PAIRS[i] for i in np.flatnonzero(meet)]
+
+
 class Violation(Exception):
     """The first thing wrong with a solution, said in one line."""
 
@@ -70,12 +93,13 @@ class Step:
 class Replay:
     """A Solution replayed in a fresh World of its own (with the robot); close it, or use
     it as a context manager. `world` is posed as the replay goes; `at` is the step being
-    checked (None before the first waypoint)."""
+    checked (None before the first waypoint). `visuals`: the robot's meshes for drawing
+    (the animated replay); checking alone needs none."""
 
-    def __init__(self, solution: Solution) -> None:
+    def __init__(self, solution: Solution, visuals: bool = False) -> None:
         self.solution = solution
         self.scene = solution.problem.scene
-        self.world = World(self.scene)
+        self.world = World(self.scene, visuals=visuals)
         self.c = self.world.client
         self.arm = self.world.robot.arm_id
         self.base = self.world.robot.base_id
@@ -103,6 +127,8 @@ class Replay:
         self.arm_limits = [(i[8], i[9]) for i in info]
         self.last: tuple | None = (self.scene.robot.base, None)
         self.at: Step | None = None
+        self.arm_q: tuple | None = None  # the arm joints posed last
+        self.arm_clear: tuple | None = None  # the last arm joints found clear of the robot
 
     def close(self) -> None:
         self.world.close()
@@ -121,6 +147,7 @@ class Replay:
     def _set(self, base, arm, door: str | None, angle: float | None) -> None:
         self.world.robot.set_base(*base)
         self.world.robot.set_arm(arm)
+        self.arm_q = tuple(arm)
         if door is not None and angle is not None:
             self.world.set_door(door, angle)
         if self.held is not None:
@@ -165,16 +192,28 @@ class Replay:
                 continue
             if any(p[8] < -PENETRATION for p in self.c.getClosestPoints(body, body, 0.0, a, b)):
                 bad.append(f"{self._name(body, a)} with {self._name(body, b)}")
-        for la in range(1, GRASP_LINK):  # panda_link1 on; link0 rides the torso
-            for lb in range(la + 3, GRASP_LINK + 1):
-                if {la, lb} <= HAND:
-                    continue
-                points = self.c.getClosestPoints(self.arm, self.arm, 0.0, la, lb)
-                if any(p[8] < -PENETRATION for p in points):
-                    bad.append(f"robot self-collision (links {la}, {lb})")
+        bad += self._robot_itself(every=moving is None)
+        return bad
+
+    def _robot_itself(self, every: bool = False) -> list[str]:
+        """The arm against itself and against its base. Where the arm's links stand relative
+        to each other and to the base is the arm's joints alone (the arm rides the base;
+        the fingers stay open), so joints already found clear are not checked again; and
+        two links whose boxes are apart (PyBullet's boxes are never smaller than the
+        shapes) do not touch. `every`: every pair, as if nothing had been checked."""
+        if not every and self.arm_q is not None and self.arm_q == self.arm_clear:
+            return []
+        pairs = SELF_PAIRS if every else _boxes_meet(self.c, self.arm)
+        bad: list[str] = []
+        for la, lb in pairs:
+            points = self.c.getClosestPoints(self.arm, self.arm, 0.0, la, lb)
+            if any(p[8] < -PENETRATION for p in points):
+                bad.append(f"robot self-collision (links {la}, {lb})")
         for p in self.c.getClosestPoints(self.arm, self.base, distance=0.0):
             if p[8] < -PENETRATION and p[3] not in MOUNT_LINKS:
                 bad.append("robot arm with its base")
+        if not bad:
+            self.arm_clear = self.arm_q
         return bad
 
     def _allowed(self, p, held: int | None, handle: str | None) -> bool:

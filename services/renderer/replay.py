@@ -168,7 +168,7 @@ def render_replay(solution: Solution, options: ReplayOptions | None = None) -> R
         text = _caption(solution, step)
         return Frame(caption(rgb, text, refused), text, step, refused)
 
-    with Replay(solution) as replay:
+    with Replay(solution, visuals=True) as replay:
         try:
             for step in replay.steps():
                 if step.index in shown:

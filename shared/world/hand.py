@@ -67,8 +67,11 @@ class FloatingHand:
     body: int
 
     @classmethod
-    def load(cls, client) -> FloatingHand:
-        body = client.loadURDF(str(hand_model_path()), basePosition=PARKED, useFixedBase=True)
+    def load(cls, client, visuals: bool = True) -> FloatingHand:
+        flags = 0 if visuals else client.URDF_IGNORE_VISUAL_SHAPES
+        body = client.loadURDF(
+            str(hand_model_path()), basePosition=PARKED, useFixedBase=True, flags=flags
+        )
         return cls(client=client, body=body)
 
     def place(self, grasp_position, grasp_orientation) -> None:

@@ -61,12 +61,17 @@ class World:
     `client`: a client already connected, for a caller that must prepare it before any
     body exists (a renderer plugin draws only shapes created after it loads). The World
     owns it from then on and disconnects it on `close`; None connects a new one.
+
+    `visuals=False`: the robot and its hand without their visual meshes, for a World that
+    is never drawn (refinement, the validator, scene generation): collision is the same,
+    and the robot loads in a sixth of the time.
     """
 
     scene: Scene
     gui: bool = False
     with_robot: bool = True
     client: bullet.Client | None = None
+    visuals: bool = True
     body_ids: dict[str, int] = field(init=False, default_factory=dict)
     link_indices: dict[tuple[str, str], int] = field(init=False, default_factory=dict)
     _robot: Robot | None = field(init=False, default=None, repr=False)
@@ -78,7 +83,7 @@ class World:
         for body in self.scene.bodies:
             self.body_ids[body.name] = self._build(body)
         if self.with_robot:
-            self._robot = Robot.load(self.client)
+            self._robot = Robot.load(self.client, visuals=self.visuals)
             self._robot.set_base(*self.scene.robot.base)
             if self.scene.robot.arm:
                 self._robot.set_arm(self.scene.robot.arm)
@@ -96,7 +101,7 @@ class World:
         if self._robot is None:
             raise NoRobot(NO_ROBOT)
         if self._hand is None:
-            self._hand = FloatingHand.load(self.client)
+            self._hand = FloatingHand.load(self.client, visuals=self.visuals)
         return self._hand
 
     def _robot_ids(self) -> tuple[int, ...]:

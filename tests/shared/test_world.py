@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import pytest
 
 from shared.domain.relations import locate
@@ -118,3 +120,31 @@ def test_the_floating_hand_is_the_arms_hand(world):
 def test_a_world_without_the_robot_has_no_hand():
     with World(one_fridge_problem().scene, with_robot=False) as w, pytest.raises(NoRobot):
         w.hand  # noqa: B018
+
+
+def test_a_world_never_drawn_collides_as_one_that_is():
+    """`visuals=False` leaves the robot's and the hand's meshes out: the same links and the
+    same collision boxes, posed alike; the arm is drawn (if ever) by its collision meshes."""
+    scene = one_fridge_problem().scene
+    arm = (0.3, 0.2, -0.4, 0.1, -2.0, 0.3, 1.9, 0.5)
+
+    def boxes(world: World) -> list:
+        world.robot.set_arm(arm)
+        c, ids = world.client, (*world.robot.body_ids, world.hand.body)
+        return [
+            v
+            for b in ids
+            for link in range(-1, c.getNumJoints(b))
+            for corner in c.getAABB(b, link)
+            for v in corner
+        ]
+
+    with World(scene) as drawn, World(scene, visuals=False) as bare:
+        assert boxes(bare) == pytest.approx(boxes(drawn))
+
+        def meshes(world: World) -> set[str]:
+            data = world.client.getVisualShapeData(world.robot.arm_id)
+            return {Path(d[4].decode()).parent.name for d in data if d[4]}
+
+        assert "visual" in meshes(drawn)
+        assert meshes(bare) == {"collision"}

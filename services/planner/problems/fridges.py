@@ -128,7 +128,7 @@ def _generate(spec: FridgesSet, seed: int, rng: np.random.Generator) -> Problem:
         regions=furniture.regions,
         robot=RobotConfig(base=(-1.0, 0.0, 0.0), arm=list(TUCKED_ARM)),
     )
-    with World(scene) as world:
+    with World(scene, visuals=False) as world:
         scene = _settle(world, scene, furniture, foods, food_params, start_kind, start_fridge, rng)
     goal = [Literal(predicate="In", args=(foods[0].name, goal_space.name))]
     return Problem(problem_set=spec.name, seed=seed, scene=scene, goal=goal)

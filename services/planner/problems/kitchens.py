@@ -215,7 +215,7 @@ def _generate(spec: KitchensSet, seed: int, rng: np.random.Generator) -> Problem
         regions=kitchen.regions,
         robot=RobotConfig(base=(-1.0, 0.0, 0.0), arm=list(TUCKED_ARM)),
     )
-    with World(scene) as world:
+    with World(scene, visuals=False) as world:
         scene = _settle(world, scene, kitchen, items, roles, rng)
     problem = Problem(problem_set=spec.name, seed=seed, scene=scene, goal=roles.goal)
     if (space := unopenable_goal(problem)) is not None:

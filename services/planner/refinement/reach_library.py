@@ -37,7 +37,7 @@ def _library() -> np.ndarray:
         return np.load(path)
     client = bullet.connect()
     try:
-        robot = Robot.load(client)
+        robot = Robot.load(client, visuals=False)
         robot.set_base(0.0, 0.0, 0.0)
         info = [client.getJointInfo(robot.arm_id, j) for j in ARM_JOINTS]
         lower, upper = np.array([i[8] for i in info]), np.array([i[9] for i in info])

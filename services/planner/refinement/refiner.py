@@ -49,7 +49,7 @@ class Refiner:
         self.budget = budget or Budget()
         self.seed = seed
         self.precheck = precheck
-        self.world = World(problem.scene)
+        self.world = World(problem.scene, visuals=False)
 
     def close(self) -> None:
         self.world.close()

@@ -230,3 +230,53 @@ def test_a_swinging_door_meets_what_stands_in_its_way_mid_segment(solved, monkey
     with monkeypatch.context() as m:
         _exhaustive(m)
         assert _verdict(blocked) == verdict
+
+
+def test_the_arms_own_check_finds_what_every_pair_finds(solved):
+    """Arm poses drawn within the joint limits, the robot far from everything: the pairs
+    whose boxes meet find each self-collision that checking all pairs finds, and a pose
+    found in collision is found so again (only clear poses are remembered)."""
+    import numpy as np
+
+    from services.planner.validator import Replay
+
+    rng = np.random.default_rng(0)
+    with Replay(solved) as replay:
+        lower, upper = np.array(replay.arm_limits).T
+        found = 0
+        for _ in range(300):
+            arm = tuple(rng.uniform(lower, upper))
+            replay._set((100.0, 100.0, 0.0), arm, None, None)
+            every = replay._robot_itself(every=True)
+            assert replay._robot_itself() == every
+            assert replay._robot_itself() == every  # asked again at the same pose
+            found += bool(every)
+    assert 30 < found < 270  # both kinds of pose were drawn
+
+
+def test_a_folded_arm_mid_segment_is_refused(solved, monkeypatch):
+    """An arm pose that folds into itself, planted mid-segment where the arm stands still
+    (a base segment): refused, with the verdict checking every pair gives."""
+    import numpy as np
+
+    from services.planner.validator import Replay
+
+    tampered = solved.model_copy(deep=True)
+    segment = _long(tampered, "base")
+    rng = np.random.default_rng(1)
+    with Replay(solved) as replay:
+        lower, upper = np.array(replay.arm_limits).T
+        while True:
+            arm = tuple(float(q) for q in rng.uniform(lower, upper))
+            replay._set((100.0, 100.0, 0.0), arm, None, None)
+            if replay._robot_itself(every=True):
+                break
+    middle = len(segment) // 2
+    segment.arm = (
+        [*segment.arm[:1]] * middle + [arm] + [*segment.arm[:1]] * (len(segment) - middle - 1)
+    )
+    verdict = _verdict(tampered)
+    assert f"waypoint {middle}: collision: robot" in verdict
+    with monkeypatch.context() as m:
+        _exhaustive(m)
+        assert _verdict(tampered) == verdict
