@@ -43,13 +43,19 @@ bench: $(STAMP)
 # The clean-label datasets (docs/datasets.md; hours here, resumable: rerun to go on). The
 # second pass labels again the seeds whose 120 s cap ran out on a loaded machine; the third
 # refines once more the plans RECHECK_MODEL ranks first in each problem (about 15 minutes
-# per set).
-SEEDS ?= 320
-RECHECK_MODEL ?= models/fridges.pt
-datasets: $(STAMP)
-	for set in table-to-fridge fridge-to-fridge; do \
-	  $(PIGI) generate --problem-set $$set --n $(SEEDS) --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set && \
-	  $(PIGI) generate --problem-set $$set --n $(SEEDS) --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set --retry timeout && \
+# per set). The committed sets hold seeds 0-319 (table-to-fridge) and 0-599
+# (fridge-to-fridge), rechecked by the model shipped at 3af7545 (fridges.pt@ab2a5db7b2d9:
+# a pass's name is its model's digest, so a rerun goes on with the same pass).
+T2F_SEEDS ?= 320
+F2F_SEEDS ?= 600
+RECHECK_MODEL ?= build/recheck/fridges.pt
+build/recheck/fridges.pt:
+	mkdir -p $(@D) && git show 3af7545:models/fridges.pt > $@
+datasets: $(STAMP) $(RECHECK_MODEL)
+	for spec in table-to-fridge:$(T2F_SEEDS) fridge-to-fridge:$(F2F_SEEDS); do \
+	  set=$${spec%%:*}; n=$${spec##*:}; \
+	  $(PIGI) generate --problem-set $$set --n $$n --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set && \
+	  $(PIGI) generate --problem-set $$set --n $$n --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set --retry timeout && \
 	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK_MODEL) --top 5 --workers 2 || exit 1; \
 	done
 
