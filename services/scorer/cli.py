@@ -67,6 +67,7 @@ def _train(args: argparse.Namespace) -> None:
         rank_sampled=args.rank_sampled,
         cost_power=args.cost_power,
         irrelevant_per_problem=args.irrelevant_per_problem,
+        balance_datasets=args.balance_datasets,
         model=model,
     )
     progress = train(cfg)
@@ -137,6 +138,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         "--irrelevant-per-problem",
         type=non_negative,
         help="keep at most N 'irrelevant object' negatives per training problem (default all)",
+    )
+    p.add_argument(
+        "--balance-datasets",
+        action="store_true",
+        help="each epoch, every --dataset's training problems as many times as the "
+        "largest's (the smaller ones' drawn again at random)",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -74,6 +75,10 @@ class TrainConfig:
     # Keep at most this many "irrelevant object" negatives per training problem (None: all,
     # as the paper). Validation always keeps every label.
     irrelevant_per_problem: int | None = None
+    # Each epoch, every dataset's training problems as many times as the largest dataset's
+    # (the smaller ones' drawn again at random), so one model trained on sets of unequal
+    # size is not trained mostly for the larger.
+    balance_datasets: bool = False
     model: dict = field(default_factory=dict)  # PigiConfig overrides (d_model, no_* ...)
 
 
@@ -86,6 +91,38 @@ def load_examples(
         crops.update(cached_crops(ds, exs, crop_size, progress=progress))
         examples += exs
     return examples, crops
+
+
+def dataset_of(key: str) -> str:
+    """The dataset directory of an example's key ("<dataset dir>:<problem set>:<seed>")."""
+    return key.rsplit(":", 2)[0]
+
+
+def epoch_size(tags: list[str], balance: bool) -> int:
+    """How many problems one epoch trains on (`epoch_order`)."""
+    if not balance or not tags:
+        return len(tags)
+    counts = Counter(tags)
+    return max(counts.values()) * len(counts)
+
+
+def epoch_order(tags: list[str], balance: bool, gen: torch.Generator) -> list[int]:
+    """One epoch's training problems (indices into `tags`, each problem's dataset), in a
+    random order. `balance`: each dataset's problems as many times as the largest
+    dataset's: all of a smaller one's, then again in fresh random orders, cut where the
+    count is met, so its problems' counts differ by one at most."""
+    if not balance:
+        return torch.randperm(len(tags), generator=gen).tolist()
+    groups: dict[str, list[int]] = {}
+    for i, tag in enumerate(tags):
+        groups.setdefault(tag, []).append(i)
+    most = max((len(g) for g in groups.values()), default=0)
+    chosen: list[int] = []
+    for group in groups.values():
+        passes = -(-most // len(group))
+        draws = torch.cat([torch.randperm(len(group), generator=gen) for _ in range(passes)])
+        chosen += [group[i] for i in draws[:most].tolist()]
+    return [chosen[i] for i in torch.randperm(len(chosen), generator=gen).tolist()]
 
 
 def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]:
@@ -233,7 +270,9 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     model.text_table.copy_(torch.from_numpy(sentence_embeddings(model_cfg.words)))
     model.to(device)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    steps_per_epoch = math.ceil(len(train_groups) / cfg.batch_problems)
+    tags = [dataset_of(e.key) for e in train_ex]
+    per_epoch = epoch_size(tags, cfg.balance_datasets)
+    steps_per_epoch = math.ceil(per_epoch / cfg.batch_problems)
     total = max(cfg.epochs * steps_per_epoch, 1)
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda s: 0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(s / total, 1.0)))
@@ -258,7 +297,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         epochs = bar = tqdm(epochs, desc="training", unit="epoch")
     for epoch in epochs:
         model.train()
-        order = torch.randperm(len(train_groups), generator=gen).tolist()
+        order = epoch_order(tags, cfg.balance_datasets, gen)
         losses = []
         for i in range(0, len(order), cfg.batch_problems):
             chosen = order[i : i + cfg.batch_problems]

@@ -186,3 +186,30 @@ def test_only_solved_problems_of_a_clean_dataset_train(tiny_dataset):
     assert examples_from_records([timed_out.model_copy(update={"labels": "refined"})]) == []
     solved = record.model_copy(update={"status": RecordStatus.SOLVED, "labels": "refined"})
     assert len(examples_from_records([solved])) == 1
+
+
+def test_a_balanced_epoch_gives_each_dataset_the_largest_ones_count():
+    """Two datasets of 7 and 3 problems: 14 problems an epoch, 7 of each, the smaller's
+    problems 2 or 3 times each; unbalanced, each once."""
+    import collections
+
+    import torch
+
+    from services.scorer.train import dataset_of, epoch_order, epoch_size
+
+    keys = [f"data/a:table-to-fridge:{i}" for i in range(7)]
+    keys += [f"/x/b:fridge-to-fridge:{i}" for i in range(3)]
+    tags = [dataset_of(k) for k in keys]
+    assert set(tags) == {"data/a", "/x/b"}
+    gen = torch.Generator().manual_seed(0)
+    order = epoch_order(tags, True, gen)
+    assert len(order) == epoch_size(tags, True) == 14
+    by_tag = collections.Counter(tags[i] for i in order)
+    assert by_tag == {"data/a": 7, "/x/b": 7}
+    counts = collections.Counter(order)
+    assert all(counts[i] == 1 for i in range(7))
+    assert sorted(counts[i] for i in range(7, 10)) == [2, 2, 3]
+    again = epoch_order(tags, True, torch.Generator().manual_seed(0))
+    assert again == order  # the generator decides
+    plain = epoch_order(tags, False, gen)
+    assert sorted(plain) == list(range(10)) and epoch_size(tags, False) == 10
