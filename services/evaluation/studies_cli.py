@@ -24,6 +24,7 @@ def _study(args: argparse.Namespace):
         select=args.select,
         loss=args.loss,
         batch_problems=args.batch_problems,
+        balance_datasets=args.balance_datasets,
         # context_once only when asked: rows made before the option keep their signature
         model={"door_poses": args.door_poses, "plan_values": args.plan_values}
         | ({"context_once": True} if args.context_once else {}),
@@ -86,6 +87,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--door-poses", action="store_true", help="as pigi train (every model)")
     p.add_argument("--plan-values", action="store_true", help="as pigi train (every model)")
     p.add_argument("--context-once", action="store_true", help="as pigi train (every model)")
+    p.add_argument("--balance-datasets", action="store_true", help="as pigi train (every model)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 

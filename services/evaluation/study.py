@@ -32,6 +32,7 @@ class Budget:
     loss: str = "bce"
     batch_problems: int = 8
     model: dict = field(default_factory=dict)  # PigiConfig overrides shared by every model
+    balance_datasets: bool = False  # as `pigi train --balance-datasets`
 
     def train_config(self, datasets: list[str], out: Path, model: dict, progress: bool):
         from services.scorer.train import TrainConfig
@@ -47,6 +48,7 @@ class Budget:
             loss=self.loss,
             batch_problems=self.batch_problems,
             irrelevant_per_problem=self.irrelevant_per_problem,
+            balance_datasets=self.balance_datasets,
             progress=progress,
             model={"max_len": self.max_len, **self.model, **model},
         )
@@ -62,7 +64,10 @@ class Study:
 
     def signature(self) -> dict:
         """What a row must have been made with to be reused on resume."""
-        signature = {"datasets": list(self.datasets), "budget": asdict(self.budget)}
+        budget = asdict(self.budget)
+        if not budget["balance_datasets"]:  # off: rows made before the option are reused
+            del budget["balance_datasets"]
+        signature = {"datasets": list(self.datasets), "budget": budget}
         return json.loads(json.dumps(signature))  # as it reads back from the file
 
 

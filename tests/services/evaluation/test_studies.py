@@ -122,3 +122,9 @@ def test_the_studies_train_with_the_shipped_models_switches(dataset):
     without = study_of(parser.parse_args(base)).budget.model
     assert with_it == {"door_poses": True, "plan_values": True, "context_once": True}
     assert without == {"door_poses": True, "plan_values": True}
+    balanced = study_of(parser.parse_args([*base, "--balance-datasets"]))
+    plain = study_of(parser.parse_args(base))
+    assert balanced.budget.train_config([str(dataset)], dataset, {}, False).balance_datasets
+    assert not plain.budget.train_config([str(dataset)], dataset, {}, False).balance_datasets
+    assert "balance_datasets" not in plain.signature()["budget"]
+    assert balanced.signature()["budget"]["balance_datasets"] is True
