@@ -43,9 +43,9 @@ bench: $(STAMP)
 # The clean-label datasets (docs/datasets.md; hours here, resumable: rerun to go on). The
 # second pass labels again the seeds whose 120 s cap ran out on a loaded machine; the third
 # refines once more the plans RECHECK_MODEL ranks first in each problem (about 15 minutes
-# per set). The committed sets hold seeds 0-599 of both sets
-# (the paper: 600 each), rechecked by the model shipped at 3af7545 (fridges.pt@ab2a5db7b2d9:
-# a pass's name is its model's digest, so a rerun goes on with the same pass).
+# per set). The committed sets hold seeds 0-599 of each set (the paper's 600), rechecked by
+# the model shipped at 3af7545 (fridges.pt@ab2a5db7b2d9: a pass's name is its model's
+# digest, so a rerun goes on with the same pass).
 T2F_SEEDS ?= 600
 F2F_SEEDS ?= 600
 RECHECK_MODEL ?= build/recheck/fridges.pt

@@ -61,7 +61,7 @@ SELF_PAIRS = tuple(
 _FIRST, _SECOND = (np.array(side) for side in zip(*SELF_PAIRS, strict=True))
 
 
-def _boxes_meet(client, arm: int) -> list[tuple[int, int]]:
+def _meeting_pairs(client, arm: int) -> list[tuple[int, int]]:
     """The pairs of SELF_PAIRS whose links' boxes overlap as the arm stands."""
     boxes = np.array([client.getAABB(arm, link) for link in range(GRASP_LINK + 1)])
     lower, upper = boxes[:, 0], boxes[:, 1]
@@ -203,7 +203,7 @@ class Replay:
         shapes) do not touch. `every`: every pair, as if nothing had been checked."""
         if not every and self.arm_q is not None and self.arm_q == self.arm_clear:
             return []
-        pairs = SELF_PAIRS if every else _boxes_meet(self.c, self.arm)
+        pairs = SELF_PAIRS if every else _meeting_pairs(self.c, self.arm)
         bad: list[str] = []
         for la, lb in pairs:
             points = self.c.getClosestPoints(self.arm, self.arm, 0.0, la, lb)

@@ -135,13 +135,12 @@ def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]
 
 
 def _by_dataset(examples: list[Example], groups: list, datasets: list[str]) -> dict[str, list]:
-    """Validation groups per dataset (an example's key starts with its dataset's path)."""
+    """Validation groups per dataset (`dataset_of` each example's key)."""
     out: dict[str, list] = {ds: [] for ds in datasets}
+    named = {str(Path(ds)): ds for ds in reversed(datasets)}  # the first of a repeated dir
     for ex, grp in zip(examples, groups, strict=True):
-        for ds in datasets:
-            if ex.key.startswith(f"{Path(ds)}:"):
-                out[ds].append(grp)
-                break
+        if (ds := named.get(dataset_of(ex.key))) is not None:
+            out[ds].append(grp)
     return out
 
 
