@@ -111,6 +111,7 @@ def _plan_config(args: argparse.Namespace):
         precheck=args.precheck,
         demote=args.demote,
         first_draws=args.first_draws,
+        early_retries=args.early_retries,
     )
 
 
@@ -390,6 +391,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="refine plans that would meet a failure again (its action, with the doors and "
         "items it blamed as they were) after the others (default: on, off for baseline-paper)",
+    )
+    run.add_argument(
+        "--early-retries",
+        action="store_true",
+        help="pigi, oracle: try a plan that failed in sampling again as soon as its odds "
+        "after the failure beat the next plan's score (default: after every first try)",
     )
     run.add_argument("--refine-seed", type=non_negative, default=0)
     run.add_argument("--out", help="where to write the solution JSON")

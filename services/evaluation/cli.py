@@ -53,6 +53,7 @@ def _evaluate(args: argparse.Namespace) -> None:
             max_seconds=args.max_seconds or MAX_SECONDS,
             threshold=THRESHOLD if args.threshold is None else args.threshold,
             first_draws=args.first_draws,
+            early_retries=args.early_retries,
             seed=args.refine_seed,
         ),
     )
@@ -109,6 +110,8 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--threshold", str(args.threshold)]
     if args.first_draws is not None:
         words += ["--first-draws", str(args.first_draws)]
+    if args.early_retries:
+        words += ["--early-retries"]
     if args.refine_seed:
         words += ["--refine-seed", str(args.refine_seed)]
     if args.oracle_labels:
@@ -146,6 +149,12 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
         type=positive,
         help="every planner: draws for each plan's first try, a plan out of them tried "
         "again with the whole budget after the others of its pass (default: off)",
+    )
+    p.add_argument(
+        "--early-retries",
+        action="store_true",
+        help="pigi and oracle: a plan that failed in sampling is tried again as soon as its "
+        "odds after the failure beat the next plan's score (default: after every first try)",
     )
     p.add_argument(
         "--refine-seed",

@@ -182,6 +182,7 @@ def _over_http(config: EvaluateConfig) -> Callable:
             precheck=own.precheck,
             demote=own.demote,
             first_draws=own.first_draws,
+            early_retries=own.early_retries,
         )
         request = JobRequest(
             problem=problem,

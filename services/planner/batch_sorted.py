@@ -53,6 +53,8 @@ RETRY_SEED = 7919
 # How often a feasible plan fails one refinement at the default budget: a plan labelled
 # feasible refined again in 69-71% of fresh tries (bench/label_repeat.py, both Fridges sets).
 FEASIBLE_FAILS = 0.3
+# The failures fresh draws may undo (`early_retries`): a sampler ran out, or the budget did.
+SAMPLED = frozenset({AttemptStatus.FAILURE, AttemptStatus.TIMEOUT})
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,9 @@ class PlannerConfig:
     demote: bool = True  # set aside plans that take a step that failed (off: the paper's)
     # A plan's first try gets this many draws (None: the budget's); see the module doc.
     first_draws: int | None = None
+    # Retry a plan that failed in sampling once its odds beat the next plan's score (for a
+    # scorer whose scores are odds); see the module doc.
+    early_retries: bool = False
 
     @property
     def first_budget(self) -> Budget | None:
@@ -95,6 +100,7 @@ class PlannerConfig:
         precheck: bool | None = None,
         demote: bool | None = None,
         first_draws: int | None = None,
+        early_retries: bool = False,
     ) -> PlannerConfig:
         """The one place a config is built from user options (CLI, jobs, dataset
         generation, evaluation). Unset budgets take the refiner's defaults; an unset
@@ -113,6 +119,7 @@ class PlannerConfig:
             precheck=PlannerName(planner).precheck if precheck is None else precheck,
             demote=PlannerName(planner).demotes if demote is None else demote,
             first_draws=first_draws,
+            early_retries=early_retries,
         )
 
 
@@ -162,6 +169,9 @@ def plan(
     deferred: list[tuple[float, TaskPlan]] = []
     failed = FailedSteps(ground(problem, grasp_fit=config.precheck))
     uninvolved = _uninvolved_pulls(problem) if config.demote else lambda task_plan: False
+    early = config.early_retries and getattr(scorer, "probabilities", False)
+    waiting: list[tuple[float, TaskPlan, int]] = []  # failed in sampling: (score, plan, round)
+    retried: set[tuple[str, int]] = set()  # (skeleton, round) tried early
     with Refiner(
         problem, budget=config.budget, seed=config.seed, precheck=config.precheck
     ) as refiner:
@@ -169,10 +179,16 @@ def plan(
         unfinished: list[tuple[float, TaskPlan]] = []  # out of their first try's draws
 
         def attempt(
-            score: float, task_plan: TaskPlan, first: bool = True, seed: int | None = None
+            score: float,
+            task_plan: TaskPlan,
+            first: bool = True,
+            seed: int | None = None,
+            round_: int | None = 0,
         ) -> Solution | None:
             """Refine `task_plan`: its first try (with `first_draws`, if set), or later
-            ones with the whole budget (draws from `seed`, default the refiner's)."""
+            ones with the whole budget (draws from `seed`, default the refiner's). A try
+            of `round_` that fails in sampling waits for the next round's early retry
+            (`early_retries`; None: it does not)."""
             if on_start:
                 on_start(len(stats.attempts) + 1, score, task_plan)
             budget = first_budget if first else None
@@ -196,6 +212,25 @@ def plan(
             )
             stats.infeasible_refined += 1
             stats.prechecked += record.status == AttemptStatus.PRECHECK
+            retry = None if round_ is None else round_ + 1
+            if early and record.status in SAMPLED and retry is not None and retry < config.rounds:
+                waiting.append((score, task_plan, retry))
+            return None
+
+        def early_tries(above: float) -> Solution | None:
+            """The plans that failed in sampling, each tried again (the next round's
+            draws) while its odds after its failures (`retry_odds`) beat `above`, the next
+            untried plan's score; the likeliest first."""
+            while waiting and not out_of_time():
+                i = max(range(len(waiting)), key=lambda j: retry_odds(waiting[j][0], waiting[j][2]))
+                score, task_plan, round_ = waiting[i]
+                if retry_odds(score, round_) <= above:
+                    return None
+                waiting.pop(i)
+                retried.add((task_plan.skeleton, round_))
+                solution = attempt(score, task_plan, False, config.seed + round_, round_)
+                if solution is not None:
+                    return solution
             return None
 
         def second_tries(above: float | None = None) -> Solution | None:
@@ -245,7 +280,8 @@ def plan(
                     if score < floor or idle:
                         deferred.append((score, task_plan))
                         continue
-                    solution = second_tries(above=score)  # better-scored plans first
+                    # better-scored plans first, and failed ones likelier than this
+                    solution = second_tries(above=score) or early_tries(above=score)
                     if solution is not None:
                         return _finish(solution, stats, start)
                     if config.demote and failed.covers(task_plan):
@@ -274,7 +310,9 @@ def plan(
             score, task_plan = deferred.pop(
                 min(range(len(deferred)), key=lambda i: later(deferred[i]))
             )
-            solution = second_tries(above=score) or attempt(score, task_plan)
+            solution = (
+                second_tries(above=score) or early_tries(above=score) or attempt(score, task_plan)
+            )
             if solution is not None:
                 return _finish(solution, stats, start)
         solution = second_tries()
@@ -286,7 +324,9 @@ def plan(
         for score, task_plan, round_ in retries(stats.attempts, config.rounds, counts):
             if out_of_time():
                 break
-            solution = attempt(score, task_plan, first=False, seed=config.seed + round_)
+            if (task_plan.skeleton, round_) in retried:
+                continue
+            solution = attempt(score, task_plan, False, config.seed + round_, round_=None)
             if solution is not None:
                 return _finish(solution, stats, start)
     stats.total_seconds = time.perf_counter() - start

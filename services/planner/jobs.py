@@ -165,6 +165,7 @@ def planner_config(request: JobRequest, payload: dict[str, Any]) -> PlannerConfi
         precheck=o.precheck,
         demote=o.demote,
         first_draws=o.first_draws,
+        early_retries=o.early_retries,
     )
 
 

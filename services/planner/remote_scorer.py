@@ -32,6 +32,7 @@ class ScorerRejected(ValueError):
 
 class HttpScorer:
     name = "pigi"
+    probabilities = True  # the service's model scores are feasibility odds
 
     def __init__(
         self,

@@ -8,6 +8,11 @@ A scorer may also have `prepare(problem)`: the work it does per problem whatever
 (PIGINet renders the scene and encodes its objects). The planner runs it in a background
 thread while K* looks for the first batch (`Preparation`), so it costs the planner only
 what K* does not hide; `score` must give the same scores whether or not it ran.
+
+A scorer whose scores are feasibility odds says so with `probabilities = True` (PIGINet's,
+the Oracle's labels); the planner may then retry a plan that failed as soon as its odds
+after the failure beat the next plan's score (`PlannerConfig.early_retries`). The
+Baseline's 1.0 for every plan is no such odds.
 """
 
 from __future__ import annotations
@@ -64,6 +69,8 @@ class BaselineScorer:
     """Length order (every plan scores 1; ties go shorter first). Named for the planner
     it serves: `baseline`, or `baseline-paper` (the same order, run without the precheck)."""
 
+    probabilities = False  # 1.0 for every plan: an order, not odds
+
     def __init__(self, name: str = "baseline") -> None:
         self.name = name
 
@@ -78,6 +85,7 @@ class OracleScorer:
     """
 
     name = "oracle"
+    probabilities = True  # a label is the odds, known
 
     def __init__(self, labels: dict[str, dict[str, float]]) -> None:
         self.labels = labels

@@ -83,6 +83,7 @@ class Scorer:
     images: object = None  # LocalImages | HttpImages; LocalImages when None
     device: torch.device = field(default_factory=pick_device)
     name: str = "pigi"
+    probabilities: bool = True  # sigmoid outputs, trained as feasibility odds
     last: Timings = field(default_factory=Timings)
     prepared: OnceCache[Prepared] = field(default_factory=OnceCache)
 

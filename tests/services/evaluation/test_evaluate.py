@@ -353,13 +353,16 @@ def test_the_reproduce_command_carries_a_threshold_and_first_draws_that_were_set
 
     args = argparse.Namespace(problem_set="fridge-to-fridge", n=5, planners="pigi", out="o",
                               model="m.pt", via="process", workers=1, max_seconds=None,
-                              threshold=None, first_draws=None, refine_seed=0,
-                              oracle_labels=None)  # fmt: skip
+                              threshold=None, first_draws=None, early_retries=False,
+                              refine_seed=0, oracle_labels=None)  # fmt: skip
     assert "--threshold" not in _command(args) and "--first-draws" not in _command(args)
+    assert "--early-retries" not in _command(args)
     args.threshold = 0.0
     assert _command(args).endswith("--threshold 0.0")
     args.first_draws = 10
     assert _command(args).endswith("--threshold 0.0 --first-draws 10")
+    args.early_retries = True
+    assert _command(args).endswith("--first-draws 10 --early-retries")
 
 
 def test_each_planner_runs_with_its_own_precheck_and_the_shared_budgets(tmp_path):
@@ -491,7 +494,8 @@ def test_the_reproduce_command_carries_the_refine_seed_and_given_labels():
     args = argparse.Namespace(problem_set="fridge-to-fridge", n=5, planners="pigi,oracle",
                               out="o", model="m.pt", via="process", workers=1,
                               max_seconds=None, threshold=None, first_draws=None,
-                              refine_seed=0, oracle_labels=None)  # fmt: skip
+                              early_retries=False, refine_seed=0,
+                              oracle_labels=None)  # fmt: skip
     assert "--refine-seed" not in _command(args) and "--oracle-labels" not in _command(args)
     args.refine_seed, args.oracle_labels = 1, "docs/results/fridge-to-fridge/oracle_labels.json"
     assert _command(args).endswith(

@@ -365,3 +365,82 @@ def test_a_plan_the_scorer_is_sure_of_is_tried_in_every_round_first():
     assert later[: config.rounds - 1] == [sure] * (config.rounds - 1)
     expected = [tp.skeleton for _, tp, _ in retries(stats.attempts[:n], config.rounds)]
     assert sorted(later) == sorted(expected)
+
+
+@pytest.fixture
+def unlucky(monkeypatch) -> set[str]:
+    """Plans whose first try (the refiner's own draws) fails in sampling, as bad draws fail
+    a feasible plan; every other try is the real refiner's."""
+    from services.planner import batch_sorted
+    from services.planner.refinement.outcome import Refinement
+    from shared.schemas.outcome import Sampler
+
+    skeletons: set[str] = set()
+
+    class Unlucky(batch_sorted.Refiner):
+        def refine(self, task_plan, budget=None, seed=None):
+            if seed is None and task_plan.skeleton in skeletons:
+                return Refinement(plan=task_plan, status=AttemptStatus.FAILURE, seconds=0.01,
+                                  attempts=30, failed_action=0, sampler=Sampler.BASE_POSE)  # fmt: skip
+            return super().refine(task_plan, budget, seed)
+
+    monkeypatch.setattr(batch_sorted, "Refiner", Unlucky)
+    return skeletons
+
+
+class _Odds(_Ranked):
+    probabilities = True  # its scores are feasibility odds, as PIGI's
+
+
+def test_early_retries_try_a_likely_plan_again_before_doubted_ones(unlucky):
+    """The best plan (0.95) fails its first try in sampling: its odds after one failure
+    (0.85) beat the next plans' 0.6, so with `early_retries` it is tried again (the next
+    round's draws) before them and refines; without, every other plan goes first."""
+    from services.planner.batch_sorted import retry_odds
+    from tests.builders import one_fridge_problem
+
+    problem = one_fridge_problem(door_angle=0.0)
+    best = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
+    unlucky.add(best)
+    assert retry_odds(0.95, 1) > 0.6
+    config = PlannerConfig.from_options(max_seconds=60.0, early_retries=True)
+    solution = plan(problem, _Odds({best: 0.95}), config)
+    assert solution.plan.skeleton == best
+    assert [(a.plan, a.status) for a in solution.statistics.attempts] == [
+        (best, AttemptStatus.FAILURE),
+        (best, AttemptStatus.SUCCESS),
+    ]
+    assert solution.statistics.infeasible_refined == 1
+    # Off, or with scores that are no odds (a plain order), the retry waits for the rest.
+    for scorer, early in ((_Odds({best: 0.95}), False), (_Ranked({best: 0.95}), True)):
+        stats = plan(problem, scorer, replace(config, early_retries=early)).statistics
+        assert stats.success and len(stats.attempts) > 2
+        assert stats.attempts[1].plan != best
+
+
+def test_an_early_retry_waits_while_the_next_plan_is_likelier(unlucky):
+    """A plan scored 0.6 that failed has odds 0.31 after it: the plans scored 0.6 by
+    default go first, as without early retries."""
+    from tests.builders import one_fridge_problem
+
+    problem = one_fridge_problem(door_angle=0.0)
+    doubted = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
+    unlucky.add(doubted)
+    config = PlannerConfig.from_options(max_seconds=60.0, early_retries=True)
+    stats = plan(problem, _Odds({doubted: 0.61}), config).statistics
+    assert stats.attempts[0].plan == doubted
+    assert stats.attempts[1].plan != doubted
+
+
+def test_job_options_and_the_clis_carry_early_retries():
+    from services.cli.main import _plan_config, build_parser
+    from services.planner.jobs import planner_config
+    from shared.schemas.jobs import JobRequest
+
+    request = JobRequest(problem_set="table-to-fridge", seed=0,
+                         options=PlanOptions(early_retries=True))  # fmt: skip
+    assert planner_config(request, {}).early_retries
+    assert not PlannerConfig.from_options().early_retries
+    args = build_parser().parse_args(["plan", "--problem-set", "table-to-fridge", "--seed", "0",
+                                      "--early-retries"])  # fmt: skip
+    assert _plan_config(args).early_retries
