@@ -24,6 +24,13 @@ tried again with the whole budget (fresh draws) before any lower-scored plan's f
 plans scored alike take turns in their pass first. A wrong guess costs a third; a
 feasible plan that needs many draws pays for its first try twice (measured: no gain for
 PIGI, `docs/architecture.md`).
+
+Ours, optional (`early_retries`): with a scorer whose scores are feasibility odds (PIGI,
+the Oracle; not the Baseline, whose 1.0 says nothing), a plan that failed in sampling is
+tried again with fresh draws before the set-aside plans whose scores its odds after the
+failure (`retry_odds`) beat, instead of after every plan has had its first try. The plans
+that passed the threshold keep their first pass as it is: retries among them went before
+plans the model was as sure of and cost more than they saved (docs/model.md).
 """
 
 from __future__ import annotations
@@ -75,7 +82,7 @@ class PlannerConfig:
     demote: bool = True  # set aside plans that take a step that failed (off: the paper's)
     # A plan's first try gets this many draws (None: the budget's); see the module doc.
     first_draws: int | None = None
-    # Retry a plan that failed in sampling once its odds beat the next plan's score (for a
+    # Retry a plan that failed in sampling before the set-aside plans its odds beat (for a
     # scorer whose scores are odds); see the module doc.
     early_retries: bool = False
 
@@ -220,7 +227,7 @@ def plan(
         def early_tries(above: float) -> Solution | None:
             """The plans that failed in sampling, each tried again (the next round's
             draws) while its odds after its failures (`retry_odds`) beat `above`, the next
-            untried plan's score; the likeliest first."""
+            set-aside plan's score; the likeliest first."""
             while waiting and not out_of_time():
                 i = max(range(len(waiting)), key=lambda j: retry_odds(waiting[j][0], waiting[j][2]))
                 score, task_plan, round_ = waiting[i]
@@ -280,8 +287,7 @@ def plan(
                     if score < floor or idle:
                         deferred.append((score, task_plan))
                         continue
-                    # better-scored plans first, and failed ones likelier than this
-                    solution = second_tries(above=score) or early_tries(above=score)
+                    solution = second_tries(above=score)  # better-scored plans first
                     if solution is not None:
                         return _finish(solution, stats, start)
                     if config.demote and failed.covers(task_plan):

@@ -368,68 +368,85 @@ def test_a_plan_the_scorer_is_sure_of_is_tried_in_every_round_first():
 
 
 @pytest.fixture
-def unlucky(monkeypatch) -> set[str]:
-    """Plans whose first try (the refiner's own draws) fails in sampling, as bad draws fail
-    a feasible plan; every other try is the real refiner's."""
+def refined_only(monkeypatch) -> set[str]:
+    """The plans the real refiner refines; every other plan fails in sampling at once, so a
+    test sees the planner's order without paying for refinement."""
     from services.planner import batch_sorted
     from services.planner.refinement.outcome import Refinement
     from shared.schemas.outcome import Sampler
 
     skeletons: set[str] = set()
 
-    class Unlucky(batch_sorted.Refiner):
+    class Only(batch_sorted.Refiner):
         def refine(self, task_plan, budget=None, seed=None):
-            if seed is None and task_plan.skeleton in skeletons:
-                return Refinement(plan=task_plan, status=AttemptStatus.FAILURE, seconds=0.01,
-                                  attempts=30, failed_action=0, sampler=Sampler.BASE_POSE)  # fmt: skip
-            return super().refine(task_plan, budget, seed)
+            if task_plan.skeleton in skeletons:
+                return super().refine(task_plan, budget, seed)
+            return Refinement(plan=task_plan, status=AttemptStatus.FAILURE, seconds=0.001,
+                              attempts=30, failed_action=0, sampler=Sampler.BASE_POSE)  # fmt: skip
 
-    monkeypatch.setattr(batch_sorted, "Refiner", Unlucky)
+    monkeypatch.setattr(batch_sorted, "Refiner", Only)
     return skeletons
 
 
+# Table-to-fridge seed 0: orange1 from table1 into fridge2. This plan fails in sampling with
+# the refiner's own draws (seed 0) and refines with the next round's (seed 1).
+_GOAL = "pick(orange1) place(orange1, fridge2::space1)"
+_UNLUCKY = f"pull(fridge2::door1) pull(fridge2::door2) {_GOAL}"
+
+
 class _Odds(_Ranked):
-    probabilities = True  # its scores are feasibility odds, as PIGI's
+    """Scores that are feasibility odds, as PIGI's: a table, the other plans `rest`."""
+
+    probabilities = True
+
+    def __init__(self, table: dict[str, float], rest: float = 0.3) -> None:
+        super().__init__(table)
+        self.rest = rest
+
+    def score(self, problem, plans):
+        return [self.table.get(p.skeleton, self.rest) for p in plans]
 
 
-def test_early_retries_try_a_likely_plan_again_before_doubted_ones(unlucky):
-    """The best plan (0.95) fails its first try in sampling: its odds after one failure
-    (0.85) beat the next plans' 0.6, so with `early_retries` it is tried again (the next
-    round's draws) before them and refines; without, every other plan goes first."""
+def test_early_retries_try_a_likely_plan_again_before_set_aside_ones(refined_only):
+    """The best plan (0.95) fails its first try in sampling and the next (0.9) fails too;
+    the rest are set aside (0.3). The best plan's odds after its failure (0.85) beat
+    theirs, so with `early_retries` it is tried again (the next round's draws) before them
+    and refines; without, every set-aside plan goes first."""
     from services.planner.batch_sorted import retry_odds
-    from tests.builders import one_fridge_problem
 
-    problem = one_fridge_problem(door_angle=0.0)
-    best = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
-    unlucky.add(best)
-    assert retry_odds(0.95, 1) > 0.6
+    problem = generate_problem("table-to-fridge", 0)
+    refined_only.add(_UNLUCKY)
+    assert retry_odds(0.95, 1) > 0.3
     config = PlannerConfig.from_options(max_seconds=60.0, early_retries=True)
-    solution = plan(problem, _Odds({best: 0.95}), config)
-    assert solution.plan.skeleton == best
+    table = {_UNLUCKY: 0.95, _GOAL: 0.9}
+    solution = plan(problem, _Odds(table), config)
+    assert solution.plan.skeleton == _UNLUCKY
     assert [(a.plan, a.status) for a in solution.statistics.attempts] == [
-        (best, AttemptStatus.FAILURE),
-        (best, AttemptStatus.SUCCESS),
+        (_UNLUCKY, AttemptStatus.FAILURE),
+        (_GOAL, AttemptStatus.FAILURE),
+        (_UNLUCKY, AttemptStatus.SUCCESS),
     ]
-    assert solution.statistics.infeasible_refined == 1
     # Off, or with scores that are no odds (a plain order), the retry waits for the rest.
-    for scorer, early in ((_Odds({best: 0.95}), False), (_Ranked({best: 0.95}), True)):
+    for scorer, early in ((_Odds(table), False), (_Ranked(table), True)):
         stats = plan(problem, scorer, replace(config, early_retries=early)).statistics
-        assert stats.success and len(stats.attempts) > 2
-        assert stats.attempts[1].plan != best
+        assert stats.success and len(stats.attempts) > 10
+        assert [a.plan for a in stats.attempts].count(_UNLUCKY) == 2
+        assert stats.attempts[2].plan != _UNLUCKY
 
 
-def test_an_early_retry_waits_while_the_next_plan_is_likelier(unlucky):
-    """A plan scored 0.6 that failed has odds 0.31 after it: the plans scored 0.6 by
-    default go first, as without early retries."""
-    from tests.builders import one_fridge_problem
-
-    problem = one_fridge_problem(door_angle=0.0)
-    doubted = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
-    unlucky.add(doubted)
-    config = PlannerConfig.from_options(max_seconds=60.0, early_retries=True)
-    stats = plan(problem, _Odds({doubted: 0.61}), config).statistics
-    assert stats.attempts[0].plan == doubted
-    assert stats.attempts[1].plan != doubted
+def test_the_plans_that_passed_the_threshold_go_before_an_early_retry(refined_only):
+    """Every plan scores 0.6, over the threshold, and none is set aside (`demote` off): each
+    has its first try before the failed best plan (odds 0.85) is tried again, the same
+    tries as without early retries."""
+    problem = generate_problem("table-to-fridge", 0)
+    refined_only.add(_UNLUCKY)
+    config = PlannerConfig.from_options(max_seconds=60.0, demote=False)
+    scorer = _Odds({_UNLUCKY: 0.95}, rest=0.6)
+    on = plan(problem, scorer, replace(config, early_retries=True)).statistics
+    off = plan(problem, scorer, config).statistics
+    assert on.success and off.success
+    assert [(a.plan, a.status) for a in on.attempts] == [(a.plan, a.status) for a in off.attempts]
+    assert len(on.attempts) == len(set(on.candidates)) + 1  # every first try, then the retry
 
 
 def test_job_options_and_the_clis_carry_early_retries():
