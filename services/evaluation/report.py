@@ -10,6 +10,7 @@ import statistics
 from pathlib import Path
 
 from services.evaluation.diagnosis import BASELINES, diagnose, explain
+from services.evaluation.draws import row_draws
 
 PARTS = ("task_planning_seconds", "scoring_seconds", "refinement_seconds")
 PART_NAMES = {"task_planning_seconds": "task planning", "scoring_seconds": "scoring",
@@ -48,13 +49,9 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
         by_seed.setdefault(r["seed"], {})[r["planner"]] = r
     seeds = sorted(s for s, got in by_seed.items() if all(p in got for p in planners))
     out: dict = {"problems": len(seeds), "seeds": seeds, "planners": {}}
-    # the refinement draws' seeds (rows from before the field drew from 0)
-    out["refine_seeds"] = sorted(
-        {by_seed[s][p].get("refine_seed", 0) for s in seeds for p in planners}
-    )
-    out["labels_given"] = any(
-        by_seed[s][p].get("labels_given", False) for s in seeds for p in planners
-    )
+    draws = [row_draws(by_seed[s][p]) for s in seeds for p in planners]
+    out["refine_seeds"] = sorted({d["refine_seed"] for d in draws})
+    out["labels_given"] = any(d["labels_given"] for d in draws)
     for p in planners:
         mine = [by_seed[s][p] for s in seeds]
         solved = [r for r in mine if r["success"]]

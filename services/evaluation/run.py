@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
 
+from services.evaluation.draws import row_draws
 from services.planner.batch_sorted import PlannerConfig
 from services.planner.dataset.seeds import TEST_SEED_START
 from services.planner.scoring import read_labels
@@ -71,9 +72,15 @@ class EvaluateConfig:
         return [_key(self, seed) for seed in self.seeds()]
 
     def draws(self) -> dict:
-        """What each row records of where its draws and the Oracle's labels came from: a
-        rerun into the same `out` must match it (`mismatch`)."""
-        return {"refine_seed": self.planner.seed, "labels_given": self.oracle_labels is not None}
+        """What each row records of where its draws and the Oracle's labels came from, and
+        how each plan spends its draws: a rerun into the same `out` must match it
+        (`mismatch`)."""
+        return {
+            "refine_seed": self.planner.seed,
+            "labels_given": self.oracle_labels is not None,
+            "first_draws": self.planner.first_draws,
+            "early_retries": self.planner.early_retries,
+        }
 
     def order(self) -> list[str]:
         """Baseline first when the Oracle runs on this run's labels: the Baseline's run
@@ -227,24 +234,26 @@ def _key(config: EvaluateConfig, seed: int) -> str:
 
 
 def mismatch(config: EvaluateConfig) -> str | None:
-    """Why the rows already in `config.out` are not this run's to resume (other draws, or
-    the Oracle's labels from elsewhere), or None. Rows from before the fields drew from
-    seed 0 on their own Baseline's labels."""
+    """Why the rows already in `config.out` are not this run's to resume (other draws, the
+    Oracle's labels from elsewhere, another way of spending draws), or None."""
     want = config.draws()
     for row in read_rows(config.out / "results.jsonl"):
         if row["problem_set"] != config.problem_set:
             continue
-        have = {
-            "refine_seed": row.get("refine_seed", 0),
-            "labels_given": row.get("labels_given", False),
-        }
+        have = row_draws(row)
         if have != want:
-            source = "given labels" if have["labels_given"] else "its own run's labels"
-            return (
-                f"{config.out} holds rows drawn from refine seed {have['refine_seed']}, the "
-                f"Oracle on {source}; use another --out"
-            )
+            return f"{config.out} holds rows made with {_described(have)}; use another --out"
     return None
+
+
+def _described(draws: dict) -> str:
+    source = "given labels" if draws["labels_given"] else "its own run's labels"
+    words = [f"refine seed {draws['refine_seed']}", f"the Oracle on {source}"]
+    if draws["first_draws"] is not None:
+        words.append(f"--first-draws {draws['first_draws']}")
+    if draws["early_retries"]:
+        words.append("--early-retries")
+    return ", ".join(words)
 
 
 def read_rows(path: Path) -> list[dict]:

@@ -481,6 +481,12 @@ def test_given_oracle_labels_need_no_baseline_run_and_must_cover_the_problems(tm
     assert main([*resume, "--refine-seed", "1"]) == 2
     err = capsys.readouterr().err
     assert "error: --out:" in err and "refine seed 0" in err and "its own run's labels" in err
+    # and so are rows whose plans spent their draws otherwise
+    (out / "results.jsonl").write_text(json.dumps({**_row(TEST_SEED_START, "oracle", 1.0, 0),
+                                                   "refine_seed": 1, "labels_given": True,
+                                                   "early_retries": True}) + "\n")  # fmt: skip
+    assert main([*resume, "--refine-seed", "1"]) == 2
+    assert "--early-retries" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main([*base, "--refine-seed", "-1"])
     assert "--refine-seed" in capsys.readouterr().err
