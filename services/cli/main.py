@@ -483,10 +483,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from services.evaluation.cli import add_evaluate_parser
     from services.evaluation.studies_cli import add_study_parsers
-    from services.scorer.cli import add_train_parser
+    from services.scorer.cli import add_ensemble_parser, add_train_parser
     from services.stack.cli import add_commands
 
     add_train_parser(sub)
+    add_ensemble_parser(sub)
     add_evaluate_parser(sub)
     add_study_parsers(sub)
     add_commands(sub)
@@ -501,7 +502,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pigi {args.command}: error: {err}", file=sys.stderr)
         return 2
     except ValueError as err:  # the scorer's trainer reports bad input this way
-        if args.command != "train":
+        if args.command not in ("train", "ensemble"):
             raise
         print(f"pigi {args.command}: error: {err}", file=sys.stderr)
         return 2

@@ -1,15 +1,19 @@
 """Checkpoints: config, weights (with the text table), vocabulary, normalisation, progress.
 
 Everything the server needs is in the one file: `load_model(path)` rebuilds the network
-from the stored config and weights alone.
+from the stored config and weights alone. An ensemble's file (`save_ensemble`) holds its
+members' weights under `members` and their training records under `progress["members"]`;
+`load_model` then returns a `PigiEnsemble`.
 """
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 
 import torch
 
+from services.scorer.ensemble import PigiEnsemble
 from services.scorer.model import PigiConfig, PigiNet
 from services.scorer.values import NORMALISATION
 from services.scorer.vocab import phrase
@@ -18,8 +22,6 @@ FORMAT = "pigi-scorer/1"
 
 
 def save_checkpoint(path: str | Path, model: PigiNet, progress: dict) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     words = model.config.words
     blob = {
         "format": FORMAT,
@@ -29,21 +31,64 @@ def save_checkpoint(path: str | Path, model: PigiNet, progress: dict) -> None:
         "normalisation": dict(NORMALISATION),
         "progress": progress,
     }
+    _write(path, blob)
+
+
+def save_ensemble(
+    path: str | Path, members: list[str | Path], measured: dict | None = None
+) -> dict:
+    """One file of the members' checkpoints (single models, one config); `measured` (the
+    ensemble's own validation: `metrics`, `metrics_by_dataset`) joins its progress record.
+    Returns the blob."""
+    if len(members) < 2:
+        raise ValueError("members: an ensemble needs at least two checkpoints")
+    blobs = [read_checkpoint(m) for m in members]
+    for m, b in zip(members, blobs, strict=True):
+        if "members" in b:
+            raise ValueError(f"members: {m} is an ensemble already; give its members")
+        if b["config"] != blobs[0]["config"]:
+            raise ValueError(f"members: {m} has another config than {members[0]}")
+    records = []
+    for m, b in zip(members, blobs, strict=True):
+        record = {k: v for k, v in b["progress"].items() if k != "history"}
+        records.append({"path": str(m), **record})
+    blob = {
+        **{k: blobs[0][k] for k in ("format", "config", "vocabulary", "normalisation")},
+        "members": [b["model"] for b in blobs],
+        "progress": {"members": records, **(measured or {})},
+    }
+    _write(path, blob)
+    return blob
+
+
+def _write(path: str | Path, blob: dict) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     torch.save(blob, tmp)
     tmp.replace(path)
 
 
 def read_checkpoint(path: str | Path) -> dict:
-    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
-    if blob.get("format") != FORMAT:
+    try:
+        blob = torch.load(Path(path), map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError) as err:
+        raise ValueError(f"{path}: not a {FORMAT} checkpoint (torch cannot read it)") from err
+    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
         raise ValueError(f"{path}: not a {FORMAT} checkpoint")
     return blob
 
 
-def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[PigiNet, dict]:
+def load_model(
+    path: str | Path, device: str | torch.device = "cpu"
+) -> tuple[PigiNet | PigiEnsemble, dict]:
     blob = read_checkpoint(path)
-    model = PigiNet(PigiConfig.from_dict(blob["config"]))
-    model.load_state_dict(blob["model"])
+    states = blob["members"] if "members" in blob else [blob["model"]]
+    members = []
+    for state in states:
+        member = PigiNet(PigiConfig.from_dict(blob["config"]))
+        member.load_state_dict(state)
+        members.append(member)
+    model = PigiEnsemble(members) if "members" in blob else members[0]
     model.to(device).eval()
     return model, blob

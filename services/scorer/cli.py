@@ -56,6 +56,7 @@ def _train(args: argparse.Namespace) -> None:
         batch_problems=args.batch_problems,
         lr=args.lr,
         seed=args.seed,
+        split_seed=args.split_seed,
         device=args.device,
         max_minutes=args.max_minutes,
         progress=not args.quiet,
@@ -146,6 +147,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         "largest's (the smaller ones' drawn again at random)",
     )
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--split-seed",
+        type=int,
+        help="the train/validation split's seed (default --seed): models for one ensemble "
+        "share it (pigi ensemble)",
+    )
     p.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda")
     p.add_argument("--threads", type=positive, help="torch CPU threads (default: torch's)")
     p.add_argument("--max-minutes", type=float, help="stop after the epoch that passes this")
@@ -187,4 +194,51 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-augment", action="store_true", help="no image augmentation")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_train)
+    return p
+
+
+def _ensemble(args: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from services.scorer.checkpoint import save_ensemble
+    from services.scorer.train import split_of, validate_saved
+
+    for member in args.member:
+        if not Path(member).is_file():
+            raise ValueError(f"--member {member}: no such checkpoint file")
+    blob = save_ensemble(args.out, args.member)
+    out = {"out": args.out, "members": len(args.member)}
+    if not args.no_validate:
+        records = blob["progress"]["members"]
+        if any("train_config" not in r for r in records):
+            raise ValueError("--member: a member without its training record; pass --no-validate")
+        splits = {(tuple(r["datasets"]), split_of(r["train_config"])) for r in records}
+        if len(splits) > 1:
+            raise ValueError(
+                "--member: the members were validated on other problems (train them with "
+                "one --split-seed and the same --dataset), or pass --no-validate"
+            )
+        ((datasets, (fraction, seed)),) = splits
+        metrics, by_dataset = validate_saved(args.out, list(datasets), fraction, seed)
+        measured = {"metrics": metrics, "metrics_by_dataset": by_dataset}
+        save_ensemble(args.out, args.member, measured)
+        out.update(val=metrics, val_by_dataset=by_dataset)
+    print(json.dumps(out, indent=1))
+
+
+def add_ensemble_parser(subparsers) -> argparse.ArgumentParser:
+    """Add `ensemble` to `pigi`'s subparsers; sets `run=` to the handler."""
+    p = subparsers.add_parser(
+        "ensemble",
+        help="one checkpoint of several trained models (same config): scores are the mean "
+        "of their logits",
+    )
+    p.add_argument("--member", action="append", required=True, help="a trained checkpoint (repeat)")
+    p.add_argument("--out", required=True, help="checkpoint to write, e.g. models/x.pt")
+    p.add_argument(
+        "--no-validate",
+        action="store_true",
+        help="do not measure the ensemble on the members' shared validation problems",
+    )
+    p.set_defaults(run=_ensemble)
     return p

@@ -234,13 +234,18 @@ class PigiNet(nn.Module):
             mask = attention_mask(batch["ttype"], self.config.n_head)
             y = self.transformer(x, mask=mask)
         logits = self.head(y[:, 0]).squeeze(-1)
-        loss = None
-        if targets is not None:
-            weight = None if pos_weight is None else torch.tensor(pos_weight, device=logits.device)
-            loss = F.binary_cross_entropy_with_logits(logits, targets, pos_weight=weight)
+        loss = None if targets is None else bce_loss(logits, targets, pos_weight)
         if return_hidden:
             return logits, loss, y
         return logits, loss
+
+
+def bce_loss(
+    logits: torch.Tensor, targets: torch.Tensor, pos_weight: float | None = None
+) -> torch.Tensor:
+    """Binary cross-entropy of feasibility logits, positives weighted by `pos_weight`."""
+    weight = None if pos_weight is None else torch.tensor(pos_weight, device=logits.device)
+    return F.binary_cross_entropy_with_logits(logits, targets, pos_weight=weight)
 
 
 def _heads(x: torch.Tensor, n_head: int) -> torch.Tensor:

@@ -54,6 +54,9 @@ class TrainConfig:
     grad_clip: float = 1.0
     val_fraction: float = 0.1
     seed: int = 0
+    # The train/validation split's seed (None: `seed`): models that differ only in their
+    # initialisation and draws share it, so their validation problems are the same.
+    split_seed: int | None = None
     augment: bool = True
     device: str = "auto"
     progress: bool = True
@@ -221,6 +224,31 @@ def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) 
     return evaluate(model, groups, device)
 
 
+def split_of(train_config: dict) -> tuple[float, int]:
+    """The validation fraction and split seed a trained model's progress records."""
+    seed = train_config.get("split_seed")
+    return train_config["val_fraction"], train_config["seed"] if seed is None else seed
+
+
+def validate_saved(
+    path: str | Path, datasets: list[str], val_fraction: float, split_seed: int
+) -> tuple[dict, dict[str, dict]]:
+    """A saved model's (or ensemble's) metrics on the validation problems of the split
+    (`split_by_problem(..., val_fraction, split_seed)`), overall and per dataset."""
+    from services.scorer.checkpoint import read_checkpoint
+
+    crop_size = read_checkpoint(path)["config"]["crop_size"]
+    examples, crops = load_examples(datasets, crop_size, progress=True)
+    _, val_ex = split_by_problem(examples, val_fraction, split_seed)
+    named = {str(Path(ds)): ds for ds in reversed(datasets)}
+    by_dataset = {
+        ds: evaluate_checkpoint(path, mine, crops)
+        for ds in datasets
+        if (mine := [e for e in val_ex if named.get(dataset_of(e.key)) == ds])
+    }
+    return evaluate_checkpoint(path, val_ex, crops), by_dataset
+
+
 def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -> dict:
     """Train and write the best checkpoint to cfg.out; returns the final progress record."""
     if cfg.select not in SELECTABLE:
@@ -255,7 +283,8 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         )
         for e in examples
     }
-    train_ex, val_ex = split_by_problem(examples, cfg.val_fraction, cfg.seed)
+    split_seed = cfg.seed if cfg.split_seed is None else cfg.split_seed
+    train_ex, val_ex = split_by_problem(examples, cfg.val_fraction, split_seed)
     if cfg.irrelevant_per_problem is not None:
         thin = np.random.default_rng([cfg.seed, 7])
         train_ex = [e.thinned(cfg.irrelevant_per_problem, thin) for e in train_ex]

@@ -18,13 +18,15 @@ def tiny_dataset(tmp_path_factory):
     return path
 
 
-def _train(dataset, out, epochs: int) -> dict:
+def _train(dataset, out, epochs: int, seed: int = 0, split_seed: int | None = None) -> dict:
     from services.scorer.train import TrainConfig, train
 
     cfg = TrainConfig(
         datasets=[str(dataset)],
         out=str(out),
         epochs=epochs,
+        seed=seed,
+        split_seed=split_seed,
         batch_problems=3,
         lr=2e-3,
         progress=False,
@@ -47,3 +49,13 @@ def loadable(tiny_dataset, tmp_path_factory):
     service and round-trip tests need (seconds, where `trained` takes most of a minute)."""
     out = tmp_path_factory.mktemp("models") / "tiny.pt"
     return out, _train(tiny_dataset, out, epochs=1)
+
+
+@pytest.fixture(scope="session")
+def members(tiny_dataset, loadable, tmp_path_factory):
+    """`loadable` and a second one-epoch model from other draws on the same split, and a
+    third on another split: an ensemble's members, and one that is not."""
+    folder = tmp_path_factory.mktemp("members")
+    _train(tiny_dataset, folder / "seed1.pt", epochs=1, seed=1, split_seed=0)
+    _train(tiny_dataset, folder / "split2.pt", epochs=1, seed=2)
+    return loadable[0], folder / "seed1.pt", folder / "split2.pt"
