@@ -31,15 +31,12 @@ def save_checkpoint(path: str | Path, model: PigiNet, progress: dict) -> None:
         "normalisation": dict(NORMALISATION),
         "progress": progress,
     }
-    _write(path, blob)
+    write_checkpoint(path, blob)
 
 
-def save_ensemble(
-    path: str | Path, members: list[str | Path], measured: dict | None = None
-) -> dict:
-    """One file of the members' checkpoints (single models, one config); `measured` (the
-    ensemble's own validation: `metrics`, `metrics_by_dataset`) joins its progress record.
-    Returns the blob."""
+def save_ensemble(path: str | Path, members: list[str | Path]) -> dict:
+    """One file of the members' checkpoints (single models, one config); returns its blob
+    (what is measured of the ensemble joins `progress`, `write_checkpoint`)."""
     if len(members) < 2:
         raise ValueError("members: an ensemble needs at least two checkpoints")
     blobs = [read_checkpoint(m) for m in members]
@@ -55,13 +52,14 @@ def save_ensemble(
     blob = {
         **{k: blobs[0][k] for k in ("format", "config", "vocabulary", "normalisation")},
         "members": [b["model"] for b in blobs],
-        "progress": {"members": records, **(measured or {})},
+        "progress": {"members": records},
     }
-    _write(path, blob)
+    write_checkpoint(path, blob)
     return blob
 
 
-def _write(path: str | Path, blob: dict) -> None:
+def write_checkpoint(path: str | Path, blob: dict) -> None:
+    """Write a checkpoint's blob whole (a reader never sees half a file)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")

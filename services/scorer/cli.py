@@ -200,7 +200,7 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
 def _ensemble(args: argparse.Namespace) -> None:
     from pathlib import Path
 
-    from services.scorer.checkpoint import save_ensemble
+    from services.scorer.checkpoint import save_ensemble, write_checkpoint
     from services.scorer.train import split_of, validate_saved
 
     for member in args.member:
@@ -220,8 +220,8 @@ def _ensemble(args: argparse.Namespace) -> None:
             )
         ((datasets, (fraction, seed)),) = splits
         metrics, by_dataset = validate_saved(args.out, list(datasets), fraction, seed)
-        measured = {"metrics": metrics, "metrics_by_dataset": by_dataset}
-        save_ensemble(args.out, args.member, measured)
+        blob["progress"].update(metrics=metrics, metrics_by_dataset=by_dataset)
+        write_checkpoint(args.out, blob)
         out.update(val=metrics, val_by_dataset=by_dataset)
     print(json.dumps(out, indent=1))
 

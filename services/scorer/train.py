@@ -198,6 +198,12 @@ def selection_key(val: dict, select: str) -> tuple:
 
 def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) -> dict:
     """A saved model's metrics on labelled examples it may never have seen (as `evaluate`)."""
+    model, groups, device = _loaded_groups(path, examples, crops)
+    return evaluate(model, groups, device)
+
+
+def _loaded_groups(path: str | Path, examples: list[Example], crops: dict) -> tuple:
+    """A saved model (or ensemble), the examples featurised as it was trained, its device."""
     from services.scorer.checkpoint import load_model
 
     device = pick_device()
@@ -221,11 +227,12 @@ def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) 
         )
         for e in examples
     ]
-    return evaluate(model, groups, device)
+    return model, groups, device
 
 
 def split_of(train_config: dict) -> tuple[float, int]:
-    """The validation fraction and split seed a trained model's progress records."""
+    """The validation fraction and split seed of a training config (`asdict(TrainConfig)`,
+    as a model's progress records it): `split_seed`, else `seed`."""
     seed = train_config.get("split_seed")
     return train_config["val_fraction"], train_config["seed"] if seed is None else seed
 
@@ -240,13 +247,13 @@ def validate_saved(
     crop_size = read_checkpoint(path)["config"]["crop_size"]
     examples, crops = load_examples(datasets, crop_size, progress=True)
     _, val_ex = split_by_problem(examples, val_fraction, split_seed)
-    named = {str(Path(ds)): ds for ds in reversed(datasets)}
+    model, groups, device = _loaded_groups(path, val_ex, crops)
     by_dataset = {
-        ds: evaluate_checkpoint(path, mine, crops)
-        for ds in datasets
-        if (mine := [e for e in val_ex if named.get(dataset_of(e.key)) == ds])
+        ds: evaluate(model, mine, device)
+        for ds, mine in _by_dataset(val_ex, groups, datasets).items()
+        if mine
     }
-    return evaluate_checkpoint(path, val_ex, crops), by_dataset
+    return evaluate(model, groups, device), by_dataset
 
 
 def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -> dict:
@@ -283,8 +290,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         )
         for e in examples
     }
-    split_seed = cfg.seed if cfg.split_seed is None else cfg.split_seed
-    train_ex, val_ex = split_by_problem(examples, cfg.val_fraction, split_seed)
+    train_ex, val_ex = split_by_problem(examples, *split_of(asdict(cfg)))
     if cfg.irrelevant_per_problem is not None:
         thin = np.random.default_rng([cfg.seed, 7])
         train_ex = [e.thinned(cfg.irrelevant_per_problem, thin) for e in train_ex]
