@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import TYPE_CHECKING
 
-from services.cli.arguments import non_negative, non_negative_float, positive
+from services.cli.arguments import non_negative, non_negative_float, open_unit_interval, positive
 
 if TYPE_CHECKING:
     from services.scorer.inference import Scorer
@@ -69,6 +69,7 @@ def _train(args: argparse.Namespace) -> None:
         cost_power=args.cost_power,
         irrelevant_per_problem=args.irrelevant_per_problem,
         balance_datasets=args.balance_datasets,
+        ema=args.ema,
         model=model,
     )
     progress = train(cfg)
@@ -145,6 +146,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="each epoch, every --dataset's training problems as many times as the "
         "largest's (the smaller ones' drawn again at random)",
+    )
+    p.add_argument(
+        "--ema",
+        type=open_unit_interval,
+        help="validate and keep a moving average of the weights, with this decay per step "
+        "(e.g. 0.998), instead of the last step's weights",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(

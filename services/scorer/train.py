@@ -82,6 +82,9 @@ class TrainConfig:
     # (the smaller ones' drawn again at random), so one model trained on sets of unequal
     # size is not trained mostly for the larger.
     balance_datasets: bool = False
+    # Validate and keep an exponential moving average of the weights (this decay per step)
+    # instead of the last step's weights; None: the weights as trained.
+    ema: float | None = None
     model: dict = field(default_factory=dict)  # PigiConfig overrides (d_model, no_* ...)
 
 
@@ -184,6 +187,17 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
     return out
 
 
+def weight_average(model: PigiNet, decay: float | None):
+    """An exponential moving average of `model`'s weights (and buffers), `decay` per step,
+    or None. Its `module` is a PigiNet to validate and save; it averages the draws of the
+    last steps at no cost to scoring, where an ensemble pays for each member."""
+    if decay is None:
+        return None
+    from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+
+    return AveragedModel(model, multi_avg_fn=get_ema_multi_avg_fn(decay), use_buffers=True)
+
+
 def selection_key(val: dict, select: str) -> tuple:
     """Larger is better: the selected metric (negated where lower is better), then fewer
     infeasible plans before a feasible one, AUROC, and lower loss."""
@@ -263,6 +277,8 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             f"select: unknown metric {cfg.select!r}; choose one of {', '.join(SELECTABLE)}"
         )
     check_loss(cfg.loss)
+    if cfg.ema is not None and not 0.0 < cfg.ema < 1.0:
+        raise ValueError(f"ema: the decay per step must be between 0 and 1, got {cfg.ema}")
     start = time.perf_counter()
     torch.manual_seed(cfg.seed)
     if cfg.threads:
@@ -304,6 +320,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     model.text_table.copy_(torch.from_numpy(sentence_embeddings(model_cfg.words)))
     model.to(device)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    averaged = weight_average(model, cfg.ema)
     tags = [dataset_of(e.key) for e in train_ex]
     per_epoch = epoch_size(tags, cfg.balance_datasets)
     steps_per_epoch = math.ceil(per_epoch / cfg.batch_problems)
@@ -373,10 +390,13 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
             opt.step()
             sched.step()
+            if averaged is not None:
+                averaged.update_parameters(model)
             losses.append(float(loss.detach()))
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else 0.0}
+        kept = model if averaged is None else averaged.module
         if val_groups:
-            row["val"] = evaluate(model, val_groups, device)
+            row["val"] = evaluate(kept, val_groups, device)
             val = row["val"]
             key = selection_key(val, cfg.select)
         else:
@@ -389,10 +409,10 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             progress["seconds"] = row["seconds"]
             if len(cfg.datasets) > 1 and val_groups:
                 progress["metrics_by_dataset"] = {
-                    ds: evaluate(model, groups, device) if groups else {}
+                    ds: evaluate(kept, groups, device) if groups else {}
                     for ds, groups in _by_dataset(val_ex, val_groups, cfg.datasets).items()
                 }
-            save_checkpoint(cfg.out, model, progress)
+            save_checkpoint(cfg.out, kept, progress)
         if bar is not None:
             val = row.get("val", {})
             bar.set_postfix(

@@ -49,3 +49,14 @@ def test_train_refuses_a_cost_power_that_is_not_a_finite_non_negative_number(cap
         assert done.value.code == 2 and "--cost-power" in capsys.readouterr().err
     args = parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--cost-power", "1.5"])
     assert args.cost_power == 1.5
+
+
+def test_train_refuses_an_ema_decay_outside_zero_to_one(capsys):
+    parser = argparse.ArgumentParser(prog="pigi")
+    add_train_parser(parser.add_subparsers(dest="command"))
+    for bad in ("0", "1", "-0.5", "1.5", "nan", "lots"):
+        with pytest.raises(SystemExit) as done:
+            parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--ema", bad])
+        assert done.value.code == 2 and "--ema" in capsys.readouterr().err
+    args = parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--ema", "0.998"])
+    assert args.ema == 0.998

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
+import torch
 
 from services.scorer.checkpoint import load_model, read_checkpoint
 from services.scorer.data import (
@@ -89,6 +91,45 @@ def test_checkpoint_round_trip_identical_scores(loadable, tiny_dataset):
     scorer = load_scorer(str(path), device="cpu")
     alone = [scorer.score(record.problem, [p])[0] for p in plans[:3]]
     assert all(math.isclose(a, b, abs_tol=1e-5) for a, b in zip(alone, first[:3], strict=True))
+
+
+def test_the_weight_average_moves_by_its_decay_each_step():
+    from services.scorer.train import weight_average
+
+    model = torch.nn.Linear(1, 1, bias=False)
+    averaged = weight_average(model, 0.75)
+    with torch.no_grad():
+        model.weight.fill_(4.0)
+        averaged.update_parameters(model)  # the first step: the weights as they are
+        model.weight.fill_(8.0)
+        averaged.update_parameters(model)
+    assert averaged.module.weight.item() == pytest.approx(0.75 * 4.0 + 0.25 * 8.0)
+    assert weight_average(model, None) is None
+
+
+def test_a_model_trained_with_ema_keeps_the_averaged_weights(tiny_dataset, loadable, tmp_path):
+    from services.scorer.train import TrainConfig, train
+
+    plain, _ = loadable
+    out = tmp_path / "ema.pt"
+    config = TrainConfig(
+        datasets=[str(tiny_dataset)],
+        out=str(out),
+        epochs=1,
+        batch_problems=3,
+        lr=2e-3,
+        progress=False,
+        device="cpu",
+        ema=0.5,
+        model={"d_model": 32, "d_ff": 64, "cnn_channels": (8, 16, 16, 16), "dropout": 0.0},
+    )
+    progress = train(config)
+    assert progress["train_config"]["ema"] == 0.5
+    ema, before = read_checkpoint(out)["model"], read_checkpoint(plain)["model"]
+    # the same seed and draws as `loadable`: only the averaging differs
+    assert any(not torch.equal(ema[k], before[k]) for k in before)
+    with pytest.raises(ValueError, match="ema"):
+        train(replace(config, ema=1.0))
 
 
 def test_auroc():
