@@ -52,12 +52,15 @@ def shape_balls(pose: Pose, shape: Shape) -> list[Ball]:
     of a scene, and a sphere round a table top is far too big), else one sphere."""
     frame = pose.compose(shape.pose)
     if isinstance(shape, Box):
+        # `frame.compose(corner).position` for each corner, without a Pose per corner (a
+        # scene has thousands: the crops' cameras are placed per problem, beside K*)
         hx, hy, hz = shape.half_extents
+        c, s = math.cos(frame.yaw), math.sin(frame.yaw)
         return [
-            Ball(frame.compose(Pose(x=sx * hx, y=sy * hy, z=sz * hz)).position, 0.0)
-            for sx in (-1, 1)
-            for sy in (-1, 1)
-            for sz in (-1, 1)
+            Ball((frame.x + c * dx - s * dy, frame.y + s * dx + c * dy, frame.z + dz), 0.0)
+            for dx in (-hx, hx)
+            for dy in (-hy, hy)
+            for dz in (-hz, hz)
         ]
     return [Ball(frame.position, shape_radius(shape))]
 
