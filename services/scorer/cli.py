@@ -12,11 +12,29 @@ if TYPE_CHECKING:
     from services.scorer.inference import Scorer
 
 
-def load_scorer(model_path: str, renderer_url: str | None = None) -> Scorer:
-    """The PIGINet scorer (name "pigi") from a checkpoint, for `pigi plan --model PATH`.
-    torch is imported here, not with the CLI: commands without a model start quickly."""
+# torch's CPU threads in a planner process that scores in-process (`load_scorer`).
+PLANNER_THREADS = 1
+
+
+def load_scorer(
+    model_path: str, renderer_url: str | None = None, threads: int | None = PLANNER_THREADS
+) -> Scorer:
+    """The PIGINet scorer (name "pigi") from a checkpoint, for the planner's process
+    (`pigi plan --model PATH`, `pigi evaluate`, `pigi recheck`). torch is imported here, not
+    with the CLI: commands without a model start quickly.
+
+    With `threads` torch threads (None: torch's default, one per core). A planner process
+    scores between task planning and refinement, and it shares the machine with other
+    workers: torch's pool of one thread per core takes the cores the refinement of this and
+    the other processes needs (measured with two evaluation workers on two cores: every
+    planner's time 16% less with one thread, PIGI's scoring less than half;
+    docs/model.md, twenty-first look). The scorer service keeps torch's default."""
+    import torch
+
     from services.scorer.inference import load_scorer as load
 
+    if threads is not None:
+        torch.set_num_threads(threads)
     return load(model_path, renderer_url=renderer_url)
 
 

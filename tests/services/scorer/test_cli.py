@@ -60,3 +60,20 @@ def test_train_refuses_an_ema_decay_outside_zero_to_one(capsys):
         assert done.value.code == 2 and "--ema" in capsys.readouterr().err
     args = parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--ema", "0.998"])
     assert args.ema == 0.998
+
+
+def test_the_planners_in_process_scorer_takes_one_torch_thread(loadable):
+    """A planner process scores between K* and refinement on a machine its fellow workers
+    share: torch's pool of a thread per core would take their cores."""
+    import torch
+
+    path, _ = loadable
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        load_scorer(str(path), threads=None)
+        assert torch.get_num_threads() == 2  # None: as torch was
+        assert load_scorer(str(path)).name == "pigi"
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
