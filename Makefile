@@ -18,8 +18,11 @@ demo: $(STAMP)
 	$(PIGI) validate build/demo/solution.json
 	$(PIGI) stack-demo --workers 2 --seeds 100001,100002
 
+# Test processes (pytest-xdist); each builds the session fixtures it needs once.
+TEST_WORKERS ?= 2
+
 test: $(STAMP)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow" -n $(TEST_WORKERS)
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
