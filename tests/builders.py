@@ -121,6 +121,25 @@ def tiny_dataset(directory, n_problems: int, k: int):
     return directory
 
 
+def train_tiny(dataset, out, epochs: int, **options) -> dict:
+    """A tiny model trained on `dataset` (`tiny_dataset`) into `out`; `options` are further
+    `TrainConfig` fields (seed, split_seed, ema, ...). Returns the progress record."""
+    from services.scorer.train import TrainConfig, train
+
+    cfg = TrainConfig(
+        datasets=[str(dataset)],
+        out=str(out),
+        epochs=epochs,
+        batch_problems=3,
+        lr=2e-3,
+        progress=False,
+        device="cpu",
+        model={"d_model": 32, "d_ff": 64, "cnn_channels": (8, 16, 16, 16), "dropout": 0.0},
+        **options,
+    )
+    return train(cfg)
+
+
 def solved_record(problem_set: str, seed: int, plans, problem=None, solution=None):
     """A solved clean-label dataset record holding `plans` (LabelledPlan)."""
     from shared.schemas.dataset import ProblemRecord, RecordStatus

@@ -7,6 +7,7 @@ import os
 import pytest
 
 from tests.builders import tiny_dataset as tiny
+from tests.builders import train_tiny
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
@@ -18,29 +19,11 @@ def tiny_dataset(tmp_path_factory):
     return path
 
 
-def _train(dataset, out, epochs: int, seed: int = 0, split_seed: int | None = None) -> dict:
-    from services.scorer.train import TrainConfig, train
-
-    cfg = TrainConfig(
-        datasets=[str(dataset)],
-        out=str(out),
-        epochs=epochs,
-        seed=seed,
-        split_seed=split_seed,
-        batch_problems=3,
-        lr=2e-3,
-        progress=False,
-        device="cpu",
-        model={"d_model": 32, "d_ff": 64, "cnn_channels": (8, 16, 16, 16), "dropout": 0.0},
-    )
-    return train(cfg)
-
-
 @pytest.fixture(scope="session")
 def trained(tiny_dataset, tmp_path_factory):
     """Six epochs, enough for the loss to fall: for the slow training tests."""
     out = tmp_path_factory.mktemp("models") / "tiny.pt"
-    return out, _train(tiny_dataset, out, epochs=6)
+    return out, train_tiny(tiny_dataset, out, epochs=6)
 
 
 @pytest.fixture(scope="session")
@@ -48,7 +31,7 @@ def loadable(tiny_dataset, tmp_path_factory):
     """One epoch of the same model: a checkpoint that loads and scores, which is all the
     service and round-trip tests need (seconds, where `trained` takes most of a minute)."""
     out = tmp_path_factory.mktemp("models") / "tiny.pt"
-    return out, _train(tiny_dataset, out, epochs=1)
+    return out, train_tiny(tiny_dataset, out, epochs=1)
 
 
 @pytest.fixture(scope="session")
@@ -56,6 +39,6 @@ def members(tiny_dataset, loadable, tmp_path_factory):
     """`loadable` and a second one-epoch model from other draws on the same split, and a
     third on another split: an ensemble's members, and one that is not."""
     folder = tmp_path_factory.mktemp("members")
-    _train(tiny_dataset, folder / "seed1.pt", epochs=1, seed=1, split_seed=0)
-    _train(tiny_dataset, folder / "split2.pt", epochs=1, seed=2)
+    train_tiny(tiny_dataset, folder / "seed1.pt", epochs=1, seed=1, split_seed=0)
+    train_tiny(tiny_dataset, folder / "split2.pt", epochs=1, seed=2)
     return loadable[0], folder / "seed1.pt", folder / "split2.pt"

@@ -40,26 +40,26 @@ def test_train_subcommand(tiny_dataset, tmp_path, capsys):
     assert load_scorer(str(out)).name == "pigi"
 
 
-def test_train_refuses_a_cost_power_that_is_not_a_finite_non_negative_number(capsys):
+def _refused_and_kept(capsys, flag: str, bad: tuple[str, ...], good: str):
+    """`pigi train` refuses each of `bad` for `flag` (exit 2, naming it); returns `good` parsed."""
     parser = argparse.ArgumentParser(prog="pigi")
     add_train_parser(parser.add_subparsers(dest="command"))
-    for bad in ("-1", "nan", "inf", "lots"):
+    base = ["train", "--dataset", "d", "--out", "m.pt", flag]
+    for value in bad:
         with pytest.raises(SystemExit) as done:
-            parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--cost-power", bad])
-        assert done.value.code == 2 and "--cost-power" in capsys.readouterr().err
-    args = parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--cost-power", "1.5"])
+            parser.parse_args([*base, value])
+        assert done.value.code == 2 and flag in capsys.readouterr().err
+    return parser.parse_args([*base, good])
+
+
+def test_train_refuses_a_cost_power_that_is_not_a_finite_non_negative_number(capsys):
+    args = _refused_and_kept(capsys, "--cost-power", ("-1", "nan", "inf", "lots"), "1.5")
     assert args.cost_power == 1.5
 
 
 def test_train_refuses_an_ema_decay_outside_zero_to_one(capsys):
-    parser = argparse.ArgumentParser(prog="pigi")
-    add_train_parser(parser.add_subparsers(dest="command"))
-    for bad in ("0", "1", "-0.5", "1.5", "nan", "lots"):
-        with pytest.raises(SystemExit) as done:
-            parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--ema", bad])
-        assert done.value.code == 2 and "--ema" in capsys.readouterr().err
-    args = parser.parse_args(["train", "--dataset", "d", "--out", "m.pt", "--ema", "0.998"])
-    assert args.ema == 0.998
+    bad = ("0", "1", "-0.5", "1.5", "nan", "lots")
+    assert _refused_and_kept(capsys, "--ema", bad, "0.998").ema == 0.998
 
 
 def test_the_planners_in_process_scorer_takes_one_torch_thread(loadable):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import pytest
 import torch
@@ -18,6 +17,7 @@ from services.scorer.data import (
 from services.scorer.inference import Scorer, load_scorer
 from services.scorer.metrics import auroc
 from shared.schemas import TaskPlan
+from tests.builders import train_tiny
 
 
 def test_split_is_by_problem(tiny_dataset):
@@ -108,28 +108,15 @@ def test_the_weight_average_moves_by_its_decay_each_step():
 
 
 def test_a_model_trained_with_ema_keeps_the_averaged_weights(tiny_dataset, loadable, tmp_path):
-    from services.scorer.train import TrainConfig, train
-
     plain, _ = loadable
     out = tmp_path / "ema.pt"
-    config = TrainConfig(
-        datasets=[str(tiny_dataset)],
-        out=str(out),
-        epochs=1,
-        batch_problems=3,
-        lr=2e-3,
-        progress=False,
-        device="cpu",
-        ema=0.5,
-        model={"d_model": 32, "d_ff": 64, "cnn_channels": (8, 16, 16, 16), "dropout": 0.0},
-    )
-    progress = train(config)
+    progress = train_tiny(tiny_dataset, out, epochs=1, ema=0.5)
     assert progress["train_config"]["ema"] == 0.5
     ema, before = read_checkpoint(out)["model"], read_checkpoint(plain)["model"]
     # the same seed and draws as `loadable`: only the averaging differs
     assert any(not torch.equal(ema[k], before[k]) for k in before)
     with pytest.raises(ValueError, match="ema"):
-        train(replace(config, ema=1.0))
+        train_tiny(tiny_dataset, out, epochs=1, ema=1.0)
 
 
 def test_auroc():
