@@ -72,6 +72,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings, app.state.metrics = settings, metrics
     app.state.scorer = app.state.blob = app.state.model_id = None
     guard(app, settings)
+    if settings.threads is not None:
+        import torch
+
+        torch.set_num_threads(settings.threads)
     if settings.model_path is not None:
         device = pick_device(settings.device)
         model, blob = load_model(settings.model_path, device)

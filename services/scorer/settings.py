@@ -20,6 +20,9 @@ class Settings(GuardSettings):
     renderer_url: str | None = None  # fetch crops from the renderer service, else in-process
     renderer_timeout: float = Field(30.0, gt=0)
     device: str = "auto"  # "auto": CUDA when available, else CPU
+    # torch's CPU threads; None keeps torch's default, one per core. One where the scorer
+    # shares its cores with planner workers (`pigi up` on a small machine).
+    threads: int | None = Field(None, ge=1)
     max_plans: int = Field(1024, ge=1)
     # The renderer's limits, shared: objects are bodies, regions and doors.
     max_objects: int = Field(DEFAULT_MAX_OBJECTS, ge=1)

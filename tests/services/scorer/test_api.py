@@ -165,3 +165,22 @@ def test_a_problem_seen_by_other_cameras_than_the_models_is_422(client):
         r = client.post(path, json=payload)
         assert r.status_code == 422, r.text
         assert "problem.problem_set" in r.json()["detail"] and "views" in r.json()["detail"]
+
+
+def test_threads_sets_torchs_pool_and_refuses_zero(monkeypatch):
+    """`PIGI_SCORER_THREADS` sizes torch's CPU pool when the app is made (one thread where
+    the scorer shares its cores with planner workers); 0 is refused naming the field."""
+    import pydantic
+    import torch
+
+    before = torch.get_num_threads()
+    wanted = 3 if before != 3 else 2
+    monkeypatch.setenv("PIGI_SCORER_THREADS", str(wanted))
+    try:
+        create_app(Settings(model_path=None))
+        assert torch.get_num_threads() == wanted
+    finally:
+        torch.set_num_threads(before)
+    monkeypatch.setenv("PIGI_SCORER_THREADS", "0")
+    with pytest.raises(pydantic.ValidationError, match="threads"):
+        Settings()
