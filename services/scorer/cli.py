@@ -180,7 +180,11 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--device", default="auto", help="auto (CUDA if available), cpu, cuda")
     p.add_argument("--threads", type=positive, help="torch CPU threads (default: torch's)")
-    p.add_argument("--max-minutes", type=float, help="stop after the epoch that passes this")
+    p.add_argument(
+        "--max-minutes",
+        type=non_negative_float,
+        help="stop training where this has passed, mid-epoch; what was trained is validated",
+    )
     p.add_argument("--no-images", action="store_true", help="ablation: no object images")
     p.add_argument("--no-init", action="store_true", help="ablation: no init literals")
     p.add_argument("--no-values", action="store_true", help="ablation: no continuous values")

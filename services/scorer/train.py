@@ -346,11 +346,16 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         from tqdm import tqdm
 
         epochs = bar = tqdm(epochs, desc="training", unit="epoch")
+    # The time cap is checked before each step: a slow epoch is cut short where the cap
+    # falls, and what it trained is validated (one validation past the cap, not an epoch).
+    deadline = start + cfg.max_minutes * 60 if cfg.max_minutes is not None else math.inf
     for epoch in epochs:
         model.train()
         order = epoch_order(tags, cfg.balance_datasets, gen)
         losses = []
         for i in range(0, len(order), cfg.batch_problems):
+            if (history or losses) and time.perf_counter() > deadline:
+                break  # (a run trains one step at least)
             chosen = order[i : i + cfg.batch_problems]
             items = [it for j in chosen for it in train_groups[j]]
             batch = collate_for(model_cfg, items, generator=gen)
@@ -393,7 +398,11 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             if averaged is not None:
                 averaged.update_parameters(model)
             losses.append(float(loss.detach()))
+        if not losses and time.perf_counter() > deadline:
+            break  # the cap fell before this epoch's first step: nothing new to validate
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else 0.0}
+        if len(losses) < steps_per_epoch:
+            row["steps"] = len(losses)  # cut short by the time cap (of steps_per_epoch)
         kept = model if averaged is None else averaged.module
         if val_groups:
             row["val"] = evaluate(kept, val_groups, device)
@@ -420,7 +429,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
                 acc=f"{val.get('accuracy', float('nan')):.3f}",
                 f1=f"{val.get('f1', float('nan')):.3f}",
             )
-        if cfg.max_minutes is not None and row["seconds"] > cfg.max_minutes * 60:
+        if time.perf_counter() > deadline:
             break
     progress.update(history=history, epochs_run=len(history))
     progress["total_seconds"] = time.perf_counter() - start

@@ -119,6 +119,20 @@ def test_a_model_trained_with_ema_keeps_the_averaged_weights(tiny_dataset, loada
         train_tiny(tiny_dataset, out, epochs=1, ema=1.0)
 
 
+def test_the_time_cap_cuts_an_epoch_short_and_validates_what_it_trained(tiny_dataset, tmp_path):
+    """The cap is checked before each step, not after each epoch: with it spent at once, a
+    run of three epochs of three steps trains one step, validates it and keeps it."""
+    out = tmp_path / "capped.pt"
+    progress = train_tiny(tiny_dataset, out, epochs=3, max_minutes=0.0)
+    assert progress["epochs_run"] == 1 and len(progress["history"]) == 1
+    (row,) = progress["history"]
+    assert row["steps"] == 1 and "val" in row
+    assert progress["best_epoch"] == 1
+    load_model(out)
+    uncapped = train_tiny(tiny_dataset, tmp_path / "whole.pt", epochs=1)
+    assert "steps" not in uncapped["history"][0]
+
+
 def test_auroc():
     assert auroc([0.1, 0.9], [0, 1]) == 1.0
     assert auroc([0.9, 0.1], [0, 1]) == 0.0
