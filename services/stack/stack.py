@@ -15,7 +15,9 @@ to each process group, SIGKILL after a grace. The directory is `$PIGI_STACK_DIR`
   started, stopped or supervised here).
 * The scorer is started only if the model file exists (`PIGI_SCORER_MODEL`, default
   `models/fridges.pt`); without it `pigi` jobs fall back to baseline order and
-  their results say so (`scorer_unavailable`).
+  their results say so (`scorer_unavailable`). It shares the machine with the workers,
+  so its torch pool takes the cores they leave, one at least (`scorer_threads`), unless
+  `PIGI_SCORER_THREADS` says otherwise.
 * The bearer token (`PIGI_API_TOKEN`, or `StackConfig.api_token`) goes to every process,
   so each service requires it and each sends it to the next.
 * `stop_service(dir, name)` / `start_service(dir, name)` hold one process down and let it
@@ -101,6 +103,16 @@ class StackConfig:
 
 
 WORKER_NICE = 10  # planning yields the CPU to the services' answers (docs/service.md)
+SCORER_THREADS_ENV = "PIGI_SCORER_THREADS"
+
+
+def scorer_threads(workers: int, cpus: int | None = None) -> int:
+    """The scorer's torch threads beside `workers` planner workers, one core each: the
+    cores they leave, one at least. torch's default pool (one thread per core) spins on
+    the workers' cores: with two workers on two cores, 16-32 PIGI jobs took 1.19-1.33x as
+    long as with one thread (bench/planner_service.py, docs/service.md)."""
+    return max(1, (cpus or os.cpu_count() or 1) - workers)
+
 
 
 def _plan(config: StackConfig, directory: Path, env: dict[str, str]) -> StackState:
@@ -137,6 +149,7 @@ def _plan(config: StackConfig, directory: Path, env: dict[str, str]) -> StackSta
         scorer_url = f"http://{config.host}:{port}"
         cmd = commands.scorer_command(config.host, port, model, renderer_url)
         add("scorer", cmd, scorer_url, "/readyz")
+        env.setdefault(SCORER_THREADS_ENV, str(scorer_threads(config.workers)))
         env["PIGI_PLANNER_SCORER_URL"] = scorer_url
     else:
         env.pop("PIGI_PLANNER_SCORER_URL", None)

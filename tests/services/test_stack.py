@@ -455,3 +455,28 @@ def test_compose_file_is_valid_and_scales_workers():
     # Scaling needs a worker without a fixed container name or host port.
     worker = re.split(r"\n  (?=[a-z])", config.split("\n  planner-worker:")[1])[0]
     assert "container_name" not in worker and "ports" not in worker
+
+
+def test_the_scorer_takes_the_cores_the_workers_leave(tmp_path):
+    """Beside N workers the scorer's torch gets the machine's other cores, one at least,
+    unless PIGI_SCORER_THREADS is set; without a model nothing is set."""
+    from services.stack.stack import SCORER_THREADS_ENV, _plan, scorer_threads
+
+    assert scorer_threads(2, cpus=2) == 1 and scorer_threads(1, cpus=2) == 1
+    assert scorer_threads(4, cpus=16) == 12
+    model = tmp_path / "model.pt"
+    model.write_bytes(b"")
+    ports = {"redis": 0, "planner": 0, "scorer": 0}
+
+    def planned(env: dict, model_path: Path, workers: int = 3) -> dict:
+        config = StackConfig(
+            dir=tmp_path, workers=workers, model=str(model_path), redis_url=None,
+            renderer=False, ports=ports,
+        )  # fmt: skip
+        _plan(config, tmp_path, env)
+        return env
+
+    expected = str(scorer_threads(3))
+    assert planned({}, model)[SCORER_THREADS_ENV] == expected
+    assert planned({SCORER_THREADS_ENV: "5"}, model)[SCORER_THREADS_ENV] == "5"
+    assert SCORER_THREADS_ENV not in planned({}, tmp_path / "missing.pt")
