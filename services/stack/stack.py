@@ -114,7 +114,6 @@ def scorer_threads(workers: int, cpus: int | None = None) -> int:
     return max(1, (cpus or os.cpu_count() or 1) - workers)
 
 
-
 def _plan(config: StackConfig, directory: Path, env: dict[str, str]) -> StackState:
     """The processes to run, in start order; fills in the URLs each needs in `env`."""
     logs = directory / "logs"
