@@ -86,9 +86,12 @@ def run(
     return {
         "workers": workers,
         "scorer_threads": scorer_threads if model else None,
-        # what the scorer ran with: the stack's choice resolved
+        # what the scorer ran with: the stack's choice resolved, as the stack resolves it
+        # (this run's setting, else the environment's, else the cores the workers leave)
         "scorer_torch_threads": (
-            int(env.get(SCORER_THREADS_ENV) or stack_scorer_threads(workers)) if model else None
+            int({**os.environ, **env}.get(SCORER_THREADS_ENV) or stack_scorer_threads(workers))
+            if model
+            else None
         ),
         "problems": len(seeds),
         "solved": solved,
@@ -142,6 +145,8 @@ def main() -> None:
     if args.model and not Path(args.model).exists():
         parser.error(f"--model: no checkpoint at {args.model}")
     threads = args.scorer_threads.split(",")
+    if not args.model and threads != [STACK_THREADS]:
+        parser.error("--scorer-threads: only with --planner pigi and --model (a scorer to size)")
     if any(t != STACK_THREADS and not (t.isdigit() and int(t) > 0) for t in threads):
         parser.error(
             f"--scorer-threads: '{STACK_THREADS}' or positive integers, got {args.scorer_threads}"
@@ -158,8 +163,6 @@ def main() -> None:
         max_seconds=args.max_seconds,
     )
     load = os.getloadavg()
-    if not args.model:
-        threads = [STACK_THREADS]
     runs = [
         run(int(w), seeds, args.problem_set, options, args.planner, args.model, t)
         for w in args.workers.split(",")

@@ -32,6 +32,7 @@ def _run(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
         (["--model", str(MODEL)], "--model"),
         (["--planner", "pigi", "--model", "nowhere.pt"], "--model"),
         (["--planner", "oracle"], "--planner"),
+        (["--scorer-threads", "1"], "--scorer-threads"),
         (
             ["--planner", "pigi", "--model", str(MODEL), "--scorer-threads", "stack,0"],
             "--scorer-threads",
