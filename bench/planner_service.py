@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench_output import emit
 
 from services.client import PlannerClient
+from services.planner.dataset.generate import code_version
 from services.stack.stack import SCORER_THREADS_ENV, StackConfig, down, up
 from services.stack.stack import scorer_threads as stack_scorer_threads
 from shared.schemas.jobs import JobRequest, PlanOptions
@@ -170,6 +171,7 @@ def main() -> None:
     ]
     out = {
         "bench": "planner_service",
+        "code": code_version(),
         "problem_set": args.problem_set,
         "seeds": seeds,
         "options": options.model_dump(),
