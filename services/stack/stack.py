@@ -109,8 +109,8 @@ SCORER_THREADS_ENV = "PIGI_SCORER_THREADS"
 def scorer_threads(workers: int, cpus: int | None = None) -> int:
     """The scorer's torch threads beside `workers` planner workers, one core each: the
     cores they leave, one at least. torch's default pool (one thread per core) spins on
-    the workers' cores: with two workers on two cores, 32 PIGI jobs were solved 1.04-1.33x
-    as fast with one thread, in four runs (bench/planner_service.py, docs/service.md)."""
+    the workers' cores: with two workers on two cores, 32 PIGI jobs were solved 1.00-1.33x
+    as fast with one thread, in five runs (bench/planner_service.py, docs/service.md)."""
     return max(1, (cpus or os.cpu_count() or 1) - workers)
 
 
