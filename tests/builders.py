@@ -99,6 +99,14 @@ def stand_in_label(problem, plan) -> int:
     return int(len(plan.actions) <= 3 + len(pulled))
 
 
+def stand_in_failure(plan) -> int:
+    """Where a stand-in negative fails: its first action that is not a pull."""
+    from shared.schemas.plan import ActionName
+
+    kinds = [a.name for a in plan.actions]
+    return next((i for i, kind in enumerate(kinds) if kind != ActionName.PULL), len(kinds) - 1)
+
+
 def tiny_dataset(directory, n_problems: int, k: int):
     """A labelled table-to-fridge dataset of `n_problems` with stand-in labels (tests only:
     fast to make, and enough for the trainer and the scorer to run on)."""
@@ -110,12 +118,17 @@ def tiny_dataset(directory, n_problems: int, k: int):
     records = []
     for seed in range(n_problems):
         problem = generate_problem("table-to-fridge", seed)
-        labelled = [
-            LabelledPlan(
-                plan=p.skeleton, label=stand_in_label(problem, p), source=LabelSource.REFINED
+        labelled = []
+        for p in plan_topk(problem, k=k).plans:
+            label = stand_in_label(problem, p)
+            labelled.append(
+                LabelledPlan(
+                    plan=p.skeleton,
+                    label=label,
+                    source=LabelSource.REFINED,
+                    failed_action=None if label else stand_in_failure(p),
+                )
             )
-            for p in plan_topk(problem, k=k).plans
-        ]
         records.append(solved_record("table-to-fridge", seed, labelled, problem=problem))
     dump_records(directory, records)
     return directory

@@ -23,6 +23,26 @@ class Item:
     label: float | None = None
     prechecked: bool = False  # the opening check refused it (costs the planner nothing)
     seconds: float | None = None  # what its refinement took, where it was refined
+    failed_at: int | None = None  # the action an infeasible plan's refinement failed at
+
+
+NO_STEP_TARGET = -1.0  # a step whose feasibility the labels do not say
+
+
+def step_targets(items: list[Item]) -> torch.Tensor:
+    """(B, longest plan) per action: 1 where the plan up to and including it refined, 0
+    where it did not (the failed action and every one after it), `NO_STEP_TARGET` past a
+    plan's end and for an infeasible plan whose failing action is unknown (never refined)."""
+    out = torch.full((len(items), max(len(it.plan) for it in items)), NO_STEP_TARGET)
+    for i, item in enumerate(items):
+        n = len(item.plan)
+        if item.label == 1:
+            out[i, :n] = 1.0
+        elif item.label == 0 and item.failed_at is not None:
+            k = min(item.failed_at, n - 1)
+            out[i, :k] = 1.0
+            out[i, k:n] = 0.0
+    return out
 
 
 def _keep_init(n_init: int, budget: int, generator: torch.Generator | None) -> list[int]:
@@ -69,6 +89,7 @@ def _problem_tensors(
         out["crops"] = torch.from_numpy(np.concatenate([f.crops for f in feats_list]))
     if all(item.label is not None for item in items):
         out["labels"] = torch.tensor([float(item.label) for item in items])
+        out["step_targets"] = step_targets(items)
     return out
 
 

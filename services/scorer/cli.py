@@ -65,6 +65,8 @@ def _train(args: argparse.Namespace) -> None:
         model["plan_values"] = True
     if args.context_once:
         model["context_once"] = True
+    if args.plan_causal:
+        model["plan_causal"] = True
     if args.max_len:
         model["max_len"] = args.max_len
     cfg = TrainConfig(
@@ -88,6 +90,7 @@ def _train(args: argparse.Namespace) -> None:
         irrelevant_per_problem=args.irrelevant_per_problem,
         balance_datasets=args.balance_datasets,
         ema=args.ema,
+        step_weight=args.step_loss,
         model=model,
     )
     progress = train(cfg)
@@ -171,6 +174,14 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         help="validate and keep a moving average of the weights, with this decay per step "
         "(e.g. 0.998), instead of the last step's weights",
     )
+    p.add_argument(
+        "--step-loss",
+        type=non_negative_float,
+        default=0.0,
+        metavar="WEIGHT",
+        help="also train a head on each plan action to say whether the plan refines up to "
+        "it, from the labels' failing actions, with this weight (default 0: none)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--split-seed",
@@ -219,6 +230,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="encode each problem's goal and init once and let its plans read them "
         "(a plan costs its own tokens only: faster scoring and training; docs/model.md)",
+    )
+    p.add_argument(
+        "--plan-causal",
+        action="store_true",
+        help="with --context-once: each action attends to the actions before it alone, and "
+        "the score is read at the last one (docs/model.md)",
     )
     p.add_argument("--no-augment", action="store_true", help="no image augmentation")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -32,6 +32,9 @@ class Example:
     prechecked: list[bool] = field(default_factory=list)
     # Per plan: the seconds its refinement took (None where it was never refined)
     seconds: list[float | None] = field(default_factory=list)
+    # Per plan: the action its refinement failed at (None for a feasible plan, and where no
+    # refinement named one: a plan never refined, or an older dataset)
+    failed_at: list[int | None] = field(default_factory=list)
 
     def thinned(self, irrelevant: int, rng: np.random.Generator) -> Example:
         """At most `irrelevant` of the plans labelled negative only for touching an object
@@ -49,6 +52,7 @@ class Example:
             sources=[self.sources[i] for i in keep],
             prechecked=[self.prechecked[i] for i in keep] if self.prechecked else [],
             seconds=[self.seconds[i] for i in keep] if self.seconds else [],
+            failed_at=[self.failed_at[i] for i in keep] if self.failed_at else [],
         )
 
 
@@ -82,6 +86,7 @@ def examples_from_records(records: list[ProblemRecord], tag: str = "") -> list[E
                 sources=[str(p.source) for p in labelled],
                 prechecked=[p.outcome == AttemptStatus.PRECHECK for p in labelled],
                 seconds=[p.refinement_seconds for p in labelled],
+                failed_at=[p.failed_action if p.label == 0 else None for p in labelled],
             )
         )
     return out

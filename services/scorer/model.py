@@ -51,6 +51,13 @@ class PigiConfig:
     # once; plan tokens attend to their whole plan and to the context (`_prefix_layer`).
     # A problem's hundred plans then cost a few tokens each, not a whole sequence each.
     context_once: bool = False
+    # A second head on each plan token: does the plan refine up to and including this
+    # action? Trained from the labels' failing actions (`--step-loss`); scoring ignores it.
+    step_head: bool = False
+    # With context_once: a plan token attends to its own and the earlier actions alone
+    # (and the context), so its output can say whether the plan refines up to it, and the
+    # score is read at the last action, the one that sees the whole plan.
+    plan_causal: bool = False
     sentence_dim: int = SENTENCE_DIM
     value_dim: int = VALUE_DIM
 
@@ -68,6 +75,8 @@ class PigiConfig:
         d.setdefault("plan_values", False)
         d.setdefault("shuts", False)
         d.setdefault("context_once", False)
+        d.setdefault("step_head", False)
+        d.setdefault("plan_causal", False)
         d["cnn_channels"] = tuple(d.get("cnn_channels", (32, 64, 96, 128)))
         return cls(**d)
 
@@ -114,6 +123,8 @@ class PigiNet(nn.Module):
     def __init__(self, config: PigiConfig) -> None:
         super().__init__()
         self.config = c = config
+        if c.plan_causal and not c.context_once:
+            raise ValueError("plan_causal: needs context_once (the plan's own attention)")
         d = c.d_model
         self.register_buffer("text_table", torch.zeros(len(c.words), c.sentence_dim))
         self.text_mlp = nn.Sequential(nn.Linear(c.sentence_dim, d), nn.ReLU())
@@ -140,6 +151,8 @@ class PigiNet(nn.Module):
             layer, c.n_layer, norm=nn.LayerNorm(d), enable_nested_tensor=False
         )
         self.head = nn.Linear(d, 1)
+        if c.step_head:
+            self.step_head = nn.Linear(d, 1)
 
     def encode_objects(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """(O, d_model) embeddings of the batch's objects (from images, or slots)."""
@@ -209,8 +222,9 @@ class PigiNet(nn.Module):
         xp = self.embed(batch["kinds"], batch["index"], batch["ttype"], batch["steps"], tables)
         ctx_real = batch["ctx_ttype"] > 0
         plan_real = batch["ttype"] > 0
+        causal = self.config.plan_causal
         for layer in self.transformer.layers:
-            xc, xp = _prefix_layer(layer, xc, xp, batch["problem"], ctx_real, plan_real)
+            xc, xp = _prefix_layer(layer, xc, xp, batch["problem"], ctx_real, plan_real, causal)
         return self.transformer.norm(xp)
 
     def forward(
@@ -233,11 +247,30 @@ class PigiNet(nn.Module):
             x = self.tokens(batch, objects)
             mask = attention_mask(batch["ttype"], self.config.n_head)
             y = self.transformer(x, mask=mask)
-        logits = self.head(y[:, 0]).squeeze(-1)
+        logits = self.head(readout(y, batch["ttype"], self.config.plan_causal)).squeeze(-1)
         loss = None if targets is None else bce_loss(logits, targets, pos_weight)
         if return_hidden:
             return logits, loss, y
         return logits, loss
+
+
+def readout(y: torch.Tensor, ttype: torch.Tensor, last: bool) -> torch.Tensor:
+    """(B, d) the output a plan's score is read from: its first action's (which sees the
+    whole plan), or with `last` its last action's (an empty plan: the first slot)."""
+    if not last:
+        return y[:, 0]
+    ends = ((ttype == PLAN).sum(1) - 1).clamp(min=0)
+    return y[torch.arange(len(y), device=y.device), ends]
+
+
+def step_loss(model: PigiNet, hidden: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """BCE of the step head's logits on the plan tokens of `hidden` (B, T, d; a plan's
+    actions first) against `step_targets` (B, longest plan), where they say anything."""
+    logits = model.step_head(hidden[:, : targets.shape[1]]).squeeze(-1)
+    known = targets >= 0
+    if not known.any():
+        return logits.sum() * 0.0  # keeps the graph: nothing to learn from in this batch
+    return F.binary_cross_entropy_with_logits(logits[known], targets[known])
 
 
 def bce_loss(
@@ -265,11 +298,13 @@ def _prefix_layer(
     problem: torch.Tensor,
     ctx_real: torch.Tensor,
     plan_real: torch.Tensor,
+    causal: bool = False,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """One pre-norm encoder layer, with `layer`'s weights, over contexts `xc` (P, Tc, d)
     that attend to their own real tokens, and plans `xp` (B, Tp, d) that attend to their
-    problem's context and their own real tokens. Equal to `layer` on each plan's whole
-    sequence with that mask, but a context's keys and values are computed once."""
+    problem's context and their own real tokens (`causal`: their own and earlier ones
+    alone). Equal to `layer` on each plan's whole sequence with that mask, but a
+    context's keys and values are computed once."""
     attn = layer.self_attn
     n = attn.num_heads
     w, b = attn.in_proj_weight.chunk(3), attn.in_proj_bias.chunk(3)
@@ -283,6 +318,11 @@ def _prefix_layer(
     keys = torch.cat([kc[problem], kp], 2)
     vals = torch.cat([vc[problem], vp], 2)
     allowed = torch.cat([ctx_real[problem], plan_real], 1)[:, None, None, :]
+    if causal:
+        tp = plan_real.shape[1]
+        earlier = torch.ones(tp, tp, dtype=torch.bool, device=xp.device).tril()
+        ctx_part = allowed[..., :-tp].expand(-1, -1, tp, -1)
+        allowed = torch.cat([ctx_part, allowed[..., -tp:] & earlier], -1)
     ap = F.scaled_dot_product_attention(qp, keys, vals, attn_mask=allowed, dropout_p=drop)
     xc = xc + layer.dropout1(attn.out_proj(_merge(ac)))
     xp = xp + layer.dropout1(attn.out_proj(_merge(ap)))

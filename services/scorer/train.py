@@ -33,7 +33,7 @@ from services.scorer.features import ProblemFeatures, Vocabulary, featurize, pla
 from services.scorer.loss_names import check as check_loss
 from services.scorer.losses import cost_gains, total_loss
 from services.scorer.metrics import SELECTABLE, Ranked, classification, planning
-from services.scorer.model import PigiConfig, PigiNet, shuffled_tags
+from services.scorer.model import PigiConfig, PigiNet, shuffled_tags, step_loss
 from services.scorer.vocab import sentence_embeddings
 
 
@@ -85,6 +85,10 @@ class TrainConfig:
     # Validate and keep an exponential moving average of the weights (this decay per step)
     # instead of the last step's weights; None: the weights as trained.
     ema: float | None = None
+    # Beside the plan's score, train a head on each plan token to say whether the plan
+    # refines up to that action, from the labels' failing actions, with this weight (0:
+    # none). The paper's labels say only that a plan failed; ours say where.
+    step_weight: float = 0.0
     model: dict = field(default_factory=dict)  # PigiConfig overrides (d_model, no_* ...)
 
 
@@ -134,9 +138,12 @@ def epoch_order(tags: list[str], balance: bool, gen: torch.Generator) -> list[in
 def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]:
     prechecked = ex.prechecked or [False] * len(ex.plans)
     seconds = ex.seconds or [None] * len(ex.plans)
+    failed_at = ex.failed_at or [None] * len(ex.plans)
     return [
-        Item(feats, plan_tokens(p, vocab, feats), float(lab), pre, sec)
-        for p, lab, pre, sec in zip(ex.plans, ex.labels, prechecked, seconds, strict=True)
+        Item(feats, plan_tokens(p, vocab, feats), float(lab), pre, sec, fail)
+        for p, lab, pre, sec, fail in zip(
+            ex.plans, ex.labels, prechecked, seconds, failed_at, strict=True
+        )
     ]
 
 
@@ -279,12 +286,15 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     check_loss(cfg.loss)
     if cfg.ema is not None and not 0.0 < cfg.ema < 1.0:
         raise ValueError(f"ema: the decay per step must be between 0 and 1, got {cfg.ema}")
+    if cfg.step_weight < 0:
+        raise ValueError(f"step_weight: must be 0 or more, got {cfg.step_weight}")
     start = time.perf_counter()
     torch.manual_seed(cfg.seed)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
     device = pick_device(cfg.device)
     model_cfg = PigiConfig(**cfg.model)
+    model_cfg.step_head = model_cfg.step_head or cfg.step_weight > 0
     if examples is None:
         examples, crops = load_examples(cfg.datasets, model_cfg.crop_size, cfg.progress)
     if not examples:
@@ -352,7 +362,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     for epoch in epochs:
         model.train()
         order = epoch_order(tags, cfg.balance_datasets, gen)
-        losses = []
+        losses, step_losses = [], []
         for i in range(0, len(order), cfg.batch_problems):
             if (history or losses) and time.perf_counter() > deadline:
                 break  # (a run trains one step at least)
@@ -367,7 +377,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
                 o, n_cam = crops_t.shape[:2]
                 flat = augment(crops_t.reshape(o * n_cam, *crops_t.shape[2:]), gen)
                 batch["crops"] = flat.reshape(crops_t.shape)
-            logits, bce = model(batch, batch["labels"], pos_weight)
+            logits, bce, hidden = model(batch, batch["labels"], pos_weight, return_hidden=True)
             sizes = [len(train_groups[j]) for j in chosen]
             exclude = (
                 torch.tensor([it.prechecked for it in items], device=device)
@@ -390,6 +400,10 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             loss = total_loss(
                 cfg.loss, logits, batch["labels"], sizes, bce, cfg.rank_weight, exclude, gain
             )
+            if cfg.step_weight:
+                step_term = step_loss(model, hidden, batch["step_targets"])
+                loss = loss + cfg.step_weight * step_term
+                step_losses.append(float(step_term.detach()))
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
@@ -401,6 +415,8 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         if not losses and time.perf_counter() > deadline:
             break  # the cap fell before this epoch's first step: nothing new to validate
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else 0.0}
+        if step_losses:
+            row["train_step_loss"] = float(np.mean(step_losses))
         if len(losses) < steps_per_epoch:
             row["steps"] = len(losses)  # cut short by the time cap (of steps_per_epoch)
         kept = model if averaged is None else averaged.module

@@ -23,9 +23,9 @@ PLANS = [
 ]
 
 
-def _model(seed: int = 0) -> PigiNet:
+def _model(seed: int = 0, **options) -> PigiNet:
     torch.manual_seed(seed)
-    model = PigiNet(PigiConfig(**SMALL, context_once=True)).eval()
+    model = PigiNet(PigiConfig(**SMALL, context_once=True, **options)).eval()
     model.text_table.normal_(generator=torch.Generator().manual_seed(seed))
     return model
 
@@ -40,17 +40,23 @@ def _items(model: PigiNet, door: float = 0.0, seed: int = 0) -> list[Item]:
     return [Item(feats, plan_tokens(TaskPlan.parse(p), vocab, feats), 1.0) for p in PLANS]
 
 
-def _prefix_mask(ttype: torch.Tensor, n_head: int) -> torch.Tensor:
+def _prefix_mask(ttype: torch.Tensor, n_head: int, causal: bool = False) -> torch.Tensor:
     """True = may not attend: context tokens see the context alone, plan tokens see
-    everything real; padding is never seen."""
+    everything real (`causal`: of the plan, their own and earlier actions alone); padding
+    is never seen."""
     is_plan = ttype == PLAN
     blocked = ~is_plan.unsqueeze(2) & is_plan.unsqueeze(1)
+    if causal:
+        t = ttype.shape[1]
+        later = torch.ones(t, t, dtype=torch.bool).triu(1)
+        blocked = blocked | (is_plan.unsqueeze(2) & is_plan.unsqueeze(1) & later)
     blocked = blocked | (ttype == 0).unsqueeze(1)
     return blocked.repeat_interleave(n_head, dim=0)
 
 
-def test_split_forward_equals_the_encoder_on_whole_sequences():
-    model = _model()
+@pytest.mark.parametrize("causal", [False, True])
+def test_split_forward_equals_the_encoder_on_whole_sequences(causal):
+    model = _model(plan_causal=causal)
     items = _items(model) + _items(model, door=1.2, seed=1)
     split = collate_split(items, model.config.max_len)
     whole = collate(items, max_len=200)  # nothing dropped: the same tokens, one sequence each
@@ -59,8 +65,11 @@ def test_split_forward_equals_the_encoder_on_whole_sequences():
         ours, _ = model(split)
         objects = model.encode_objects(whole)
         x = model.tokens(whole, objects)
-        y = model.transformer(x, mask=_prefix_mask(whole["ttype"], model.config.n_head))
-        theirs = model.head(y[:, 0]).squeeze(-1)
+        mask = _prefix_mask(whole["ttype"], model.config.n_head, causal)
+        y = model.transformer(x, mask=mask)
+        # the first action's output, or with a causal plan its last action's
+        at = [len(it.plan) - 1 if causal else 0 for it in items]
+        theirs = model.head(y[torch.arange(len(items)), at]).squeeze(-1)
     assert torch.allclose(ours, theirs, atol=1e-5)
     assert split["ctx_kinds"].shape[0] == 2  # two problems, each context laid out once
 
@@ -89,6 +98,22 @@ def test_later_actions_reach_the_readout():
     assert abs(float(logits[0] - logits[1])) > 1e-3
 
 
+def test_a_causal_plans_actions_do_not_see_the_ones_after_them():
+    """With `plan_causal` a plan's outputs up to an action are those of its prefix, so two
+    plans that share their first actions agree there; the score, read at the last action,
+    still tells them apart."""
+    model = _model(2, plan_causal=True)
+    items = _items(model)[1:]  # pull, pick, then a place in the fridge or on the table
+    batch = collate_split(items, model.config.max_len)
+    with torch.no_grad():
+        logits, _, y = model(batch, return_hidden=True)
+    assert torch.allclose(y[0, :2], y[1, :2], atol=1e-6)
+    assert not torch.allclose(y[0, 2], y[1, 2], atol=1e-4)
+    assert abs(float(logits[0] - logits[1])) > 1e-4
+    with pytest.raises(ValueError, match="plan_causal"):
+        PigiNet(PigiConfig(**SMALL, plan_causal=True))
+
+
 def test_max_len_bounds_the_context_and_drops_init_once_per_problem():
     model = _model()
     items = _items(model)
@@ -111,9 +136,10 @@ def test_training_step_runs_with_dropout():
     assert grads and all(torch.isfinite(g).all() for g in grads)
 
 
+@pytest.mark.parametrize("causal", [False, True])
 @pytest.mark.parametrize("empty_first", [True, False])
-def test_an_empty_plan_scores(empty_first):
-    model = _model()
+def test_an_empty_plan_scores(empty_first, causal):
+    model = _model(plan_causal=causal)
     items = _items(model)
     empty = Item(items[0].feats, [], 0.0)
     batch = collate_split([empty, *items] if empty_first else [*items, empty], 64)
