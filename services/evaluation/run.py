@@ -19,6 +19,7 @@ Rows are appended to `results.jsonl` as each problem finishes; a rerun skips fin
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 from collections.abc import Callable
 from concurrent.futures import as_completed
@@ -81,6 +82,14 @@ class EvaluateConfig:
             "first_draws": self.planner.first_draws,
             "early_retries": self.planner.early_retries,
         }
+
+    def model_digest(self) -> str | None:
+        """What PIGI's rows record of the model that scored them: the checkpoint's sha256
+        (its first 16 digits), in-process; None over HTTP, where the scorer's model is the
+        service's."""
+        if self.via == "http" or self.model is None or "pigi" not in self.planners:
+            return None
+        return hashlib.sha256(Path(self.model).read_bytes()).hexdigest()[:16]
 
     def order(self) -> list[str]:
         """Baseline first when the Oracle runs on this run's labels: the Baseline's run
@@ -225,7 +234,10 @@ def evaluate_problem(
         solution = run(problem, planner, labels)
         if planner == "baseline" and config.oracle_labels is None:
             labels = oracle_labels(solution)
-        rows.append({**row_of(problem, planner, solution, config.via), **config.draws()})
+        row = {**row_of(problem, planner, solution, config.via), **config.draws()}
+        if planner == "pigi":
+            row["model"] = config.model_digest()
+        rows.append(row)
     return rows, labels
 
 
@@ -235,14 +247,22 @@ def _key(config: EvaluateConfig, seed: int) -> str:
 
 def mismatch(config: EvaluateConfig) -> str | None:
     """Why the rows already in `config.out` are not this run's to resume (other draws, the
-    Oracle's labels from elsewhere, another way of spending draws), or None."""
+    Oracle's labels from elsewhere, another way of spending draws, PIGI rows another model
+    scored), or None."""
     want = config.draws()
+    model = config.model_digest()
     for row in read_rows(config.out / "results.jsonl"):
         if row["problem_set"] != config.problem_set:
             continue
         have = row_draws(row)
         if have != want:
             return f"{config.out} holds rows made with {_described(have)}; use another --out"
+        if model is not None and row["planner"] == "pigi" and row.get("model") != model:
+            made = row.get("model") or "a model it did not record"
+            return (
+                f"{config.out} holds PIGI rows scored by {made}, not {config.model} "
+                f"({model}); use another --out"
+            )
     return None
 
 

@@ -555,3 +555,32 @@ def test_a_summary_says_where_the_draws_and_the_oracles_labels_came_from():
     assert "not how these draws fall" in words
     _, words = text(labels_given=True)
     assert "Refinement draws" not in words and "another run's labels (`--oracle-labels`)." in words
+
+
+def test_pigi_rows_scored_by_another_model_are_not_resumed(tmp_path, capsys):
+    """A rerun into the same --out with another checkpoint would mix two models' rows in one
+    table: each PIGI row records its model's digest, and another model's rows are refused."""
+    from services.cli.main import main
+    from services.evaluation.run import mismatch
+
+    old, new = tmp_path / "old.pt", tmp_path / "new.pt"
+    old.write_bytes(b"one checkpoint")
+    new.write_bytes(b"another checkpoint")
+    out = tmp_path / "o"
+    config = EvaluateConfig(problem_set="table-to-fridge", n=1, out=out, planners=("pigi",),
+                            model=str(old))  # fmt: skip
+    out.mkdir()
+    row = {**_row(TEST_SEED_START, "pigi", 1.0, 0), "model": config.model_digest()}
+    (out / "results.jsonl").write_text(json.dumps(row) + "\n")
+    assert mismatch(config) is None  # the same model: its rows resume
+    assert mismatch(replace(config, planners=("baseline",))) is None  # no PIGI this time
+    assert mismatch(replace(config, via="http")) is None  # the service's model is its own
+    base = ["evaluate", "--problem-set", "table-to-fridge", "--n", "1", "--planners", "pigi",
+            "--out", str(out)]  # fmt: skip
+    assert main([*base, "--model", str(new)]) == 2
+    err = capsys.readouterr().err
+    assert "error: --out:" in err and "new.pt" in err and config.model_digest() in err
+    # rows from before rows recorded their model are not taken for this one's either
+    (out / "results.jsonl").write_text(json.dumps(_row(TEST_SEED_START, "pigi", 1.0, 0)) + "\n")
+    assert main([*base, "--model", str(old)]) == 2
+    assert "did not record" in capsys.readouterr().err
