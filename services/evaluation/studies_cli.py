@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from services.cli.arguments import CliError, non_negative, positive, positive_float
+from services.cli.arguments import (
+    CliError,
+    non_negative,
+    non_negative_float,
+    positive,
+    positive_float,
+)
 
 
 def _study(args: argparse.Namespace):
@@ -25,9 +31,12 @@ def _study(args: argparse.Namespace):
         loss=args.loss,
         batch_problems=args.batch_problems,
         balance_datasets=args.balance_datasets,
-        # context_once only when asked: rows made before the option keep their signature
+        step_weight=args.step_loss,
+        # context_once and plan_causal only when asked: rows made before the options keep
+        # their signature
         model={"door_poses": args.door_poses, "plan_values": args.plan_values}
-        | ({"context_once": True} if args.context_once else {}),
+        | ({"context_once": True} if args.context_once else {})
+        | ({"plan_causal": True} if args.plan_causal else {}),
     )
     return Study(
         datasets=tuple(args.dataset),
@@ -87,6 +96,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--door-poses", action="store_true", help="as pigi train (every model)")
     p.add_argument("--plan-values", action="store_true", help="as pigi train (every model)")
     p.add_argument("--context-once", action="store_true", help="as pigi train (every model)")
+    p.add_argument("--plan-causal", action="store_true", help="as pigi train (every model)")
+    p.add_argument("--step-loss", type=non_negative_float, default=b.step_weight,
+                   metavar="WEIGHT", help="as pigi train (every model)")  # fmt: skip
     p.add_argument("--balance-datasets", action="store_true", help="as pigi train (every model)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 

@@ -33,6 +33,7 @@ class Budget:
     batch_problems: int = 8
     model: dict = field(default_factory=dict)  # PigiConfig overrides shared by every model
     balance_datasets: bool = False  # as `pigi train --balance-datasets`
+    step_weight: float = 0.0  # as `pigi train --step-loss`
 
     def train_config(self, datasets: list[str], out: Path, model: dict, progress: bool):
         from services.scorer.train import TrainConfig
@@ -49,6 +50,7 @@ class Budget:
             batch_problems=self.batch_problems,
             irrelevant_per_problem=self.irrelevant_per_problem,
             balance_datasets=self.balance_datasets,
+            step_weight=self.step_weight,
             progress=progress,
             model={"max_len": self.max_len, **self.model, **model},
         )
@@ -65,8 +67,9 @@ class Study:
     def signature(self) -> dict:
         """What a row must have been made with to be reused on resume."""
         budget = asdict(self.budget)
-        if not budget["balance_datasets"]:  # off: rows made before the option are reused
-            del budget["balance_datasets"]
+        for option in ("balance_datasets", "step_weight"):  # off: rows from before it reused
+            if not budget[option]:
+                del budget[option]
         signature = {"datasets": list(self.datasets), "budget": budget}
         return json.loads(json.dumps(signature))  # as it reads back from the file
 

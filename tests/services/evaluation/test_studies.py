@@ -128,3 +128,25 @@ def test_the_studies_train_with_the_shipped_models_switches(dataset):
     assert not plain.budget.train_config([str(dataset)], dataset, {}, False).balance_datasets
     assert "balance_datasets" not in plain.signature()["budget"]
     assert balanced.signature()["budget"]["balance_datasets"] is True
+
+
+def test_the_studies_train_with_the_causal_plan_and_the_step_loss_when_asked(dataset, capsys):
+    import argparse
+
+    from services.evaluation.studies_cli import _study as study_of
+    from services.evaluation.studies_cli import add_study_parsers
+
+    parser = argparse.ArgumentParser()
+    add_study_parsers(parser.add_subparsers())
+    base = ["evaluate-ablations", "--dataset", str(dataset), "--context-once"]
+    shipped = study_of(parser.parse_args([*base, "--plan-causal", "--step-loss", "1"]))
+    plain = study_of(parser.parse_args(base))
+    assert shipped.budget.model == {"door_poses": False, "plan_values": False,
+                                    "context_once": True, "plan_causal": True}  # fmt: skip
+    assert shipped.budget.train_config([str(dataset)], dataset, {}, False).step_weight == 1.0
+    assert shipped.signature()["budget"]["step_weight"] == 1.0
+    assert "step_weight" not in plain.signature()["budget"]  # rows from before it resume
+    assert "plan_causal" not in plain.budget.model
+    with pytest.raises(SystemExit):
+        parser.parse_args([*base, "--step-loss", "-1"])
+    assert "--step-loss" in capsys.readouterr().err
