@@ -69,7 +69,7 @@ datasets: $(STAMP) $(RECHECK_MODEL)
 # then the ablations and leave-one-asset-out.
 DATASETS := --dataset data/table-to-fridge --dataset data/fridge-to-fridge
 # The model studies train every model as the shipped one (docs/model.md), on a shorter budget
-# (the committed studies predate --balance-datasets and fridge-to-fridge seeds 320-599: README).
+# (the committed studies were made with this STUDY at 854684d: README).
 STUDY := --loss bce+listwise --select top1 --batch-problems 4 --door-poses --plan-values --context-once --plan-causal --step-loss 1 --max-len 56 --threads 2 --balance-datasets
 results: $(STAMP)
 	$(PIGI) evaluate --problem-set table-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/table-to-fridge
