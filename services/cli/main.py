@@ -266,18 +266,18 @@ def _generate(args: argparse.Namespace) -> None:
 
 
 def _recheck(args: argparse.Namespace) -> None:
-    import hashlib
     from pathlib import Path
 
     from services.planner.batch_sorted import PlannerConfig
     from services.planner.dataset import store
     from services.planner.dataset.recheck import RecheckConfig, recheck
+    from services.scorer.checkpoint import checkpoint_sha256
     from services.scorer.cli import load_scorer
 
     if not store.records_path(Path(args.dataset)).exists():
         raise CliError(f"--dataset: no {store.RECORDS} in {args.dataset}")
     try:
-        digest = hashlib.sha256(Path(args.model).read_bytes()).hexdigest()[:12]
+        digest = checkpoint_sha256(args.model)[:12]
         scorer = load_scorer(args.model)
     except (OSError, ValueError, KeyError) as err:
         raise CliError(f"--model {args.model}: cannot load: {err}") from None

@@ -19,7 +19,6 @@ Rows are appended to `results.jsonl` as each problem finishes; a rerun skips fin
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 from collections.abc import Callable
 from concurrent.futures import as_completed
@@ -89,7 +88,7 @@ class EvaluateConfig:
         service's."""
         if self.via == "http" or self.model is None or "pigi" not in self.planners:
             return None
-        return hashlib.sha256(Path(self.model).read_bytes()).hexdigest()[:16]
+        return _model_digest(self.model)
 
     def order(self) -> list[str]:
         """Baseline first when the Oracle runs on this run's labels: the Baseline's run
@@ -138,6 +137,14 @@ def row_of(problem: Problem, planner: str, solution: Solution, via: str) -> dict
         # the scorer's belief in the plan that refined (below the threshold: it was deferred)
         "solution_score": next((a.score for a in s.attempts if a.success), None),
     }
+
+
+@functools.cache
+def _model_digest(path: str) -> str:
+    """A checkpoint's digest, once per process (it does not change during a run)."""
+    from services.scorer.checkpoint import checkpoint_sha256
+
+    return checkpoint_sha256(path)[:16]
 
 
 @functools.cache

@@ -12,7 +12,6 @@ token (sent on to the renderer as well), the body limit and JSON error bodies.
 
 from __future__ import annotations
 
-import hashlib
 import time
 from pathlib import Path
 
@@ -56,8 +55,9 @@ class Metrics:
 
 
 def _model_id(path: Path) -> str:
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
-    return f"{path.stem}@{digest}"
+    from services.scorer.checkpoint import checkpoint_sha256
+
+    return f"{path.stem}@{checkpoint_sha256(path)[:12]}"
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -89,7 +89,6 @@ def _problem_tensors(
         out["crops"] = torch.from_numpy(np.concatenate([f.crops for f in feats_list]))
     if all(item.label is not None for item in items):
         out["labels"] = torch.tensor([float(item.label) for item in items])
-        out["step_targets"] = step_targets(items)
     return out
 
 

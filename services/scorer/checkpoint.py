@@ -8,6 +8,7 @@ members' weights under `members` and their training records under `progress["mem
 
 from __future__ import annotations
 
+import hashlib
 import pickle
 from pathlib import Path
 
@@ -65,6 +66,12 @@ def write_checkpoint(path: str | Path, blob: dict) -> None:
     tmp = path.with_name(path.name + ".tmp")
     torch.save(blob, tmp)
     tmp.replace(path)
+
+
+def checkpoint_sha256(path: str | Path) -> str:
+    """The sha256 of a checkpoint file's bytes (hex): what names a model in a recheck pass,
+    the scorer's model id and an evaluation row, each with as many digits as it keeps."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def read_checkpoint(path: str | Path) -> dict:

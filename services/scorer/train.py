@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from services.scorer.augment import Augment
-from services.scorer.batch import Item, collate_for
+from services.scorer.batch import Item, collate_for, step_targets
 from services.scorer.checkpoint import save_checkpoint
 from services.scorer.data import (
     Example,
@@ -401,7 +401,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
                 cfg.loss, logits, batch["labels"], sizes, bce, cfg.rank_weight, exclude, gain
             )
             if cfg.step_weight:
-                step_term = step_loss(model, hidden, batch["step_targets"])
+                step_term = step_loss(model, hidden, step_targets(items).to(device))
                 loss = loss + cfg.step_weight * step_term
                 step_losses.append(float(step_term.detach()))
             opt.zero_grad(set_to_none=True)
