@@ -6,7 +6,13 @@ import argparse
 import json
 from typing import TYPE_CHECKING
 
-from services.cli.arguments import non_negative, non_negative_float, open_unit_interval, positive
+from services.cli.arguments import (
+    non_negative,
+    non_negative_float,
+    open_unit_interval,
+    positive,
+    unit_interval,
+)
 
 if TYPE_CHECKING:
     from services.scorer.inference import Scorer
@@ -46,7 +52,9 @@ def _train(args: argparse.Namespace) -> None:
     for ds in args.dataset:
         if not (Path(ds) / "problems.jsonl.gz").exists():
             raise ValueError(f"--dataset {ds}: no problems.jsonl.gz there (run pigi generate)")
-    model = {"d_model": args.d_model}
+    model = {"d_model": args.d_model, "n_layer": args.layers, "d_ff": args.d_ff}
+    if args.dropout is not None:
+        model["dropout"] = args.dropout
     if args.no_images:
         model["use_images"] = False
     if args.no_init:
@@ -61,6 +69,11 @@ def _train(args: argparse.Namespace) -> None:
         model["door_poses"] = True
     if args.shuts:
         model["shuts"] = True
+    if args.sizes:
+        from services.scorer.values import SIZED_VALUE_DIM
+
+        model["sizes"] = True
+        model["value_dim"] = SIZED_VALUE_DIM
     if args.plan_values:
         model["plan_values"] = True
     if args.context_once:
@@ -122,6 +135,11 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--batch-problems", type=positive, default=8, help="problems per batch")
     p.add_argument("--lr", type=float, default=5e-4)
     p.add_argument("--d-model", type=positive, default=128)
+    p.add_argument("--layers", type=positive, default=3, help="transformer layers")
+    p.add_argument("--d-ff", type=positive, default=256, help="each layer's feed-forward width")
+    p.add_argument(
+        "--dropout", type=unit_interval, help="the layers' dropout (default the model's, 0.1)"
+    )
     p.add_argument(
         "--max-len", type=positive, help="max sequence length (the paper's 32 for Fridges)"
     )
@@ -219,6 +237,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="init literals name the doors that, shut, close the goal item's way "
         "(Shuts(door, space); docs/model.md)",
+    )
+    p.add_argument(
+        "--sizes",
+        action="store_true",
+        help="init literals give every body, door and region its size, which its image "
+        "(a crop scaled to fit) does not (Extent(obj, s); docs/model.md)",
     )
     p.add_argument(
         "--plan-values",

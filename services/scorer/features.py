@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.scorer.values import VALUE_DIM, value_vector
+from services.scorer.values import SIZED_VALUE_DIM, value_vector
 from shared.domain.literals import init_literals
 from shared.schemas import Literal, Problem, TaskPlan, Value
 from shared.schemas.io import SchemaError
@@ -41,7 +41,7 @@ class ProblemFeatures:
     objects: list[str]  # the object table, in order of first appearance
     crops: np.ndarray  # (O, C, H, W, 3) uint8; zeros where has_image is False
     has_image: np.ndarray  # (O,) bool
-    values: np.ndarray  # (V, VALUE_DIM) float32
+    values: np.ndarray  # (V, SIZED_VALUE_DIM) float32 (`values.value_vector`)
     goal: list[list[Element]]
     init: list[list[Element]]
     parents: bool = False  # a part's tokens carry its body too (see `part_body`)
@@ -132,14 +132,16 @@ def featurize(
     door_poses: bool = False,
     plan_values: bool = False,
     shuts: bool = False,
+    sizes: bool = False,
 ) -> ProblemFeatures:
     """The object, value and token tables of one problem; `crops` maps name -> per-camera;
     `parents` as in `part_body`, `door_poses` as in `init_literals` (the model's config
-    says which it was trained with, as `shuts`); `plan_values` as in `ProblemFeatures`."""
+    says which it was trained with, as `shuts` and `sizes`); `plan_values` as in
+    `ProblemFeatures`."""
     objects: dict[str, int] = {}  # first appearance in goal then init: crop-independent
     values: list[np.ndarray] = []
     goal = _literal_tokens(list(problem.goal), vocab, objects, values, problem, parents)
-    literals = init_literals(problem, door_poses, shuts)
+    literals = init_literals(problem, door_poses, shuts, sizes)
     owned: dict[str, list[int]] = {}
     init = _literal_tokens(literals, vocab, objects, values, problem, parents, owned)
     for name in crops:
@@ -154,7 +156,7 @@ def featurize(
         if source is not None:
             images[i] = np.stack(crops[source])
             has[i] = True
-    table = np.stack(values) if values else np.zeros((0, VALUE_DIM), np.float32)
+    table = np.stack(values) if values else np.zeros((0, SIZED_VALUE_DIM), np.float32)
     return ProblemFeatures(
         key=key or f"{problem.problem_set}:{problem.seed}",
         objects=names,
@@ -166,6 +168,25 @@ def featurize(
         parents=parents,
         plan_values=plan_values,
         object_values=owned,
+    )
+
+
+def featurize_for(
+    config, problem: Problem, crops: dict[str, list[np.ndarray]], vocab: Vocabulary, key: str = ""
+) -> ProblemFeatures:
+    """`featurize` with the options a model was trained with (its `PigiConfig`: the parts'
+    bodies, door poses, plan values, the doors in the way, sizes), as training, validation
+    and scoring must all read a problem alike."""
+    return featurize(
+        problem,
+        crops,
+        vocab,
+        key,
+        parents=config.part_parents,
+        door_poses=config.door_poses,
+        plan_values=config.plan_values,
+        shuts=config.shuts,
+        sizes=config.sizes,
     )
 
 

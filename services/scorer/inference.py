@@ -21,7 +21,7 @@ from services.scorer.features import (
     ProblemFeatures,
     UnsupportedProblem,
     Vocabulary,
-    featurize,
+    featurize_for,
     plan_tokens,
 )
 from services.scorer.model import PigiNet
@@ -96,15 +96,7 @@ class Scorer:
     def features(self, problem: Problem, crops: Crops | None = None) -> ProblemFeatures:
         if crops is None:
             crops = self.images.crops(problem)
-        return featurize(
-            problem,
-            crops,
-            self.vocab,
-            parents=self.model.config.part_parents,
-            door_poses=self.model.config.door_poses,
-            plan_values=self.model.config.plan_values,
-            shuts=self.model.config.shuts,
-        )
+        return featurize_for(self.model.config, problem, crops, self.vocab)
 
     @torch.no_grad()
     def object_embeddings(self, feats: ProblemFeatures) -> torch.Tensor:

@@ -43,6 +43,9 @@ class PigiConfig:
     door_poses: bool = False  # init literals place each shut door's panel (literals.py)
     plan_values: bool = False  # plan tokens carry their objects' values (features.py)
     shuts: bool = False  # init literals name the doors in the goal item's way (passages.py)
+    # init literals give every body, door and region its size (extents.py); value_dim is
+    # then values.SIZED_VALUE_DIM
+    sizes: bool = False
     # Each object's image embedding plus an identity tag: two doors that look alike stay
     # two objects. Tags are shuffled per problem in training (`shuffled_tags`), so a tag
     # means "the same object as elsewhere in this sequence", never a particular object.
@@ -74,6 +77,7 @@ class PigiConfig:
         d.setdefault("door_poses", False)
         d.setdefault("plan_values", False)
         d.setdefault("shuts", False)
+        d.setdefault("sizes", False)
         d.setdefault("context_once", False)
         d.setdefault("step_head", False)
         d.setdefault("plan_causal", False)
@@ -178,7 +182,7 @@ class PigiNet(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The embeddings a token's elements index, per kind: text, objects, values."""
         text = self.text_mlp(self.text_table)
-        values = batch["values"]
+        values = batch["values"][:, : self.config.value_dim]  # a model without sizes: VALUE_DIM
         d = self.config.d_model
         vals = self.value_mlp(values) if len(values) else values.new_zeros(0, d)
         return text, objects, vals

@@ -29,7 +29,7 @@ from services.scorer.data import (
     split_by_problem,
     summary,
 )
-from services.scorer.features import ProblemFeatures, Vocabulary, featurize, plan_tokens
+from services.scorer.features import ProblemFeatures, Vocabulary, featurize_for, plan_tokens
 from services.scorer.loss_names import check as check_loss
 from services.scorer.losses import cost_gains, total_loss
 from services.scorer.metrics import SELECTABLE, Ranked, classification, planning
@@ -234,16 +234,7 @@ def _loaded_groups(path: str | Path, examples: list[Example], crops: dict) -> tu
     groups = [
         _items(
             e,
-            featurize(
-                e.problem,
-                crops[e.key],
-                vocab,
-                e.key,
-                c.part_parents,
-                c.door_poses,
-                c.plan_values,
-                c.shuts,
-            ),
+            featurize_for(c, e.problem, crops[e.key], vocab, e.key),
             vocab,
         )
         for e in examples
@@ -304,17 +295,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     model_cfg.crop_size = first[0].shape[0]
     vocab = Vocabulary(model_cfg.words)
     feats = {
-        e.key: featurize(
-            e.problem,
-            crops[e.key],
-            vocab,
-            e.key,
-            model_cfg.part_parents,
-            model_cfg.door_poses,
-            model_cfg.plan_values,
-            model_cfg.shuts,
-        )
-        for e in examples
+        e.key: featurize_for(model_cfg, e.problem, crops[e.key], vocab, e.key) for e in examples
     }
     train_ex, val_ex = split_by_problem(examples, *split_of(asdict(cfg)))
     if cfg.irrelevant_per_problem is not None:

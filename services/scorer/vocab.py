@@ -35,6 +35,7 @@ PHRASES: dict[str, str] = {
     "Space": "this is a storage space to put things in",
     "IsPartOf": "this is a part of that object",
     "Shuts": "this door when shut closes that space where the item passes",
+    "Extent": "this object has that size",
     # goal predicates
     "In": "this object should be inside that space",
     "On": "this object should be on that surface",

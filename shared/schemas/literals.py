@@ -20,9 +20,10 @@ class ValueKind(StrEnum):
     POSE = "pose"  # (x, y, z, yaw)
     ANGLE = "angle"  # (theta,) of a door joint
     BCONF = "bconf"  # robot base (x, y, yaw)
+    SIZE = "size"  # (x, y, z) extents of a part in its own frame, metres
 
 
-VALUE_LENGTH = {ValueKind.POSE: 4, ValueKind.ANGLE: 1, ValueKind.BCONF: 3}
+VALUE_LENGTH = {ValueKind.POSE: 4, ValueKind.ANGLE: 1, ValueKind.BCONF: 3, ValueKind.SIZE: 3}
 
 
 class Value(Frozen):

@@ -26,6 +26,12 @@ def test_train_subcommand(tiny_dataset, tmp_path, capsys):
             "1",
             "--d-model",
             "16",
+            "--layers",
+            "2",
+            "--d-ff",
+            "32",
+            "--dropout",
+            "0",
             "--no-images",
             "--no-values",
             "--quiet",
@@ -36,6 +42,11 @@ def test_train_subcommand(tiny_dataset, tmp_path, capsys):
     args.run(args)
     blob = read_checkpoint(out)
     assert blob["config"]["use_images"] is False and blob["config"]["use_values"] is False
+    assert (blob["config"]["n_layer"], blob["config"]["d_ff"], blob["config"]["dropout"]) == (
+        2,
+        32,
+        0.0,
+    )
     assert '"best_epoch": 1' in capsys.readouterr().out
     assert load_scorer(str(out)).name == "pigi"
 
@@ -60,6 +71,12 @@ def test_train_refuses_a_cost_power_that_is_not_a_finite_non_negative_number(cap
 def test_train_refuses_an_ema_decay_outside_zero_to_one(capsys):
     bad = ("0", "1", "-0.5", "1.5", "nan", "lots")
     assert _refused_and_kept(capsys, "--ema", bad, "0.998").ema == 0.998
+
+
+def test_train_refuses_layers_and_dropout_out_of_range(capsys):
+    assert _refused_and_kept(capsys, "--layers", ("0", "-2", "two"), "5").layers == 5
+    assert _refused_and_kept(capsys, "--d-ff", ("0",), "512").d_ff == 512
+    assert _refused_and_kept(capsys, "--dropout", ("-0.1", "1.5", "nan"), "0").dropout == 0.0
 
 
 def test_the_planners_in_process_scorer_takes_one_torch_thread(loadable):

@@ -118,6 +118,44 @@ def test_door_poses_add_one_init_token_per_door_with_its_pose_value():
     assert PigiConfig.from_dict(old).door_poses is False
 
 
+def test_sizes_add_an_extent_token_per_part_read_only_by_a_model_trained_with_them():
+    """Each body, door and region gets an `Extent` token whose value sets the size flag
+    and three numbers after the first VALUE_DIM; a model without sizes (as every model
+    before them) reads those first VALUE_DIM numbers alone, and scores as it did."""
+    from services.scorer.features import featurize_for
+    from services.scorer.values import SIZED_VALUE_DIM, VALUE_DIM
+
+    problem = one_fridge_problem(0.0)
+    scene = problem.scene
+    crops = _random_crops(problem)
+    plain_cfg = PigiConfig(**SMALL, door_poses=True)
+    sized_cfg = PigiConfig(**SMALL, door_poses=True, sizes=True, value_dim=SIZED_VALUE_DIM)
+    vocab = Vocabulary(plain_cfg.words)
+    plain = featurize_for(plain_cfg, problem, crops, vocab)
+    sized = featurize_for(sized_cfg, problem, crops, vocab)
+    parts = len(scene.bodies) + len(scene.door_names()) + len(scene.regions)
+    assert len(sized.init) == len(plain.init) + parts
+    assert plain.values.shape[1] == sized.values.shape[1] == SIZED_VALUE_DIM
+    flags = sized.values[:, VALUE_DIM]
+    assert flags.sum() == parts and not sized.values[flags == 1, :VALUE_DIM].any()
+    assert not plain.values[:, VALUE_DIM:].any()
+    assert (
+        (sized.values[flags == 1, VALUE_DIM + 1 :] >= 0)
+        & (sized.values[flags == 1, VALUE_DIM + 1 :] <= 1)
+    ).all()
+    plans = ["pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"]
+    for config, feats in ((plain_cfg, plain), (sized_cfg, sized)):
+        torch.manual_seed(0)
+        model = PigiNet(config).eval()
+        items = [Item(feats, plan_tokens(TaskPlan.parse(p), vocab, feats), 1.0) for p in plans]
+        logits, _ = model(collate(items, 64))
+        assert torch.isfinite(logits).all()
+    assert PigiNet(plain_cfg).value_mlp[0].in_features == VALUE_DIM
+    old = sized_cfg.to_dict()
+    del old["sizes"]
+    assert PigiConfig.from_dict(old).sizes is False
+
+
 def test_plan_values_put_each_objects_own_values_in_the_action_token():
     """`pull(fridge1::door1)` carries the door's angle (and, with door poses, its panel);
     `pick(tomato1)` the tomato's pose; a region has none."""
