@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from shared.schemas.geometry import Box, Shape
+from shared.schemas.geometry import Box, Capsule, Cylinder, Shape, Sphere
 from shared.schemas.scene import Body, Link, Region
 
 Size = tuple[float, float, float]
@@ -20,18 +20,16 @@ Size = tuple[float, float, float]
 def _bounds(shape: Shape) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """The lower and upper corners of a shape's box in its parent's frame."""
     p = shape.pose
-    if isinstance(shape, Box):
-        hx, hy, hz = shape.half_extents
-        c, s = abs(math.cos(p.yaw)), abs(math.sin(p.yaw))
-        half = (c * hx + s * hy, s * hx + c * hy, hz)
-    else:
-        r = shape.radius
-        z = (
-            r
-            if shape.kind == "sphere"
-            else shape.length / 2 + (r if shape.kind == "capsule" else 0.0)
-        )
-        half = (r, r, z)
+    match shape:
+        case Box(half_extents=(hx, hy, hz)):
+            c, s = abs(math.cos(p.yaw)), abs(math.sin(p.yaw))
+            half = (c * hx + s * hy, s * hx + c * hy, hz)
+        case Sphere(radius=r):
+            half = (r, r, r)
+        case Cylinder(radius=r, length=length):
+            half = (r, r, length / 2)
+        case Capsule(radius=r, length=length):
+            half = (r, r, length / 2 + r)
     centre = (p.x, p.y, p.z)
     return (
         tuple(c - h for c, h in zip(centre, half, strict=True)),

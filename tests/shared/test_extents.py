@@ -9,7 +9,7 @@ import pytest
 from shared.domain.extents import body_extent, link_extent, region_extent, shapes_extent
 from shared.domain.literals import init_literals
 from shared.schemas import Pose
-from shared.schemas.geometry import Box, Cylinder, Sphere
+from shared.schemas.geometry import Box, Capsule, Cylinder, Sphere
 from tests.builders import one_fridge_problem
 
 
@@ -21,6 +21,8 @@ def test_a_turned_box_and_a_cylinder_bound_their_footprints():
     can = Cylinder(radius=0.03, length=0.1, pose=Pose(x=0.5, z=0.05))
     ball = Sphere(radius=0.02, pose=Pose(x=-0.5))
     assert shapes_extent([can, ball]) == pytest.approx((1.05, 0.06, 0.12))
+    pill = Capsule(radius=0.01, length=0.1)
+    assert shapes_extent([pill]) == pytest.approx((0.02, 0.02, 0.12))
 
 
 def test_extent_literals_size_every_body_door_and_region():
