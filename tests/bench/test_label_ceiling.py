@@ -3,30 +3,18 @@ scorer it builds from the fresh tries, and the metrics it reports against the la
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
 from services.scorer.data import Example
 from shared.schemas import TaskPlan
 from shared.schemas.dataset import LabelSource
+from tests.bench.loading import load_bench
 from tests.builders import one_fridge_problem
-
-BENCH = Path(__file__).parents[2] / "bench"
 
 
 @pytest.fixture(scope="module")
 def ceiling():
-    spec = importlib.util.spec_from_file_location("label_ceiling", BENCH / "label_ceiling.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.path.append(str(BENCH))  # the bench imports its helpers by file name
-    try:
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCH))
-    return module
+    return load_bench("label_ceiling")
 
 
 PLANS = [

@@ -2,27 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
-BENCH = Path(__file__).parents[2] / "bench"
+from tests.bench.loading import load_bench
 
 
 @pytest.fixture(scope="module")
 def reference():
-    spec = importlib.util.spec_from_file_location(
-        "planning_reference", BENCH / "planning_reference.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.path.append(str(BENCH))  # the bench imports its helpers by file name
-    try:
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCH))
-    return module
+    return load_bench("planning_reference")
 
 
 def _row(seed: int, seconds: float | None, plan: str | None = None) -> dict:
