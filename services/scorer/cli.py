@@ -70,10 +70,7 @@ def _train(args: argparse.Namespace) -> None:
     if args.shuts:
         model["shuts"] = True
     if args.sizes:
-        from services.scorer.values import SIZED_VALUE_DIM
-
         model["sizes"] = True
-        model["value_dim"] = SIZED_VALUE_DIM
     if args.plan_values:
         model["plan_values"] = True
     if args.context_once:

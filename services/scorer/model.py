@@ -18,7 +18,7 @@ from torch import nn
 
 from services.scorer.features import GOAL, INIT, OBJECT, PLAN, TEXT, VALUE
 from services.scorer.images import build_image_encoder
-from services.scorer.values import VALUE_DIM
+from services.scorer.values import SIZED_VALUE_DIM, VALUE_DIM
 from services.scorer.vocab import SENTENCE_DIM, default_words
 
 
@@ -43,8 +43,8 @@ class PigiConfig:
     door_poses: bool = False  # init literals place each shut door's panel (literals.py)
     plan_values: bool = False  # plan tokens carry their objects' values (features.py)
     shuts: bool = False  # init literals name the doors in the goal item's way (passages.py)
-    # init literals give every body, door and region its size (extents.py); value_dim is
-    # then values.SIZED_VALUE_DIM
+    # init literals give every body, door and region its size (extents.py); value_dim
+    # follows (values.SIZED_VALUE_DIM)
     sizes: bool = False
     # Each object's image embedding plus an identity tag: two doors that look alike stay
     # two objects. Tags are shuffled per problem in training (`shuffled_tags`), so a tag
@@ -63,6 +63,10 @@ class PigiConfig:
     plan_causal: bool = False
     sentence_dim: int = SENTENCE_DIM
     value_dim: int = VALUE_DIM
+
+    def __post_init__(self) -> None:
+        if self.sizes:  # a size's flag and numbers follow the first VALUE_DIM (values.py)
+            self.value_dim = SIZED_VALUE_DIM
 
     def to_dict(self) -> dict:
         d = asdict(self)

@@ -129,7 +129,7 @@ def test_sizes_add_an_extent_token_per_part_read_only_by_a_model_trained_with_th
     scene = problem.scene
     crops = _random_crops(problem)
     plain_cfg = PigiConfig(**SMALL, door_poses=True)
-    sized_cfg = PigiConfig(**SMALL, door_poses=True, sizes=True, value_dim=SIZED_VALUE_DIM)
+    sized_cfg = PigiConfig(**SMALL, door_poses=True, sizes=True)
     vocab = Vocabulary(plain_cfg.words)
     plain = featurize_for(plain_cfg, problem, crops, vocab)
     sized = featurize_for(sized_cfg, problem, crops, vocab)
@@ -151,6 +151,7 @@ def test_sizes_add_an_extent_token_per_part_read_only_by_a_model_trained_with_th
         logits, _ = model(collate(items, 64))
         assert torch.isfinite(logits).all()
     assert PigiNet(plain_cfg).value_mlp[0].in_features == VALUE_DIM
+    assert PigiNet(sized_cfg).value_mlp[0].in_features == SIZED_VALUE_DIM
     old = sized_cfg.to_dict()
     del old["sizes"]
     assert PigiConfig.from_dict(old).sizes is False
