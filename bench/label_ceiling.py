@@ -104,23 +104,10 @@ def fresh_labels(example: Example, row: dict) -> list[int]:
 
 def model_scores(path: str, examples: list[Example], crops: dict) -> list[list[float]]:
     """Each example's plans scored by a checkpoint, as validation scores them."""
-    import torch
-
-    from services.scorer.batch import collate_for
-    from services.scorer.train import _loaded_groups
+    from services.scorer.train import _loaded_groups, group_scores
 
     model, groups, device = _loaded_groups(path, examples, crops)
-    model.eval()
-    g = torch.Generator().manual_seed(0)
-    out = []
-    with torch.no_grad():
-        for group in groups:
-            batch = {
-                k: v.to(device) for k, v in collate_for(model.config, group, generator=g).items()
-            }
-            logits, _ = model(batch)
-            out.append(torch.sigmoid(logits).cpu().tolist())
-    return out
+    return group_scores(model, groups, device)[0]
 
 
 def metrics(examples: list[Example], scores: list[list[float]], labels: list[list[int]]) -> dict:

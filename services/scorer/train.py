@@ -158,39 +158,47 @@ def _by_dataset(examples: list[Example], groups: list, datasets: list[str]) -> d
 
 
 @torch.no_grad()
-def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: int = 32) -> dict:
+def group_scores(
+    model: PigiNet, groups: list[list[Item]], device, batch_problems: int = 32
+) -> tuple[list[list[float]], float]:
+    """Each group's plans scored by `model` as validation scores them (`batch_problems`
+    problems a batch, init literals dropped by a generator seeded 0), and the loss summed
+    over the plans."""
     model.eval()
-    c = model.config
     g = torch.Generator().manual_seed(0)
-    scores, labels, losses = [], [], []
-    per_problem: list[Ranked] = []
+    scores: list[list[float]] = []
+    loss_sum = 0.0
     for i in range(0, len(groups), batch_problems):
         chunk = groups[i : i + batch_problems]
         items = [it for grp in chunk for it in grp]
-        batch = collate_for(c, items, generator=g)
+        batch = collate_for(model.config, items, generator=g)
         batch = {k: v.to(device) for k, v in batch.items()}
         logits, loss = model(batch, batch["labels"])
         chunk_scores = torch.sigmoid(logits).cpu().tolist()
-        chunk_labels = [int(v) for v in batch["labels"].cpu().tolist()]
         start = 0
         for grp in chunk:
-            end = start + len(grp)
-            per_problem.append(
-                Ranked(
-                    scores=chunk_scores[start:end],
-                    labels=chunk_labels[start:end],
-                    lengths=[len(it.plan) for it in grp],
-                    prechecked=[it.prechecked for it in grp],
-                    seconds=[it.seconds for it in grp],
-                )
-            )
-            start = end
-        scores += chunk_scores
-        labels += chunk_labels
-        losses.append(float(loss) * len(items))
-    out = classification(scores, labels) if labels else {}
+            scores.append(chunk_scores[start : start + len(grp)])
+            start += len(grp)
+        loss_sum += float(loss) * len(items)
+    return scores, loss_sum
+
+
+def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: int = 32) -> dict:
+    scores, loss_sum = group_scores(model, groups, device, batch_problems)
+    per_problem = [
+        Ranked(
+            scores=s,
+            labels=[int(it.label) for it in grp],
+            lengths=[len(it.plan) for it in grp],
+            prechecked=[it.prechecked for it in grp],
+            seconds=[it.seconds for it in grp],
+        )
+        for s, grp in zip(scores, groups, strict=True)
+    ]
+    labels = [y for r in per_problem for y in r.labels]
+    out = classification([v for s in scores for v in s], labels) if labels else {}
     out.update(planning(per_problem))
-    out["loss"] = sum(losses) / max(len(labels), 1)
+    out["loss"] = loss_sum / max(len(labels), 1)
     return out
 
 
