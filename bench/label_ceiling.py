@@ -72,9 +72,7 @@ def refine_again(example: Example, seeds: int) -> dict:
 def interleaved(examples: list[Example]) -> list[Example]:
     """The problems of each dataset in turn, so a partial run covers every set alike."""
     sets = list(_by_dataset(examples).values())
-    return [
-        e for k in range(max(map(len, sets), default=0)) for s in sets if k < len(s) for e in [s[k]]
-    ]
+    return [s[k] for k in range(max(map(len, sets), default=0)) for s in sets if k < len(s)]
 
 
 def read_rows(path: Path, seeds: int) -> dict[str, dict]:
