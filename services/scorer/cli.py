@@ -77,6 +77,10 @@ def _train(args: argparse.Namespace) -> None:
         model["context_once"] = True
     if args.plan_causal:
         model["plan_causal"] = True
+    if args.plan_slots:
+        model["plan_slots"] = True
+    if args.context_slots:
+        model["context_slots"] = True
     if args.max_len:
         model["max_len"] = args.max_len
     cfg = TrainConfig(
@@ -257,6 +261,17 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="with --context-once: each action attends to the actions before it alone, and "
         "the score is read at the last one (docs/model.md)",
+    )
+    p.add_argument(
+        "--plan-slots",
+        action="store_true",
+        help="a plan action's token also projects its elements side by side, each place "
+        "with its own weights, beside their mean (docs/model.md)",
+    )
+    p.add_argument(
+        "--context-slots",
+        action="store_true",
+        help="the same as --plan-slots for the goal and init literals' tokens",
     )
     p.add_argument("--no-augment", action="store_true", help="no image augmentation")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -61,6 +61,14 @@ class PigiConfig:
     # (and the context), so its output can say whether the plan refines up to it, and the
     # score is read at the last action, the one that sees the whole plan.
     plan_causal: bool = False
+    # With plan_slots, a plan action's token is the mean of its elements (the action's word, each argument's
+    # image, its values) plus a projection of the elements side by side, each place in the
+    # list its own weights (`plan_slot_count` places; elements past them are in the mean
+    # alone). The mean alone cannot tell `place(a, b)` from `place(b, a)`, nor a door's
+    # angle from its panel's, except by the parts of the space the encoders happen to use.
+    plan_slots: bool = False
+    context_slots: bool = False  # the same for goal and init literals, with weights of their own
+    plan_slot_count: int = 8
     sentence_dim: int = SENTENCE_DIM
     value_dim: int = VALUE_DIM
 
@@ -85,6 +93,8 @@ class PigiConfig:
         d.setdefault("context_once", False)
         d.setdefault("step_head", False)
         d.setdefault("plan_causal", False)
+        d.setdefault("plan_slots", False)
+        d.setdefault("context_slots", False)
         d["cnn_channels"] = tuple(d.get("cnn_channels", (32, 64, 96, 128)))
         return cls(**d)
 
@@ -158,6 +168,11 @@ class PigiNet(nn.Module):
         self.transformer = nn.TransformerEncoder(
             layer, c.n_layer, norm=nn.LayerNorm(d), enable_nested_tensor=False
         )
+        # zero at first: training starts from the mean tokens and adds what places say
+        if c.plan_slots:
+            self.plan_slot_proj = _zero_linear(c.plan_slot_count * d, d)
+        if c.context_slots:
+            self.context_slot_proj = _zero_linear(c.plan_slot_count * d, d)
         self.head = nn.Linear(d, 1)
         if c.step_head:
             self.step_head = nn.Linear(d, 1)
@@ -211,11 +226,25 @@ class PigiNet(nn.Module):
         emb = emb.view(*kinds.shape, d)
         count = (kinds > 0).sum(-1, keepdim=True).clamp(min=1)
         x = emb.sum(2) / count
+        if self.config.plan_slots:
+            x = x + self._slots(emb, self.plan_slot_proj) * (ttype == PLAN).unsqueeze(-1)
+        if self.config.context_slots:
+            context = (ttype == GOAL) | (ttype == INIT)
+            x = x + self._slots(emb, self.context_slot_proj) * context.unsqueeze(-1)
         pe = torch.zeros_like(x) if steps is None else sinusoidal(steps, d)
         pe = pe * (ttype == PLAN).unsqueeze(-1)
         pe = pe + (ttype == GOAL).unsqueeze(-1) * self.pe_goal
         pe = pe + (ttype == INIT).unsqueeze(-1) * self.pe_init
         return x + pe
+
+    def _slots(self, emb: torch.Tensor, proj: nn.Linear) -> torch.Tensor:
+        """(B, T, d) `proj` of each token's elements (B, T, M, d) side by side, cut or
+        padded with zeros (padding elements are zero already) to `plan_slot_count`."""
+        n = self.config.plan_slot_count
+        emb = emb[:, :, :n]
+        if emb.shape[2] < n:
+            emb = F.pad(emb, (0, 0, 0, n - emb.shape[2]))
+        return proj(emb.reshape(*emb.shape[:2], -1))
 
     def tokens(self, batch: dict[str, torch.Tensor], objects: torch.Tensor) -> torch.Tensor:
         """(B, T, d_model) input tokens of a `collate` batch (its plans, or whole sequences)."""
@@ -260,6 +289,13 @@ class PigiNet(nn.Module):
         if return_hidden:
             return logits, loss, y
         return logits, loss
+
+
+def _zero_linear(n_in: int, n_out: int) -> nn.Linear:
+    layer = nn.Linear(n_in, n_out)
+    nn.init.zeros_(layer.weight)
+    nn.init.zeros_(layer.bias)
+    return layer
 
 
 def readout(y: torch.Tensor, ttype: torch.Tensor, last: bool) -> torch.Tensor:

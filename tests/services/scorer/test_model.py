@@ -177,6 +177,37 @@ def test_plan_values_put_each_objects_own_values_in_the_action_token():
     assert PigiConfig.from_dict(old).plan_values is False
 
 
+def test_plan_slots_tell_an_actions_arguments_apart_and_start_as_the_mean():
+    """The mean of an action's elements is the same for `place(a, b)` and `place(b, a)`;
+    with `plan_slots` their tokens differ once the projection is trained (it starts at zero,
+    so a new model's tokens are the mean's), and goal and init tokens are left as they were."""
+    swapped = ["place(tomato1, fridge1::space1)", "place(fridge1::space1, tomato1)"]
+    torch.manual_seed(0)
+    plain = PigiNet(PigiConfig(**SMALL)).eval()
+    torch.manual_seed(0)
+    sloted = PigiNet(PigiConfig(**SMALL, plan_slots=True)).eval()
+    batch, _ = _batch(plain.config, swapped)
+    with torch.no_grad():
+        mean = plain.tokens(batch, plain.encode_objects(batch))
+        assert torch.allclose(mean[0, 0], mean[1, 0])
+        assert torch.allclose(sloted.tokens(batch, sloted.encode_objects(batch)), mean)
+        sloted.plan_slot_proj.weight.normal_(generator=torch.Generator().manual_seed(0))
+        tokens = sloted.tokens(batch, sloted.encode_objects(batch))
+    assert not torch.allclose(tokens[0, 0], tokens[1, 0], atol=1e-3)
+    assert torch.allclose(tokens[:, 1:], mean[:, 1:])  # the goal and init tokens
+    torch.manual_seed(0)
+    context = PigiNet(PigiConfig(**SMALL, context_slots=True)).eval()
+    with torch.no_grad():
+        context.context_slot_proj.weight.normal_(generator=torch.Generator().manual_seed(0))
+        tokens = context.tokens(batch, context.encode_objects(batch))
+    assert torch.allclose(tokens[:, 0], mean[:, 0])  # the plan's
+    assert not torch.allclose(tokens[:, 1:], mean[:, 1:], atol=1e-3)
+    old = PigiConfig(plan_slots=True, context_slots=True).to_dict()
+    del old["plan_slots"], old["context_slots"]
+    new = PigiConfig.from_dict(old)
+    assert new.plan_slots is False and new.context_slots is False
+
+
 def test_identity_tags_tell_alike_objects_apart():
     """With `object_ids`, two objects with the same crops embed differently (without, the
     same); training tags are distinct within each problem and drawn from the generator."""
