@@ -188,23 +188,34 @@ def fmt(x, digits: int = 2) -> str:
     return "-" if x is None else f"{x:.{digits}f}"
 
 
-def _pct(x) -> str:
-    return "-" if x is None else f"{100 * x:.0f}%"
+def _pct(x, digits: int = 0) -> str:
+    return "-" if x is None else f"{100 * x:.{digits}f}%"
 
 
-def _times(x) -> str:
-    return "-" if x is None else f"{x:.2f}x"
+def _times(x, digits: int = 2) -> str:
+    return "-" if x is None else f"{x:.{digits}f}x"
+
+
+def _against(value: float, bound: float, show, digits: int) -> str:
+    """`value` as `show` writes it, with more digits where fewer would print the bound
+    itself (79.6% missing an 80% target is written 79.6%, not 80%)."""
+    while value != bound and show(value, digits) == show(bound, digits) and digits < 4:
+        digits += 1
+    return show(value, digits)
 
 
 def _target_value(name: str, target: dict) -> str:
     v = target["value"]
     if name == "every_solution_valid":
         return "no solutions" if v is None else f"{v} of {target['solutions']} not valid"
+    if v is None:
+        return "-"
+    bound = target.get("at_most", target.get("at_least"))
     if name.startswith("pigi_mean_within"):
-        return _times(v)
+        return _against(v, bound, _times, 2)
     if name.startswith("pigi_median"):
-        return fmt(v, 1)
-    return _pct(v)
+        return _against(v, bound, fmt, 1)
+    return _against(v, bound, _pct, 0)
 
 
 def _verdict(met: bool | None) -> str:

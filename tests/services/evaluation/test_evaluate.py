@@ -133,6 +133,20 @@ def test_a_cut_the_oracle_misses_too_is_not_blamed_on_the_order():
     assert "The Oracle itself cuts baseline-paper's mean by only 70%: no order" in why
 
 
+def test_a_target_missed_by_less_than_its_rounding_shows_the_digits_that_miss():
+    """PIGI cuts the paper's baseline by 79.6% and is 1.204x the Oracle: written at the
+    table's precision both would read as the bound itself ("80%: MISSED")."""
+    rows = _rows({"baseline-paper": (10.0, 10.0), "baseline": (4.0, 4.0),
+                  "pigi": (2.04, 2.04), "oracle": (1.694, 1.694)})  # fmt: skip
+    text = markdown("table-to-fridge", summarise(rows, PLANNERS), "pigi evaluate")
+    assert "baseline-paper at least 80%: 79.6%: MISSED" in text
+    assert "at most 1.2x the Oracle's: 1.204x: MISSED" in text
+    rows = _rows({"baseline-paper": (10.0, 10.0), "baseline": (4.0, 4.0),
+                  "pigi": (1.0, 1.0), "oracle": (1.0, 1.0)})  # fmt: skip
+    text = markdown("table-to-fridge", summarise(rows, PLANNERS), "pigi evaluate")
+    assert "baseline-paper at least 80%: 90%: met" in text  # no digits it does not need
+
+
 def test_the_summary_and_figures_show_four_planners(tmp_path):
     rows = _rows({"baseline-paper": (40.0, 60.0), "baseline": (10.0, 30.0),
                   "pigi": (2.0, 2.6), "oracle": (1.0, 3.0)})  # fmt: skip
