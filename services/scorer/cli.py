@@ -102,6 +102,7 @@ def _train(args: argparse.Namespace) -> None:
         rank_sampled=args.rank_sampled,
         cost_power=args.cost_power,
         irrelevant_per_problem=args.irrelevant_per_problem,
+        rank_unattempted=args.rank_unattempted,
         balance_datasets=args.balance_datasets,
         ema=args.ema,
         step_weight=args.step_loss,
@@ -180,6 +181,13 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         "--irrelevant-per-problem",
         type=non_negative,
         help="keep at most N 'irrelevant object' negatives per training problem (default all)",
+    )
+    p.add_argument(
+        "--rank-unattempted",
+        type=positive,
+        help="each step, up to N of each training problem's unattempted plans (never "
+        "refined, so unlabelled) join its ranking term below its feasible plans; the "
+        "planner scores them all the same (default none; docs/model.md)",
     )
     p.add_argument(
         "--balance-datasets",

@@ -35,6 +35,10 @@ class Example:
     # Per plan: the action its refinement failed at (None for a feasible plan, and where no
     # refinement named one: a plan never refined, or an older dataset)
     failed_at: list[int | None] = field(default_factory=list)
+    # The candidates the dataset never refined (`LabelSource.UNATTEMPTED`: past the
+    # solution's rank + 10 and the length-order baseline's budget). Unlabelled, so no
+    # metric reads them; the planner scores them all the same.
+    unattempted: list[TaskPlan] = field(default_factory=list)
 
     def thinned(self, irrelevant: int, rng: np.random.Generator) -> Example:
         """At most `irrelevant` of the plans labelled negative only for touching an object
@@ -87,6 +91,11 @@ def examples_from_records(records: list[ProblemRecord], tag: str = "") -> list[E
                 prechecked=[p.outcome == AttemptStatus.PRECHECK for p in labelled],
                 seconds=[p.refinement_seconds for p in labelled],
                 failed_at=[p.failed_action if p.label == 0 else None for p in labelled],
+                unattempted=[
+                    TaskPlan.parse(p.plan)
+                    for p in rec.plans
+                    if p.label is None and p.source == LabelSource.UNATTEMPTED
+                ],
             )
         )
     return out

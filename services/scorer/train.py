@@ -30,10 +30,11 @@ from services.scorer.data import (
     summary,
 )
 from services.scorer.features import ProblemFeatures, Vocabulary, featurize_for, plan_tokens
+from services.scorer.loss_names import RANKING
 from services.scorer.loss_names import check as check_loss
 from services.scorer.losses import cost_gains, total_loss
 from services.scorer.metrics import SELECTABLE, Ranked, classification, planning
-from services.scorer.model import PigiConfig, PigiNet, shuffled_tags, step_loss
+from services.scorer.model import PigiConfig, PigiNet, bce_loss, shuffled_tags, step_loss
 from services.scorer.vocab import sentence_embeddings
 
 
@@ -89,6 +90,11 @@ class TrainConfig:
     # refines up to that action, from the labels' failing actions, with this weight (0:
     # none). The paper's labels say only that a plan failed; ours say where.
     step_weight: float = 0.0
+    # Each step, up to this many of each training problem's unattempted plans (drawn anew)
+    # join its ranking term, below every plan labelled feasible; BCE and the step head never
+    # see them (None: none, as validation). The planner scores every candidate K* gives,
+    # and a model that never saw the ones past the labelled ranks can put them first.
+    rank_unattempted: int | None = None
     model: dict = field(default_factory=dict)  # PigiConfig overrides (d_model, no_* ...)
 
 
@@ -145,6 +151,16 @@ def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]
             ex.plans, ex.labels, prechecked, seconds, failed_at, strict=True
         )
     ]
+
+
+def _drawn(items: list[Item], n: int | None, gen: torch.Generator) -> list[Item]:
+    """Up to `n` of `items`, drawn with `gen` (all of them when there are fewer; none
+    when `n` is None, without a draw)."""
+    if not n or not items:
+        return []
+    if len(items) <= n:
+        return items
+    return [items[i] for i in torch.randperm(len(items), generator=gen)[:n].tolist()]
 
 
 def _by_dataset(examples: list[Example], groups: list, datasets: list[str]) -> dict[str, list]:
@@ -287,6 +303,11 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         raise ValueError(f"ema: the decay per step must be between 0 and 1, got {cfg.ema}")
     if cfg.step_weight < 0:
         raise ValueError(f"step_weight: must be 0 or more, got {cfg.step_weight}")
+    if cfg.rank_unattempted is not None:
+        if cfg.rank_unattempted < 1:
+            raise ValueError(f"rank_unattempted: must be 1 or more, got {cfg.rank_unattempted}")
+        if "+" not in cfg.loss and cfg.loss not in RANKING:
+            raise ValueError(f"rank_unattempted: needs a ranking loss, not {cfg.loss!r}")
     start = time.perf_counter()
     torch.manual_seed(cfg.seed)
     if cfg.threads:
@@ -310,6 +331,12 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         thin = np.random.default_rng([cfg.seed, 7])
         train_ex = [e.thinned(cfg.irrelevant_per_problem, thin) for e in train_ex]
     train_groups = [_items(e, feats[e.key], vocab) for e in train_ex]
+    unattempted = [
+        [Item(feats[e.key], plan_tokens(p, vocab, feats[e.key])) for p in e.unattempted]
+        if cfg.rank_unattempted
+        else []
+        for e in train_ex
+    ]
     val_groups = [_items(e, feats[e.key], vocab) for e in val_ex]
     n_pos = sum(sum(e.labels) for e in train_ex)
     n_neg = sum(len(e.labels) for e in train_ex) - n_pos
@@ -356,7 +383,9 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             if (history or losses) and time.perf_counter() > deadline:
                 break  # (a run trains one step at least)
             chosen = order[i : i + cfg.batch_problems]
-            items = [it for j in chosen for it in train_groups[j]]
+            groups = [train_groups[j] + _drawn(unattempted[j], cfg.rank_unattempted, gen)
+                      for j in chosen]  # fmt: skip
+            items = [it for grp in groups for it in grp]
             batch = collate_for(model_cfg, items, generator=gen)
             if model_cfg.object_ids:
                 batch["slots"] = shuffled_tags(batch["slots"], model_cfg.max_objects, gen)
@@ -366,8 +395,11 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
                 o, n_cam = crops_t.shape[:2]
                 flat = augment(crops_t.reshape(o * n_cam, *crops_t.shape[2:]), gen)
                 batch["crops"] = flat.reshape(crops_t.shape)
-            logits, bce, hidden = model(batch, batch["labels"], pos_weight, return_hidden=True)
-            sizes = [len(train_groups[j]) for j in chosen]
+            labels = torch.tensor([it.label or 0.0 for it in items], device=device)
+            known = torch.tensor([it.label is not None for it in items], device=device)
+            logits, _, hidden = model(batch, return_hidden=True)
+            bce = bce_loss(logits[known], labels[known], pos_weight)
+            sizes = [len(grp) for grp in groups]
             exclude = (
                 torch.tensor([it.prechecked for it in items], device=device)
                 if cfg.rank_sampled
@@ -377,7 +409,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
                 torch.tensor(
                     cost_gains(
                         [it.seconds for it in items],
-                        [int(it.label) for it in items],
+                        [int(it.label or 0) for it in items],
                         sizes,
                         cfg.cost_power,
                     ),
@@ -386,9 +418,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
                 if cfg.cost_power
                 else None
             )
-            loss = total_loss(
-                cfg.loss, logits, batch["labels"], sizes, bce, cfg.rank_weight, exclude, gain
-            )
+            loss = total_loss(cfg.loss, logits, labels, sizes, bce, cfg.rank_weight, exclude, gain)
             if cfg.step_weight:
                 step_term = step_loss(model, hidden, step_targets(items).to(device))
                 loss = loss + cfg.step_weight * step_term

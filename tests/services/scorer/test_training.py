@@ -255,3 +255,44 @@ def test_a_balanced_epoch_gives_each_dataset_the_largest_ones_count():
     assert again == order  # the generator decides
     plain = epoch_order(tags, False, gen)
     assert sorted(plain) == list(range(10)) and epoch_size(tags, False) == 10
+
+
+def test_unattempted_plans_join_the_ranking_term_and_nothing_else(tiny_dataset, loadable, tmp_path):
+    """A dataset's unattempted plans are kept beside its labelled ones, never as labels;
+    with `rank_unattempted` they change what training learns (through the ranking term),
+    not what it counts or validates; the option needs a ranking loss to act through."""
+    import shutil
+
+    from services.scorer.data import dump_records
+    from shared.schemas.dataset import LabelSource
+
+    def unattempted(plan):
+        return plan.model_copy(update={"label": None, "source": LabelSource.UNATTEMPTED})
+
+    records = [
+        rec.model_copy(update={"plans": rec.plans[:-4] + [unattempted(p) for p in rec.plans[-4:]]})
+        for rec in read_records(tiny_dataset)
+    ]
+    folder = tmp_path / "table-to-fridge"
+    dump_records(folder, records)
+    # the same problems' crops, cached by `loadable`'s training
+    shutil.copytree(tiny_dataset / "cache", folder / "cache")
+    examples = examples_from_records(read_records(folder))
+    assert all(len(e.unattempted) == 4 for e in examples)
+    assert all(len(e.plans) == len(e.labels) == 8 for e in examples)
+
+    plain = train_tiny(folder, tmp_path / "plain.pt", epochs=1, loss="bce+listwise")
+    ranked = train_tiny(
+        folder, tmp_path / "ranked.pt", epochs=1, loss="bce+listwise", rank_unattempted=2
+    )
+    assert ranked["train"] == plain["train"] and ranked["val"] == plain["val"]
+    assert ranked["train_config"]["rank_unattempted"] == 2
+    a, b = (
+        read_checkpoint(tmp_path / "plain.pt")["model"],
+        read_checkpoint(tmp_path / "ranked.pt")["model"],
+    )
+    assert any(not torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(ValueError, match="rank_unattempted: needs a ranking loss"):
+        train_tiny(folder, tmp_path / "x.pt", epochs=1, rank_unattempted=2)
+    with pytest.raises(ValueError, match="rank_unattempted: must be 1 or more"):
+        train_tiny(folder, tmp_path / "x.pt", epochs=1, loss="bce+listwise", rank_unattempted=0)
