@@ -1,6 +1,7 @@
 """Validation metrics: the planner's (how many infeasible plans it would refine before a
 feasible one, in the model's order, and the labelled seconds that refining them and it
-takes), and binary classification at 0.5 with AUROC."""
+takes; how many never-refined plans it would refine first), and binary classification at
+0.5 with AUROC."""
 
 from __future__ import annotations
 
@@ -34,6 +35,9 @@ class Ranked:
     lengths: list[int]
     prechecked: list[bool] = field(default_factory=list)
     seconds: list[float | None] = field(default_factory=list)  # refinement's, when known
+    # The scores of the problem's unattempted plans (never refined, so unlabelled): the
+    # planner scores them too, and any above the first feasible plan it refines first.
+    unattempted: list[float] = field(default_factory=list)
 
     def order(self) -> list[int]:
         """The planner's order: score descending, ties shorter first (as
@@ -117,6 +121,16 @@ def refine_seconds(group: Ranked) -> float | None:
     return None
 
 
+def unattempted_above(group: Ranked) -> int | None:
+    """How many of the problem's unattempted plans score above its first feasible plan in
+    the model's order (the planner would refine them before it); None when no labelled
+    plan is feasible."""
+    first = next((i for i in group.order() if group.labels[i] == 1), None)
+    if first is None:
+        return None
+    return sum(u > group.scores[first] for u in group.unattempted)
+
+
 def planning(groups: list[Ranked]) -> dict[str, float]:
     """Over the problems with a feasible labelled plan: top-1 (the first plan refined is
     feasible), the mean and median count of infeasible plans refined before one is, and
@@ -133,4 +147,10 @@ def planning(groups: list[Ranked]) -> dict[str, float]:
     seconds = [s for g in groups if (s := refine_seconds(g)) is not None]
     out["refine_seconds_mean"] = float(np.mean(seconds)) if seconds else nan
     out["refine_seconds_median"] = float(np.median(seconds)) if seconds else nan
+    if any(g.unattempted for g in groups):  # what the labelled plans alone cannot show
+        above = [c for g in groups if (c := unattempted_above(g)) is not None]
+        out["unattempted_above_mean"] = float(np.mean(above)) if above else nan
+        out["unattempted_first"] = float(
+            np.mean([bool(g.unattempted) and max(g.unattempted) > max(g.scores) for g in groups])
+        )
     return out

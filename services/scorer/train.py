@@ -153,6 +153,11 @@ def _items(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]
     ]
 
 
+def _unattempted(ex: Example, feats: ProblemFeatures, vocab: Vocabulary) -> list[Item]:
+    """The problem's unattempted plans as unlabelled items."""
+    return [Item(feats, plan_tokens(p, vocab, feats)) for p in ex.unattempted]
+
+
 def _drawn(items: list[Item], n: int | None, gen: torch.Generator) -> list[Item]:
     """Up to `n` of `items`, drawn with `gen` (all of them when there are fewer; none
     when `n` is None, without a draw)."""
@@ -189,18 +194,31 @@ def group_scores(
         items = [it for grp in chunk for it in grp]
         batch = collate_for(model.config, items, generator=g)
         batch = {k: v.to(device) for k, v in batch.items()}
-        logits, loss = model(batch, batch["labels"])
-        chunk_scores = torch.sigmoid(logits).cpu().tolist()
+        logits, loss = model(batch, batch.get("labels"))  # none for unlabelled plans
+        chunk_scores = torch.sigmoid(logits).cpu().tolist() if items else []
         start = 0
         for grp in chunk:
             scores.append(chunk_scores[start : start + len(grp)])
             start += len(grp)
-        loss_sum += float(loss) * len(items)
+        if loss is not None:
+            loss_sum += float(loss) * len(items)
     return scores, loss_sum
 
 
-def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: int = 32) -> dict:
+def evaluate(
+    model: PigiNet,
+    groups: list[list[Item]],
+    device,
+    batch_problems: int = 32,
+    unattempted: list[list[Item]] | None = None,
+) -> dict:
+    """Validation metrics of `groups` (each problem's labelled plans); with `unattempted`
+    (each problem's unlabelled plans, in the same order), also how many of those the
+    model's order would refine first (`metrics.unattempted_above`)."""
     scores, loss_sum = group_scores(model, groups, device, batch_problems)
+    extra = [[] for _ in groups]
+    if unattempted is not None and any(unattempted):
+        extra, _ = group_scores(model, unattempted, device, batch_problems)
     per_problem = [
         Ranked(
             scores=s,
@@ -208,8 +226,9 @@ def evaluate(model: PigiNet, groups: list[list[Item]], device, batch_problems: i
             lengths=[len(it.plan) for it in grp],
             prechecked=[it.prechecked for it in grp],
             seconds=[it.seconds for it in grp],
+            unattempted=u,
         )
-        for s, grp in zip(scores, groups, strict=True)
+        for s, grp, u in zip(scores, groups, extra, strict=True)
     ]
     labels = [y for r in per_problem for y in r.labels]
     out = classification([v for s in scores for v in s], labels) if labels else {}
@@ -239,6 +258,24 @@ def selection_key(val: dict, select: str) -> tuple:
         float(np.nan_to_num(val["auroc"], nan=-np.inf)),
         -val["loss"],
     )
+
+
+def _metrics_by_dataset(
+    model: PigiNet,
+    examples: list[Example],
+    groups: list[list[Item]],
+    unattempted: list[list[Item]],
+    datasets: list[str],
+    device,
+) -> dict[str, dict]:
+    """`evaluate` per dataset (`_by_dataset`); {} for a dataset with no problems here."""
+    paired = list(zip(groups, unattempted, strict=True))
+    return {
+        ds: evaluate(model, [g for g, _ in mine], device, unattempted=[u for _, u in mine])
+        if mine
+        else {}
+        for ds, mine in _by_dataset(examples, paired, datasets).items()
+    }
 
 
 def evaluate_checkpoint(path: str | Path, examples: list[Example], crops: dict) -> dict:
@@ -284,12 +321,12 @@ def validate_saved(
     examples, crops = load_examples(datasets, crop_size, progress=True)
     _, val_ex = split_by_problem(examples, val_fraction, split_seed)
     model, groups, device = _loaded_groups(path, val_ex, crops)
-    by_dataset = {
-        ds: evaluate(model, mine, device)
-        for ds, mine in _by_dataset(val_ex, groups, datasets).items()
-        if mine
+    vocab = Vocabulary(model.config.words)
+    extra = [_unattempted(e, grp[0].feats, vocab) for e, grp in zip(val_ex, groups, strict=True)]
+    by_dataset = _metrics_by_dataset(model, val_ex, groups, extra, datasets, device)
+    return evaluate(model, groups, device, unattempted=extra), {
+        ds: m for ds, m in by_dataset.items() if m
     }
-    return evaluate(model, groups, device), by_dataset
 
 
 def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -> dict:
@@ -332,12 +369,10 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         train_ex = [e.thinned(cfg.irrelevant_per_problem, thin) for e in train_ex]
     train_groups = [_items(e, feats[e.key], vocab) for e in train_ex]
     unattempted = [
-        [Item(feats[e.key], plan_tokens(p, vocab, feats[e.key])) for p in e.unattempted]
-        if cfg.rank_unattempted
-        else []
-        for e in train_ex
+        _unattempted(e, feats[e.key], vocab) if cfg.rank_unattempted else [] for e in train_ex
     ]
     val_groups = [_items(e, feats[e.key], vocab) for e in val_ex]
+    val_unattempted = [_unattempted(e, feats[e.key], vocab) for e in val_ex]
     n_pos = sum(sum(e.labels) for e in train_ex)
     n_neg = sum(len(e.labels) for e in train_ex) - n_pos
     pos_weight = n_neg / n_pos if n_pos else 1.0
@@ -440,7 +475,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             row["steps"] = len(losses)  # cut short by the time cap (of steps_per_epoch)
         kept = model if averaged is None else averaged.module
         if val_groups:
-            row["val"] = evaluate(kept, val_groups, device)
+            row["val"] = evaluate(kept, val_groups, device, unattempted=val_unattempted)
             val = row["val"]
             key = selection_key(val, cfg.select)
         else:
@@ -452,10 +487,9 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             progress.update(best_epoch=epoch + 1, metrics=row.get("val", {}), history=history)
             progress["seconds"] = row["seconds"]
             if len(cfg.datasets) > 1 and val_groups:
-                progress["metrics_by_dataset"] = {
-                    ds: evaluate(kept, groups, device) if groups else {}
-                    for ds, groups in _by_dataset(val_ex, val_groups, cfg.datasets).items()
-                }
+                progress["metrics_by_dataset"] = _metrics_by_dataset(
+                    kept, val_ex, val_groups, val_unattempted, cfg.datasets, device
+                )
             save_checkpoint(cfg.out, kept, progress)
         if bar is not None:
             val = row.get("val", {})

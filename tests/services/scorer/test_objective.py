@@ -9,7 +9,13 @@ import torch
 
 from services.scorer.loss_names import LOSSES, check
 from services.scorer.losses import cost_gains, ranking_loss, total_loss
-from services.scorer.metrics import Ranked, infeasible_before, planning, refine_seconds
+from services.scorer.metrics import (
+    Ranked,
+    infeasible_before,
+    planning,
+    refine_seconds,
+    unattempted_above,
+)
 from services.scorer.train import selection_key
 
 
@@ -143,3 +149,19 @@ def test_gains_make_a_ranking_loss_prefer_the_cheaper_feasible_plan(kind):
     weighted = [ranking_loss(kind, s, labels, [3], gain=gain) for s in (cheap_first, dear_first)]
     assert plain[0] == pytest.approx(float(plain[1]))  # alike without gains
     assert weighted[0] < weighted[1]
+
+
+def test_unattempted_plans_scored_above_the_first_feasible_one_are_counted():
+    """The planner refines unattempted plans too: those above the first feasible plan in
+    the model's order come before it. Reported only where some problem has any."""
+    first = Ranked(scores=[0.9, 0.5, 0.2], labels=[0, 1, 0], lengths=[1, 1, 1],
+                   unattempted=[0.95, 0.6, 0.1])  # fmt: skip
+    second = Ranked(scores=[0.8, 0.3], labels=[1, 0], lengths=[1, 1], unattempted=[0.7])
+    none = Ranked(scores=[0.4], labels=[0], lengths=[1], unattempted=[0.9])
+    assert unattempted_above(first) == 2 and unattempted_above(second) == 0
+    assert unattempted_above(none) is None
+    out = planning([first, second, none])
+    assert out["unattempted_above_mean"] == 1.0
+    assert math.isclose(out["unattempted_first"], 2 / 3)  # first and none put one first
+    plain = planning([Ranked(scores=[0.8, 0.3], labels=[1, 0], lengths=[1, 1])])
+    assert "unattempted_above_mean" not in plain and "unattempted_first" not in plain

@@ -287,6 +287,8 @@ def test_unattempted_plans_join_the_ranking_term_and_nothing_else(tiny_dataset, 
     )
     assert ranked["train"] == plain["train"] and ranked["val"] == plain["val"]
     assert ranked["train_config"]["rank_unattempted"] == 2
+    assert "unattempted_above_mean" in plain["metrics"]  # validation sees them either way
+    assert "unattempted_above_mean" not in loadable[1]["metrics"]  # a dataset without any
     a, b = (
         read_checkpoint(tmp_path / "plain.pt")["model"],
         read_checkpoint(tmp_path / "ranked.pt")["model"],
