@@ -62,7 +62,8 @@ datasets: $(STAMP) $(RECHECK_MODEL)
 	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK_MODEL) --top 5 --workers 2 || exit 1; \
 	done
 
-# The evaluation of docs/results/ (issue 8; roughly two hours here, estimated):
+# The evaluation of docs/results/ (issue 8; its four evaluate runs took 16 minutes on the
+# 2-core machine that made the committed rows, the studies after them longer):
 # baseline-paper (the paper's baseline), baseline (ours, with the opening check), PIGI and
 # Oracle on 50 held-out problems per set (seeds 100000-100049, 120 s cap per problem and
 # planner); the same with other draws (refine seed 1, the Oracle on the first run's labels);
