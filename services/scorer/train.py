@@ -418,8 +418,8 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             if (history or losses) and time.perf_counter() > deadline:
                 break  # (a run trains one step at least)
             chosen = order[i : i + cfg.batch_problems]
-            groups = [train_groups[j] + _drawn(unattempted[j], cfg.rank_unattempted, gen)
-                      for j in chosen]  # fmt: skip
+            drawn = [_drawn(unattempted[j], cfg.rank_unattempted, gen) for j in chosen]
+            groups = [train_groups[j] + more for j, more in zip(chosen, drawn, strict=True)]
             items = [it for grp in groups for it in grp]
             batch = collate_for(model_cfg, items, generator=gen)
             if model_cfg.object_ids:
