@@ -21,7 +21,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from services.scorer.loss_names import RANKING
+from services.scorer.loss_names import ranking_of
 
 
 def cost_gains(
@@ -93,9 +93,8 @@ def total_loss(
 ) -> torch.Tensor:
     """`loss` as named in `loss_names.LOSSES`, given the model's (positive-weighted) BCE; `exclude`
     and `gain` shape the ranking term only (BCE still sees every plan alike)."""
-    head, _, rank = loss.partition("+")
-    if head in RANKING:
-        return ranking_loss(head, logits, labels, sizes, exclude, gain)
-    if not rank:
+    rank = ranking_of(loss)
+    if rank is None:
         return bce
-    return bce + rank_weight * ranking_loss(rank, logits, labels, sizes, exclude, gain)
+    term = ranking_loss(rank, logits, labels, sizes, exclude, gain)
+    return term if loss == rank else bce + rank_weight * term

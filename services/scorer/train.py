@@ -30,8 +30,8 @@ from services.scorer.data import (
     summary,
 )
 from services.scorer.features import ProblemFeatures, Vocabulary, featurize_for, plan_tokens
-from services.scorer.loss_names import RANKING
 from services.scorer.loss_names import check as check_loss
+from services.scorer.loss_names import ranking_of
 from services.scorer.losses import cost_gains, total_loss
 from services.scorer.metrics import SELECTABLE, Ranked, classification, planning
 from services.scorer.model import PigiConfig, PigiNet, bce_loss, shuffled_tags, step_loss
@@ -343,7 +343,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     if cfg.rank_unattempted is not None:
         if cfg.rank_unattempted < 1:
             raise ValueError(f"rank_unattempted: must be 1 or more, got {cfg.rank_unattempted}")
-        if "+" not in cfg.loss and cfg.loss not in RANKING:
+        if ranking_of(cfg.loss) is None:
             raise ValueError(f"rank_unattempted: needs a ranking loss, not {cfg.loss!r}")
     start = time.perf_counter()
     torch.manual_seed(cfg.seed)

@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from services.scorer.loss_names import LOSSES, check
+from services.scorer.loss_names import LOSSES, check, ranking_of
 from services.scorer.losses import cost_gains, ranking_loss, total_loss
 from services.scorer.metrics import (
     Ranked,
@@ -82,6 +82,9 @@ def test_total_loss_combines_bce_and_a_ranking_term():
     assert both.item() == pytest.approx(0.7 + 2.0 * rank.item())
     assert total_loss("pairwise", logits, labels, [2], bce).item() == pytest.approx(rank.item())
     assert "bce+listwise" in LOSSES
+    assert [ranking_of(name) for name in LOSSES] == [
+        None, "pairwise", "listwise", "pairwise", "listwise"
+    ]  # fmt: skip
     with pytest.raises(ValueError, match="loss"):
         check("hinge")
 
