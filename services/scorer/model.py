@@ -61,11 +61,12 @@ class PigiConfig:
     # (and the context), so its output can say whether the plan refines up to it, and the
     # score is read at the last action, the one that sees the whole plan.
     plan_causal: bool = False
-    # With plan_slots, a plan action's token is the mean of its elements (the action's word, each argument's
-    # image, its values) plus a projection of the elements side by side, each place in the
-    # list its own weights (`plan_slot_count` places; elements past them are in the mean
-    # alone). The mean alone cannot tell `place(a, b)` from `place(b, a)`, nor a door's
-    # angle from its panel's, except by the parts of the space the encoders happen to use.
+    # With plan_slots, a plan action's token is the mean of its elements (the action's
+    # word, each argument's image, its values) plus a projection of the elements side by
+    # side, each place in the list its own weights (`plan_slot_count` places; elements past
+    # them are in the mean alone). The mean alone cannot tell `place(a, b)` from
+    # `place(b, a)`, nor a door's angle from its panel's, except by the parts of the space
+    # the encoders happen to use.
     plan_slots: bool = False
     context_slots: bool = False  # the same for goal and init literals, with weights of their own
     plan_slot_count: int = 8
@@ -227,24 +228,29 @@ class PigiNet(nn.Module):
         count = (kinds > 0).sum(-1, keepdim=True).clamp(min=1)
         x = emb.sum(2) / count
         if self.config.plan_slots:
-            x = x + self._slots(emb, self.plan_slot_proj) * (ttype == PLAN).unsqueeze(-1)
+            x = self._add_slots(x, emb, ttype == PLAN, self.plan_slot_proj)
         if self.config.context_slots:
-            context = (ttype == GOAL) | (ttype == INIT)
-            x = x + self._slots(emb, self.context_slot_proj) * context.unsqueeze(-1)
+            x = self._add_slots(x, emb, (ttype == GOAL) | (ttype == INIT), self.context_slot_proj)
         pe = torch.zeros_like(x) if steps is None else sinusoidal(steps, d)
         pe = pe * (ttype == PLAN).unsqueeze(-1)
         pe = pe + (ttype == GOAL).unsqueeze(-1) * self.pe_goal
         pe = pe + (ttype == INIT).unsqueeze(-1) * self.pe_init
         return x + pe
 
-    def _slots(self, emb: torch.Tensor, proj: nn.Linear) -> torch.Tensor:
-        """(B, T, d) `proj` of each token's elements (B, T, M, d) side by side, cut or
-        padded with zeros (padding elements are zero already) to `plan_slot_count`."""
+    def _add_slots(
+        self, x: torch.Tensor, emb: torch.Tensor, chosen: torch.Tensor, proj: nn.Linear
+    ) -> torch.Tensor:
+        """`x` (B, T, d) plus, on the `chosen` tokens, `proj` of their elements (B, T, M,
+        d) side by side, cut or padded with zeros (padding elements are zero already) to
+        `plan_slot_count`. Where none is chosen (a context-once model embeds contexts and
+        plans apart) nothing is projected."""
+        if not chosen.any():
+            return x
         n = self.config.plan_slot_count
         emb = emb[:, :, :n]
         if emb.shape[2] < n:
             emb = F.pad(emb, (0, 0, 0, n - emb.shape[2]))
-        return proj(emb.reshape(*emb.shape[:2], -1))
+        return x + proj(emb.reshape(*emb.shape[:2], -1)) * chosen.unsqueeze(-1)
 
     def tokens(self, batch: dict[str, torch.Tensor], objects: torch.Tensor) -> torch.Tensor:
         """(B, T, d_model) input tokens of a `collate` batch (its plans, or whole sequences)."""
