@@ -46,20 +46,25 @@ bench: $(STAMP)
 # The clean-label datasets (docs/datasets.md; hours here, resumable: rerun to go on). The
 # second pass labels again the seeds whose 120 s cap ran out on a loaded machine; the third
 # refines once more the plans RECHECK_MODEL ranks first in each problem (about 15 minutes
-# per set). The committed sets hold seeds 0-599 of each set (the paper's 600), rechecked by
-# the model shipped at 3af7545 (fridges.pt@ab2a5db7b2d9: a pass's name is its model's
-# digest, so a rerun goes on with the same pass).
+# per set); the fourth, the first 10 plans RECHECK2_MODEL ranks (15-30 minutes per set).
+# The committed sets hold seeds 0-599 of each set (the paper's 600), rechecked by the
+# models shipped at 3af7545 (fridges.pt@ab2a5db7b2d9) and f47e523 (fridges.pt@fb3414324d84):
+# a pass's name is its model's digest and seed, so a rerun goes on with the same pass.
 T2F_SEEDS ?= 600
 F2F_SEEDS ?= 600
 RECHECK_MODEL ?= build/recheck/fridges.pt
+RECHECK2_MODEL ?= build/recheck2/fridges.pt
 build/recheck/fridges.pt:
 	mkdir -p $(@D) && git show 3af7545:models/fridges.pt > $@
-datasets: $(STAMP) $(RECHECK_MODEL)
+build/recheck2/fridges.pt:
+	mkdir -p $(@D) && git show f47e523:models/fridges.pt > $@
+datasets: $(STAMP) $(RECHECK_MODEL) $(RECHECK2_MODEL)
 	for spec in table-to-fridge:$(T2F_SEEDS) fridge-to-fridge:$(F2F_SEEDS); do \
 	  set=$${spec%%:*}; n=$${spec##*:}; \
 	  $(PIGI) generate --problem-set $$set --n $$n --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set && \
 	  $(PIGI) generate --problem-set $$set --n $$n --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set --retry timeout && \
-	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK_MODEL) --top 5 --workers 2 || exit 1; \
+	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK_MODEL) --top 5 --workers 2 && \
+	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK2_MODEL) --top 10 --seed 5 --workers 2 || exit 1; \
 	done
 
 # The evaluation of docs/results/ (issue 8; its four evaluate runs took 16 minutes on the
