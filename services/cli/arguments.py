@@ -32,6 +32,16 @@ def positive_float(text: str) -> float:
 
 
 positive = bounded_int(1)
+
+
+def odd_positive(text: str) -> int:
+    """An odd integer >= 1 (a window centred on its middle)."""
+    value = positive(text)
+    if value % 2 == 0:
+        raise argparse.ArgumentTypeError(f"must be odd, got {value}")
+    return value
+
+
 non_negative = bounded_int(0)
 port = bounded_int(1, 65535, "a port number")
 port_or_any = bounded_int(0, 65535, "a port number")  # 0: let the system pick a free one

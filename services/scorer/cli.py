@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 from services.cli.arguments import (
     non_negative,
     non_negative_float,
+    odd_positive,
     open_unit_interval,
     positive,
     unit_interval,
@@ -97,6 +98,7 @@ def _train(args: argparse.Namespace) -> None:
         augment=not args.no_augment,
         threads=args.threads,
         select=args.select,
+        select_window=args.select_window,
         loss=args.loss,
         rank_weight=args.rank_weight,
         rank_sampled=args.rank_sampled,
@@ -151,6 +153,13 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         default="top1",
         help="validation metric that picks the kept checkpoint (default top1: the first "
         "plan the planner refines is feasible)",
+    )
+    p.add_argument(
+        "--select-window",
+        type=odd_positive,
+        default=1,
+        help="average the --select metric over this many epochs around each (odd; default "
+        "1: each epoch alone), so a fluke epoch between worse ones is not the one kept",
     )
     p.add_argument(
         "--loss",

@@ -9,6 +9,7 @@ from generators seeded by `TrainConfig.seed`.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections import Counter
@@ -35,6 +36,7 @@ from services.scorer.loss_names import ranking_of
 from services.scorer.losses import cost_gains, total_loss
 from services.scorer.metrics import SELECTABLE, Ranked, classification, planning
 from services.scorer.model import PigiConfig, PigiNet, bce_loss, shuffled_tags, step_loss
+from services.scorer.selection import EpochSelection, selection_key
 from services.scorer.vocab import sentence_embeddings
 
 
@@ -68,6 +70,9 @@ class TrainConfig:
     # there to order a problem's plans, and a classifier that is accurate at 0.5 can still
     # put an infeasible plan first.
     select: str = "top1"
+    # The selected metric averaged over this many epochs around each (odd; 1: each epoch
+    # alone). See `selection.py`.
+    select_window: int = 1
     loss: str = "bce"  # or a ranking loss over each problem's plans (loss_names.LOSSES)
     rank_weight: float = 1.0  # the ranking term's weight in "bce+<ranking>"
     # Leave the plans the opening check refuses (no sampling, no cost to the planner) out of
@@ -248,18 +253,6 @@ def weight_average(model: PigiNet, decay: float | None):
     return AveragedModel(model, multi_avg_fn=get_ema_multi_avg_fn(decay), use_buffers=True)
 
 
-def selection_key(val: dict, select: str) -> tuple:
-    """Larger is better: the selected metric (negated where lower is better), then fewer
-    infeasible plans before a feasible one, AUROC, and lower loss."""
-    sign = 1.0 if SELECTABLE[select] else -1.0
-    return (
-        float(np.nan_to_num(sign * val[select], nan=-np.inf)),
-        float(np.nan_to_num(-val["infeasible_before_mean"], nan=-np.inf)),
-        float(np.nan_to_num(val["auroc"], nan=-np.inf)),
-        -val["loss"],
-    )
-
-
 def _metrics_by_dataset(
     model: PigiNet,
     examples: list[Example],
@@ -331,6 +324,7 @@ def validate_saved(
 
 def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -> dict:
     """Train and write the best checkpoint to cfg.out; returns the final progress record."""
+    selection: EpochSelection[tuple[dict, PigiNet]] = EpochSelection(cfg.select_window)
     if cfg.select not in SELECTABLE:
         raise ValueError(
             f"select: unknown metric {cfg.select!r}; choose one of {', '.join(SELECTABLE)}"
@@ -392,7 +386,6 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     gen = torch.Generator().manual_seed(cfg.seed + 1)
     augment = Augment() if cfg.augment and model_cfg.use_images else None
     history: list[dict] = []
-    best: tuple | None = None
     progress = {
         "train": summary(train_ex),
         "val": summary(val_ex),
@@ -401,6 +394,17 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         "train_config": {k: v for k, v in asdict(cfg).items() if k != "model"},
         "device": str(device),
     }
+
+    def keep(row: dict, weights: PigiNet) -> None:
+        """Write `row`'s epoch, now the best, as the checkpoint."""
+        progress.update(best_epoch=row["epoch"], metrics=row.get("val", {}), history=history)
+        progress["seconds"] = row["seconds"]
+        if len(cfg.datasets) > 1 and val_groups:
+            progress["metrics_by_dataset"] = _metrics_by_dataset(
+                weights, val_ex, val_groups, val_unattempted, cfg.datasets, device
+            )
+        save_checkpoint(cfg.out, weights, progress)
+
     epochs = range(cfg.epochs)
     bar = None
     if cfg.progress:
@@ -476,21 +480,15 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         kept = model if averaged is None else averaged.module
         if val_groups:
             row["val"] = evaluate(kept, val_groups, device, unattempted=val_unattempted)
-            val = row["val"]
-            key = selection_key(val, cfg.select)
+            key = selection_key(row["val"], cfg.select)
         else:
             key = (-row["train_loss"],)
         row["seconds"] = time.perf_counter() - start
         history.append(row)
-        if best is None or key > best:
-            best = key
-            progress.update(best_epoch=epoch + 1, metrics=row.get("val", {}), history=history)
-            progress["seconds"] = row["seconds"]
-            if len(cfg.datasets) > 1 and val_groups:
-                progress["metrics_by_dataset"] = _metrics_by_dataset(
-                    kept, val_ex, val_groups, val_unattempted, cfg.datasets, device
-                )
-            save_checkpoint(cfg.out, kept, progress)
+        # A decision that comes epochs later needs the weights as they were.
+        won = selection.add(key, (row, kept if selection.immediate else copy.deepcopy(kept)))
+        if won is not None:
+            keep(*won)
         if bar is not None:
             val = row.get("val", {})
             bar.set_postfix(
@@ -500,6 +498,9 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             )
         if time.perf_counter() > deadline:
             break
+    won = selection.finish()
+    if won is not None:
+        keep(*won)
     progress.update(history=history, epochs_run=len(history))
     progress["total_seconds"] = time.perf_counter() - start
     # keep the best weights, but record the whole history in the file

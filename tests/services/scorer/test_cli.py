@@ -94,3 +94,8 @@ def test_the_planners_in_process_scorer_takes_one_torch_thread(loadable):
         assert torch.get_num_threads() == 1
     finally:
         torch.set_num_threads(before)
+
+
+def test_train_refuses_a_selection_window_that_is_not_odd_and_positive(capsys):
+    bad = ("0", "2", "-3", "1.5", "lots")
+    assert _refused_and_kept(capsys, "--select-window", bad, "5").select_window == 5

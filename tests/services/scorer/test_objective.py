@@ -16,7 +16,7 @@ from services.scorer.metrics import (
     refine_seconds,
     unattempted_above,
 )
-from services.scorer.train import selection_key
+from services.scorer.selection import selection_key
 
 
 def test_infeasible_before_follows_the_planners_order():

@@ -298,3 +298,24 @@ def test_unattempted_plans_join_the_ranking_term_and_nothing_else(tiny_dataset, 
         train_tiny(folder, tmp_path / "x.pt", epochs=1, rank_unattempted=2)
     with pytest.raises(ValueError, match="rank_unattempted: must be 1 or more"):
         train_tiny(folder, tmp_path / "x.pt", epochs=1, loss="bce+listwise", rank_unattempted=0)
+
+
+def test_a_windowed_selection_keeps_the_weights_of_the_epoch_it_chose(
+    tiny_dataset, tmp_path, monkeypatch
+):
+    """With `select_window`, an epoch is chosen once the epochs after it are trained, and
+    the checkpoint holds that epoch's weights (a copy), not the last ones. The metric is
+    made to fall epoch by epoch, so the first epoch is the one kept."""
+    from services.scorer import train as training
+
+    falling = iter([(3.0,), (2.0,), (1.0,)])
+    monkeypatch.setattr(training, "selection_key", lambda val, select: next(falling))
+    out = tmp_path / "windowed.pt"
+    progress = train_tiny(tiny_dataset, out, epochs=3, select_window=3)
+    vals = [row["val"] for row in progress["history"]]
+    assert progress["best_epoch"] == 1 and progress["metrics"] == vals[0]
+    assert len({v["loss"] for v in vals}) == 3  # each epoch's weights are told apart
+    metrics, _ = training.validate_saved(
+        out, [str(tiny_dataset)], *training.split_of(progress["train_config"])
+    )
+    assert metrics["loss"] == pytest.approx(vals[0]["loss"], rel=1e-6)
