@@ -6,6 +6,15 @@ absolute times compare; rows from another day do not). `--planner` picks whose r
 Prints JSON (means, medians, per-problem wins, infeasible plans refined) and draws a paired
 scatter of total seconds per problem.
 
+Planning is deterministic given a model and the refinement draws: the same model plans the
+same attempts on every run, and only their seconds move with the machine's load (two runs
+of one model on one draw: the same plans on 50 of 50 problems each set, and 6-9% apart in
+mean seconds). So the JSON says on how many problems the two decided alike
+(`same_decisions`: the same solution after as many refinements) and compares the rest on
+their own (`differing`): there a difference in seconds is the models', not the machine's.
+The failing plans sampled (`infeasible_sampled`) and the solution's actions are counts, free
+of timing noise.
+
     python bench/compare_models.py --a build/eval/shipped --b build/eval/c2 \\
         --label-a shipped --label-b rank-sampled --out docs/results/model_pair.json
 """
@@ -26,7 +35,24 @@ from bench_output import emit
 from services.planner.dataset.generate import code_version
 
 SETS = ("table-to-fridge", "fridge-to-fridge")
-FIELDS = ("total_seconds", "refinement_seconds", "scoring_seconds", "infeasible_sampled")
+FIELDS = (
+    "total_seconds",
+    "refinement_seconds",
+    "scoring_seconds",
+    "wasted_seconds",
+    "infeasible_sampled",
+)
+
+
+def actions(row: dict) -> int | None:
+    """The solution's actions (None unsolved)."""
+    return len(row["plan"].split(") ")) if row.get("plan") else None
+
+
+def decided_alike(a: dict, b: dict) -> bool:
+    """Whether two rows of one problem planned the same attempts: the same solution after
+    as many refinements (planning is deterministic given the scores and the draws)."""
+    return a.get("plan") == b.get("plan") and a["plans_refined"] == b["plans_refined"]
 
 
 def planner_rows(directory: Path, problem_set: str, planner: str = "pigi") -> dict[int, dict]:
@@ -51,6 +77,19 @@ def compare(a: dict[int, dict], b: dict[int, dict]) -> dict:
     # the code versions that planned the rows (each row records its own)
     out["rows_code"] = {t: sorted({r[s]["code"] for s in seeds}) for t, r in (("a", a), ("b", b))}
     out["b_faster"] = sum(b[s]["total_seconds"] < a[s]["total_seconds"] for s in seeds)
+    for tag, rows in (("a", a), ("b", b)):
+        lengths = [n for n in (actions(rows[s]) for s in seeds) if n is not None]
+        out[f"{tag}_solution_actions_mean"] = statistics.mean(lengths) if lengths else None
+    differing = [s for s in seeds if not decided_alike(a[s], b[s])]
+    out["same_decisions"] = len(seeds) - len(differing)
+    out["differing"] = {"problems": len(differing), "seeds": differing}
+    for tag, rows in (("a", a), ("b", b)):
+        for field in ("total_seconds", "wasted_seconds", "infeasible_sampled"):
+            values = [float(rows[s][field] or 0) for s in differing]
+            out["differing"][f"{tag}_{field}_sum"] = sum(values)
+    out["differing"]["b_faster"] = sum(
+        b[s]["total_seconds"] < a[s]["total_seconds"] for s in differing
+    )
     out["success"] = {t: sum(bool(r[s]["success"]) for s in seeds) for t, r in (("a", a), ("b", b))}
     out["valid"] = {t: sum(bool(r[s]["valid"]) for s in seeds) for t, r in (("a", a), ("b", b))}
     return out
