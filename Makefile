@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 PIGI := $(VENV)/bin/pigi
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test test-slow lint format bench datasets results clean
+.PHONY: demo test test-slow lint format bench datasets model results clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -66,6 +66,20 @@ datasets: $(STAMP) $(RECHECK_MODEL) $(RECHECK2_MODEL)
 	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK_MODEL) --top 5 --workers 2 && \
 	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK2_MODEL) --top 10 --seed 5 --workers 2 || exit 1; \
 	done
+
+# The shipped checkpoint remade (docs/model.md, "Shipped checkpoint"): its command, on the
+# datasets as they were when it was trained (SHIPPED_DATA: before the second recheck pass),
+# into build/fridges.pt. About 22 minutes here.
+SHIPPED_DATA ?= f47e523
+model: $(STAMP)
+	for set in table-to-fridge fridge-to-fridge; do \
+	  mkdir -p build/shipped-data/$$set && \
+	  git show $(SHIPPED_DATA):data/$$set/problems.jsonl.gz > build/shipped-data/$$set/problems.jsonl.gz || exit 1; \
+	done
+	$(PIGI) train --dataset build/shipped-data/table-to-fridge --dataset build/shipped-data/fridge-to-fridge \
+	  --out build/fridges.pt --epochs 20 --batch-problems 4 --threads 2 --max-minutes 29 --max-len 56 \
+	  --seed 0 --loss bce+listwise --door-poses --plan-values --context-once --plan-causal --step-loss 1 \
+	  --select sampled_infeasible_before_mean --balance-datasets
 
 # The evaluation of docs/results/ (issue 8; its four evaluate runs took 16 minutes on the
 # 2-core machine that made the committed rows, the studies after them longer):
