@@ -8,7 +8,7 @@ scatter of total seconds per problem.
 
 Planning is deterministic given a model and the refinement draws: the same model plans the
 same attempts on every run, and only their seconds move with the machine's load (two runs
-of one model on one draw: the same plans on 50 of 50 problems each set, and 6-9% apart in
+of one model on one draw: the same plans on 50 of 50 problems each set, and 6-12% apart in
 mean seconds). So the JSON says on how many problems the two decided alike
 (`same_decisions`: the same solution after as many refinements) and compares the rest on
 their own (`differing`): there a difference in seconds is the models', not the machine's.
@@ -33,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench_output import emit
 
 from services.planner.dataset.generate import code_version
+from shared.schemas import TaskPlan
 
 SETS = ("table-to-fridge", "fridge-to-fridge")
 FIELDS = (
@@ -46,7 +47,7 @@ FIELDS = (
 
 def actions(row: dict) -> int | None:
     """The solution's actions (None unsolved)."""
-    return len(row["plan"].split(") ")) if row.get("plan") else None
+    return len(TaskPlan.parse(row["plan"])) if row.get("plan") else None
 
 
 def decided_alike(a: dict, b: dict) -> bool:

@@ -32,6 +32,9 @@ def positive_float(text: str) -> float:
 
 
 positive = bounded_int(1)
+non_negative = bounded_int(0)
+port = bounded_int(1, 65535, "a port number")
+port_or_any = bounded_int(0, 65535, "a port number")  # 0: let the system pick a free one
 
 
 def odd_positive(text: str) -> int:
@@ -40,11 +43,6 @@ def odd_positive(text: str) -> int:
     if value % 2 == 0:
         raise argparse.ArgumentTypeError(f"must be odd, got {value}")
     return value
-
-
-non_negative = bounded_int(0)
-port = bounded_int(1, 65535, "a port number")
-port_or_any = bounded_int(0, 65535, "a port number")  # 0: let the system pick a free one
 
 
 def _number(text: str) -> float:
