@@ -46,7 +46,9 @@ bench: $(STAMP)
 # The clean-label datasets (docs/datasets.md; hours here, resumable: rerun to go on). The
 # second pass labels again the seeds whose 120 s cap ran out on a loaded machine; the third
 # refines once more the plans RECHECK_MODEL ranks first in each problem (about 15 minutes
-# per set); the fourth, the first 10 plans RECHECK2_MODEL ranks (15-30 minutes per set).
+# per set); the fourth, the first 10 plans RECHECK2_MODEL ranks (15-30 minutes per set);
+# the fifth, every negative whose refinement gave up with draws unspent, by the refiner
+# before Budget.first_action_draws (`--unspent`).
 # The committed sets hold seeds 0-599 of each set (the paper's 600), rechecked by the
 # models shipped at 3af7545 (fridges.pt@ab2a5db7b2d9) and f47e523 (fridges.pt@fb3414324d84):
 # a pass's name is its model's digest and seed, so a rerun goes on with the same pass.
@@ -64,7 +66,8 @@ datasets: $(STAMP) $(RECHECK_MODEL) $(RECHECK2_MODEL)
 	  $(PIGI) generate --problem-set $$set --n $$n --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set && \
 	  $(PIGI) generate --problem-set $$set --n $$n --seeds 0: --workers 2 --labels refined --problem-seconds 120 --out data/$$set --retry timeout && \
 	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK_MODEL) --top 5 --workers 2 && \
-	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK2_MODEL) --top 10 --seed 5 --workers 2 || exit 1; \
+	  $(PIGI) recheck --dataset data/$$set --model $(RECHECK2_MODEL) --top 10 --seed 5 --workers 2 && \
+	  $(PIGI) recheck --dataset data/$$set --unspent --seed 6 --workers 2 || exit 1; \
 	done
 
 # The shipped checkpoint remade (docs/model.md, "Shipped checkpoint"): its command, on the

@@ -8,10 +8,14 @@ failures ended (action, sampler). Equal shares would mean the labels differ by t
 not by the order.
 
 Usage: python bench/label_repeat.py --dataset data/table-to-fridge [--groups 20]
-           [--seeds 3] [--attempts 30 --attempts 60] [--out bench/results/label_repeat.json]
+           [--seeds 3] [--attempts 30 --attempts 60] [--first-action-draws all
+           --first-action-draws 6] [--out bench/results/label_repeat.json]
 
-Each `--attempts` value is a refinement budget (draws over the whole plan) tried on the
-same twins and seeds, in one run. The figure goes beside the JSON (`.png`).
+Each `--attempts` value is a refinement budget (draws over the whole plan), and each
+`--first-action-draws` value how many of them the plan's first action may take (`all`,
+today's refiner, or a number: 6 is the refiner before `Budget.first_action_draws`); every
+combination is tried on the same twins and seeds, in one run. The figure goes beside the
+JSON (`.png`).
 """
 
 from __future__ import annotations
@@ -53,12 +57,12 @@ def twins(example: Example) -> list[tuple[TaskPlan, TaskPlan]]:
     return [(g[1], g[0]) for g in groups.values() if len(g) == 2]
 
 
-def refine_twins(pairs, seeds: int, attempts: int) -> dict:
+def refine_twins(pairs, seeds: int, budget: Budget) -> dict:
     tries = {"feasible": [0, 0], "infeasible": [0, 0]}
     failures: Counter = Counter()
     start = time.perf_counter()
-    for example, (feasible, infeasible) in tqdm(pairs, desc=f"attempts {attempts}", unit="pair"):
-        with Refiner(example.problem, budget=Budget(attempts=attempts)) as refiner:
+    for example, (feasible, infeasible) in tqdm(pairs, desc=_label(budget), unit="pair"):
+        with Refiner(example.problem, budget=budget) as refiner:
             for side, plan in (("feasible", feasible), ("infeasible", infeasible)):
                 for k in range(seeds):
                     result = refiner.refine(plan, seed=SEED + k)
@@ -69,11 +73,25 @@ def refine_twins(pairs, seeds: int, attempts: int) -> dict:
                         sampler = result.sampler.value if result.sampler else None
                         failures[f"{side} {result.status.value} {action} {sampler}"] += 1
     return {
-        "attempts": attempts,
+        "attempts": budget.attempts,
+        "first_action_draws": budget.first_action_draws,
         "success": {side: _share(*counts) for side, counts in tries.items()},
         "failures": dict(failures.most_common()),
         "seconds": round(time.perf_counter() - start, 1),
     }
+
+
+def _label(budget: Budget) -> str:
+    first = budget.first_action_draws
+    return f"{budget.attempts} draws" + ("" if first is None else f", first action {first}")
+
+
+def _draws(text: str) -> int | None:
+    if text == "all":
+        return None
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected 'all' or a positive number, got {text!r}")
+    return int(text)
 
 
 def _share(refined: int, tries: int) -> dict:
@@ -96,7 +114,11 @@ def figure(rows: list[dict], path: Path, title: str) -> None:
     for i, side in enumerate(("feasible", "infeasible")):
         shares = [row["success"][side]["share"] or 0 for row in rows]
         ax.bar(x + (i - 0.5) * width, shares, width, label=f"labelled {side}")
-    ax.set_xticks(x, [f"{row['attempts']} draws" for row in rows])
+    labels = [
+        _label(Budget(attempts=r["attempts"], first_action_draws=r.get("first_action_draws")))
+        for r in rows
+    ]
+    ax.set_xticks(x, labels, fontsize=7)
     ax.set_ylim(0, 1)
     ax.set_ylabel("refined again, share of tries")
     ax.set_title(title, fontsize=9)
@@ -112,6 +134,12 @@ def main() -> None:
     ap.add_argument("--groups", type=int, default=20, help="twin pairs drawn (seed 0)")
     ap.add_argument("--seeds", type=int, default=3, help="refinements per plan and budget")
     ap.add_argument("--attempts", type=int, action="append", help="budgets (default: 30)")
+    ap.add_argument(
+        "--first-action-draws",
+        type=_draws,
+        action="append",
+        help="the first action's share of the draws: 'all' (default) or a number",
+    )
     ap.add_argument("--out", default="bench/results/label_repeat.json")
     args = ap.parse_args()
     examples = examples_from_records(read_records(args.dataset), tag=str(Path(args.dataset)))
@@ -120,7 +148,12 @@ def main() -> None:
         raise SystemExit(f"--dataset {args.dataset}: no twins with different labels")
     chosen = np.random.default_rng(0).choice(len(pairs), min(args.groups, len(pairs)), False)
     drawn = [pairs[i] for i in sorted(chosen)]
-    rows = [refine_twins(drawn, args.seeds, a) for a in args.attempts or [Budget().attempts]]
+    budgets = [
+        Budget(attempts=a, first_action_draws=f)
+        for a in args.attempts or [Budget().attempts]
+        for f in args.first_action_draws or [None]
+    ]
+    rows = [refine_twins(drawn, args.seeds, budget) for budget in budgets]
     result = {
         "bench": "label_repeat",
         "code": code_version(),

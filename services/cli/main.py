@@ -276,12 +276,20 @@ def _recheck(args: argparse.Namespace) -> None:
 
     if not store.records_path(Path(args.dataset)).exists():
         raise CliError(f"--dataset: no {store.RECORDS} in {args.dataset}")
-    try:
-        digest = checkpoint_sha256(args.model)[:12]
-        scorer = load_scorer(args.model)
-    except (OSError, ValueError, KeyError) as err:
-        raise CliError(f"--model {args.model}: cannot load: {err}") from None
-    name = args.name or f"{Path(args.model).name}@{digest} top {args.top} seed {args.seed}"
+    if args.model is None and not args.unspent:
+        raise CliError("--model: required to choose the plans (or --unspent)")
+    if args.model is not None and args.unspent:
+        raise CliError("--unspent: chooses the plans itself; drop --model")
+    scorer = None
+    if args.unspent:
+        name = args.name or f"unspent seed {args.seed}"
+    else:
+        try:
+            digest = checkpoint_sha256(args.model)[:12]
+            scorer = load_scorer(args.model)
+        except (OSError, ValueError, KeyError) as err:
+            raise CliError(f"--model {args.model}: cannot load: {err}") from None
+        name = args.name or f"{Path(args.model).name}@{digest} top {args.top} seed {args.seed}"
     config = RecheckConfig(
         name=name,
         top=args.top,
@@ -290,6 +298,7 @@ def _recheck(args: argparse.Namespace) -> None:
             plan_seconds=args.plan_seconds, plan_attempts=args.plan_attempts
         ),
         workers=args.workers,
+        unspent=args.unspent,
     )
     print(json.dumps({name: recheck(config, Path(args.dataset), scorer)}))
 
@@ -457,10 +466,17 @@ def build_parser() -> argparse.ArgumentParser:
     again = sub.add_parser(
         "recheck",
         help="refine once more the plans a model ranks first in each solved problem of a "
-        "dataset, and relabel them (resumable)",
+        "dataset (or, with --unspent, the negatives that gave up with draws unspent), and "
+        "relabel them (resumable)",
     )
     again.add_argument("--dataset", required=True, help="dataset directory")
-    again.add_argument("--model", required=True, help="PIGINet checkpoint choosing the plans")
+    again.add_argument("--model", help="PIGINet checkpoint choosing the plans")
+    again.add_argument(
+        "--unspent",
+        action="store_true",
+        help="instead of a model's first plans: every negative whose refinement gave up "
+        "with draws unspent (status failure)",
+    )
     again.add_argument("--top", type=positive, default=3, help="plans per problem (default 3)")
     again.add_argument(
         "--seed", type=non_negative, default=4, help="refinement samples (labelling used 3)"

@@ -1,4 +1,5 @@
-"""`pigi recheck`: refine once more, on their own, the plans a scorer ranks first.
+"""`pigi recheck`: refine once more, on their own, the plans a scorer ranks first (or the
+negatives whose refinement gave up with draws unspent).
 
 A clean label rests on one refinement of each plan, and refinement only ever proves
 feasibility: a plan that failed once may refine with other samples, a `timeout` may have
@@ -13,6 +14,12 @@ check is deterministic. A success (the validator accepting the trajectory) makes
 positive; a plan that had only the paper's label, or none, takes the recheck's outcome.
 Every recheck is kept with the plan (`LabelledPlan.rechecks`: the pass, its outcome and
 the label before it), so the labelling pass's own numbers stay measurable.
+
+With `unspent`, no scorer chooses: the pass refines every negative whose refinement ended
+`failure`, a search that gave up with draws left. Before `Budget.first_action_draws`, a
+plan's first action gave up after `samples_per_action` draws, so a plan whose first
+action needed more failed that way with most of its budget unspent; today's refiner
+spends the whole budget there, and a failed plan ends `timeout`.
 
 Resumable: each problem's result is appended to `rechecks.jsonl` in the dataset directory
 as it finishes; the records are rewritten from that journal at the end (idempotently: a
@@ -56,6 +63,9 @@ class RecheckConfig:
     seed: int = 4  # refinement samples; the labelling pass used 3 (seed 0 + 3 rounds)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     workers: int = 2  # 0 runs every problem in this process (tests, debugging)
+    # Every negative whose search gave up with draws unspent, instead of the scorer's first
+    # `top` (see the module doc; no scorer is needed)
+    unspent: bool = False
 
 
 class PlanCheck(BaseModel):
@@ -94,6 +104,16 @@ def chosen(record: ProblemRecord, scores: list[float], top: int) -> list[str]:
         record.plans[i].plan
         for i in order[:top]
         if record.plans[i].label != 1 and record.plans[i].outcome != AttemptStatus.PRECHECK
+    ]
+
+
+def unspent(record: ProblemRecord) -> list[str]:
+    """The negatives whose refinement, or a recheck of it, gave up with draws unspent."""
+    return [
+        p.plan
+        for p in record.plans
+        if p.label == 0
+        and AttemptStatus.FAILURE in (p.outcome, *(r.outcome for r in p.rechecks))
     ]
 
 
@@ -188,8 +208,13 @@ def _apply_one(plan: LabelledPlan, name: str, check: PlanCheck) -> None:
         plan.refinement_seconds = check.seconds
 
 
-def recheck(config: RecheckConfig, directory: Path, scorer: Scorer, progress: bool = True) -> dict:
-    """Run the pass over a dataset directory; returns its counts (also in summary.json)."""
+def recheck(
+    config: RecheckConfig, directory: Path, scorer: Scorer | None, progress: bool = True
+) -> dict:
+    """Run the pass over a dataset directory; returns its counts (also in summary.json).
+    The scorer chooses the plans, except for an `unspent` pass (then it may be None)."""
+    if scorer is None and not config.unspent:
+        raise ValueError("recheck: a scorer chooses the plans unless the pass is unspent")
     directory = Path(directory)
     records = list(store.read(directory))
     done = {(e.problem_set, e.seed) for e in read_journal(directory) if e.name == config.name}
@@ -198,8 +223,11 @@ def recheck(config: RecheckConfig, directory: Path, scorer: Scorer, progress: bo
         key = (record.problem_set, record.seed)
         if record.status != RecordStatus.SOLVED or record.problem is None or key in done:
             continue
-        scores = scorer.score(record.problem, [TaskPlan.parse(p.plan) for p in record.plans])
-        plans = chosen(record, scores, config.top)
+        if config.unspent:
+            plans = unspent(record)
+        else:
+            parsed = [TaskPlan.parse(p.plan) for p in record.plans]
+            plans = chosen(record, scorer.score(record.problem, parsed), config.top)
         if plans:
             todo[key] = (record.problem, plans, config)
         else:

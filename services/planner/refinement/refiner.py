@@ -4,12 +4,14 @@ backtracking, inside a per-plan budget of draws and time.
 Each action has a sampler (pick, place, pull) that yields candidate bindings (base pose,
 grasp, IK solution, approach and OMPL arm motion); a candidate is taken only when every
 step is collision-free. When an action runs out of candidates the search backtracks to
-the previous action and draws a new candidate there. A plan's refinement depends only on
+the previous action and draws a new candidate there; the first action, with none before
+it, draws until the plan's budget is out (`Budget.first_action_draws`). A plan's refinement depends only on
 the problem, the skeleton and the seed (`context.plan_generators`).
 """
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections import Counter
 
@@ -130,7 +132,8 @@ def _search(ctx: Context, index: int, held: Attachment | None, steps: list[Step]
     if index == len(ctx.actions):
         return True
     action = ctx.actions[index]
-    for _ in range(ctx.budget.samples_per_action):
+    draws = ctx.budget.first_action_draws if index == 0 else ctx.budget.samples_per_action
+    for _ in itertools.count() if draws is None else range(draws):
         ctx.tick()
         with ctx.world.saved():
             step = _sample(ctx, action, index, held)

@@ -388,10 +388,11 @@ def refined_only(monkeypatch) -> set[str]:
     return skeletons
 
 
-# Table-to-fridge seed 0: orange1 from table1 into fridge2. This plan fails in sampling with
-# the refiner's own draws (seed 0) and refines with the next round's (seed 1).
-_GOAL = "pick(orange1) place(orange1, fridge2::space1)"
-_UNLUCKY = f"pull(fridge2::door1) pull(fridge2::door2) {_GOAL}"
+# Table-to-fridge seed 2: can1 from the table into fridge1. This plan runs out of draws with
+# the refiner's own (seed 0) and refines with the next round's (seed 1).
+_PROBLEM = ("table-to-fridge", 2)
+_GOAL = "pick(can1) place(can1, fridge1::space1)"
+_UNLUCKY = f"pull(fridge1::door1) {_GOAL}"
 
 
 class _Odds(_Ranked):
@@ -414,7 +415,7 @@ def test_early_retries_try_a_likely_plan_again_before_set_aside_ones(refined_onl
     and refines; without, every set-aside plan goes first."""
     from services.planner.batch_sorted import retry_odds
 
-    problem = generate_problem("table-to-fridge", 0)
+    problem = generate_problem(*_PROBLEM)
     refined_only.add(_UNLUCKY)
     assert retry_odds(0.95, 1) > 0.3
     config = PlannerConfig.from_options(max_seconds=60.0, early_retries=True)
@@ -422,8 +423,8 @@ def test_early_retries_try_a_likely_plan_again_before_set_aside_ones(refined_onl
     solution = plan(problem, _Odds(table), config)
     assert solution.plan.skeleton == _UNLUCKY
     assert [(a.plan, a.status) for a in solution.statistics.attempts] == [
-        (_UNLUCKY, AttemptStatus.FAILURE),
-        (_GOAL, AttemptStatus.FAILURE),
+        (_UNLUCKY, AttemptStatus.TIMEOUT),
+        (_GOAL, AttemptStatus.FAILURE),  # refined_only's stand-in
         (_UNLUCKY, AttemptStatus.SUCCESS),
     ]
     # Off, or with scores that are no odds (a plain order), the retry waits for the rest.
@@ -438,7 +439,7 @@ def test_the_plans_that_passed_the_threshold_go_before_an_early_retry(refined_on
     """Every plan scores 0.6, over the threshold, and none is set aside (`demote` off): each
     has its first try before the failed best plan (odds 0.85) is tried again, the same
     tries as without early retries."""
-    problem = generate_problem("table-to-fridge", 0)
+    problem = generate_problem(*_PROBLEM)
     refined_only.add(_UNLUCKY)
     config = PlannerConfig.from_options(max_seconds=60.0, demote=False)
     scorer = _Odds({_UNLUCKY: 0.95}, rest=0.6)

@@ -5,6 +5,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from services.planner.dataset import store
 from services.planner.dataset.recheck import (
     JOURNAL,
@@ -15,10 +17,11 @@ from services.planner.dataset.recheck import (
     chosen,
     read_journal,
     recheck,
+    unspent,
 )
 from services.planner.dataset.summary import summarise
 from services.planner.scoring import BaselineScorer
-from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord
+from shared.schemas.dataset import LabelledPlan, LabelSource, ProblemRecord, Recheck
 from shared.schemas.outcome import AttemptStatus
 from tests.builders import one_fridge_problem, solved_record
 
@@ -154,6 +157,61 @@ def test_a_pass_refines_with_the_real_refiner_relabels_and_resumes(tmp_path):
     assert (tmp_path / JOURNAL).read_text() == journal
     assert list(store.read(tmp_path)) == [after]
     assert [len(e.checks) for e in read_journal(tmp_path)] == [2]
+
+
+def test_an_unspent_pass_takes_the_negatives_that_gave_up_with_draws_left():
+    failed_once = _plan("pick(b1) place(b1, s1)", 0, LabelSource.REFINED, AttemptStatus.TIMEOUT)
+    failed_once.rechecks.append(
+        Recheck(
+            name="earlier pass",
+            outcome=AttemptStatus.FAILURE,
+            seconds=0.1,
+            label_before=0,
+            source_before=LabelSource.REFINED,
+        )
+    )
+    record = _record(
+        [
+            _plan("pick(a1) place(a1, s1)", 0, LabelSource.REFINED, AttemptStatus.FAILURE),
+            failed_once,  # its recheck gave up early
+            _plan("pick(c1) place(c1, s1)", 0, LabelSource.REFINED, AttemptStatus.TIMEOUT),
+            _plan("pick(d1) place(d1, s1)", 0, LabelSource.REFINED, AttemptStatus.PRECHECK),
+            _plan("pick(e1) place(e1, s1)", 1, LabelSource.SOLUTION, AttemptStatus.SUCCESS),
+            _plan("pick(f1) place(f1, s1)", 0, LabelSource.IRRELEVANT),
+        ]
+    )
+    assert unspent(record) == ["pick(a1) place(a1, s1)", "pick(b1) place(b1, s1)"]
+
+
+def test_an_unspent_pass_needs_no_scorer_and_a_model_pass_does(tmp_path):
+    """The door is open wide enough to reach through: the plan that gave up refines now."""
+    record = _record(
+        [_plan(REACH, 0, LabelSource.REFINED, AttemptStatus.FAILURE)],
+        problem=one_fridge_problem(door_angle=2.0),
+    )
+    store.append(tmp_path, record)
+    counts = recheck(RecheckConfig(name="unspent", unspent=True, workers=0), tmp_path, None)
+    [after] = list(store.read(tmp_path))
+    assert after.plans[0].label == 1 and counts["turned_positive"] == 1
+    with pytest.raises(ValueError, match="scorer"):
+        recheck(RecheckConfig(name="top"), tmp_path, None, progress=False)
+
+
+@pytest.mark.parametrize(
+    ("extra", "field"),
+    [([], "--model"), (["--model", "models/fridges.pt", "--unspent"], "--unspent")],
+)
+def test_cli_asks_for_one_way_of_choosing_the_plans(tmp_path, extra, field):
+    store.append(tmp_path, _record([_plan(REACH, 0, LabelSource.REFINED)]))
+    done = subprocess.run(
+        [sys.executable, "-m", "services.cli.main", "recheck", "--dataset", str(tmp_path)]
+        + extra,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode != 0
+    assert done.stderr.strip().startswith(f"pigi recheck: error: {field}:")
+    assert len(done.stderr.strip().splitlines()) == 1
 
 
 def test_cli_refuses_a_directory_without_a_dataset(tmp_path):

@@ -4,12 +4,14 @@ import json
 import math
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from services.planner.batch_sorted import PlannerConfig, plan
-from services.planner.refinement.refiner import Refiner
+from services.planner.problems import generate_problem
+from services.planner.refinement.refiner import Budget, Refiner
 from services.planner.scoring import BaselineScorer, OracleScorer
 from services.planner.validator import Violation, validate
 from shared.schemas import Literal, TaskPlan
@@ -34,6 +36,24 @@ def test_placing_into_a_closed_fridge_fails_and_names_the_door():
     assert result.failed_action == 1
     assert "fridge1::door1" in result.colliding
     assert "fridge1::door1" in result.reason()
+
+
+def test_a_plan_that_fails_at_its_first_action_spends_its_whole_budget():
+    """No precheck, the item behind shut doors: every pick of it fails. With nothing
+    before it to backtrack to, the first action draws until the plan's draws are out (the
+    refiner before `first_action_draws` gave up after `samples_per_action`, most unspent)."""
+    problem = generate_problem("fridge-to-fridge", 0)
+    through = TaskPlan.parse("pick(bottle1) place(bottle1, fridge2::space1)")
+    budget = Budget(seconds=600.0)  # only the draws bind
+    with Refiner(problem, budget=budget, seed=0, precheck=False) as refiner:
+        result = refiner.refine(through)
+        early = refiner.refine(
+            through,
+            budget=replace(budget, first_action_draws=budget.samples_per_action),
+        )
+    assert (result.status, result.failed_action) == (AttemptStatus.TIMEOUT, 0)
+    assert result.attempts == budget.attempts + 1  # the draw that found the budget out
+    assert (early.status, early.attempts) == (AttemptStatus.FAILURE, budget.samples_per_action)
 
 
 def test_a_door_half_open_that_still_blocks_fails():
