@@ -203,9 +203,9 @@ def test_an_unspent_pass_needs_no_scorer_and_a_model_pass_does(tmp_path):
 )
 def test_cli_asks_for_one_way_of_choosing_the_plans(tmp_path, extra, field):
     store.append(tmp_path, _record([_plan(REACH, 0, LabelSource.REFINED)]))
+    command = [sys.executable, "-m", "services.cli.main", "recheck", "--dataset", str(tmp_path)]
     done = subprocess.run(
-        [sys.executable, "-m", "services.cli.main", "recheck", "--dataset", str(tmp_path)]
-        + extra,
+        [*command, *extra],
         capture_output=True,
         text=True,
     )
