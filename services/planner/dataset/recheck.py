@@ -112,8 +112,7 @@ def unspent(record: ProblemRecord) -> list[str]:
     return [
         p.plan
         for p in record.plans
-        if p.label == 0
-        and AttemptStatus.FAILURE in (p.outcome, *(r.outcome for r in p.rechecks))
+        if p.label == 0 and AttemptStatus.FAILURE in (p.outcome, *(r.outcome for r in p.rechecks))
     ]
 
 
