@@ -1,6 +1,6 @@
 """Why an evaluation misses a target, read off its rows: which problems went unsolved and
-how, which solutions the validator refused, where each planner's time went, and what
-PIGI's misses cost against each baseline.
+how, which solutions the validator refused, where each planner's time went, what PIGI's
+misses cost against each baseline, and where PIGI's seconds over the Oracle's go.
 
 `diagnose` returns facts (for results.json); `explain` turns them into the sentences of
 summary.md, each naming the cause (budget, refinement, model) and what would close it.
@@ -36,7 +36,55 @@ def diagnose(by_seed: dict[int, dict[str, dict]], seeds: list[int], planners: li
         out["wasted_share"][p] = wasted / refinement if refinement else None
     if "pigi" in planners:
         out["pigi"] = _pigi(by_seed, seeds, planners)
+        if "oracle" in planners:
+            out["pigi"]["over_oracle"] = over_oracle(by_seed, seeds)
     return out
+
+
+# The parts of a row's total seconds, in report order; the rest (validation, setup) is the
+# total less these.
+_PARTS = ("failing_plans", "solution_refinement", "task_planning", "scoring")
+
+
+def _parts(row: dict) -> dict[str, float]:
+    wasted = row.get("wasted_seconds") or 0.0
+    parts = {
+        "failing_plans": wasted,
+        "solution_refinement": row["refinement_seconds"] - wasted,
+        "task_planning": row["task_planning_seconds"],
+        "scoring": row["scoring_seconds"],
+    }
+    parts["rest"] = row["total_seconds"] - sum(parts.values())
+    return parts
+
+
+def over_oracle(by_seed: dict[int, dict[str, dict]], seeds: list[int]) -> dict:
+    """PIGI's mean seconds over the Oracle's, per problem, split by where they go: refining
+    plans that failed (`wasted_seconds`), refining the solution, task planning (PIGI's
+    crops are rendered beside K*), scoring, and the rest; with the problem that adds most
+    to the gap, and PIGI's ratio to the Oracle had its failing plans cost what the
+    Oracle's did (the Oracle refines failing plans too, where its labels know no feasible
+    plan among the first candidates)."""
+    n = len(seeds) or 1
+    gap = dict.fromkeys((*_PARTS, "rest"), 0.0)
+    by_problem = {}
+    for seed in seeds:
+        pigi, oracle = _parts(by_seed[seed]["pigi"]), _parts(by_seed[seed]["oracle"])
+        for part in gap:
+            gap[part] += (pigi[part] - oracle[part]) / n
+        by_problem[seed] = sum(pigi.values()) - sum(oracle.values())
+    pigi_mean = sum(by_seed[s]["pigi"]["total_seconds"] for s in seeds) / n
+    oracle_mean = sum(by_seed[s]["oracle"]["total_seconds"] for s in seeds) / n
+    largest = max(by_problem, key=by_problem.get) if by_problem else None
+    return {
+        "mean_seconds": sum(gap.values()),
+        "parts": gap,
+        "largest_seed": largest,
+        "largest_mean_seconds": by_problem[largest] / n if largest is not None else None,
+        "ratio_with_oracles_failing_plans": (pigi_mean - gap["failing_plans"]) / oracle_mean
+        if oracle_mean
+        else None,
+    }
 
 
 def _pigi(by_seed, seeds, planners) -> dict:
@@ -133,6 +181,8 @@ def explain(summary: dict) -> list[str]:
         f"- PIGI's three slowest problems ({_seeds(pigi['worst_seeds'])}) take "
         f"{100 * pigi['worst_time_share']:.0f}% of its total time."
     )
+    if pigi.get("over_oracle"):
+        lines.append(_over_oracle(pigi["over_oracle"]))
     for name, slower in pigi["slower_than"].items():
         if slower["by_order"]:
             lines.append(
@@ -157,6 +207,33 @@ def explain(summary: dict) -> list[str]:
             "the Oracle itself misses the target."
         )
     return lines
+
+
+_PART_TEXT = {
+    "failing_plans": "refining plans that failed",
+    "solution_refinement": "refining the solution",
+    "task_planning": "task planning (PIGI renders its crops beside K*)",
+    "scoring": "scoring",
+    "rest": "the rest (validation, setup)",
+}
+
+
+def _over_oracle(gap: dict) -> str:
+    parts = ", ".join(f"{_PART_TEXT[k]} {v:+.2f} s" for k, v in gap["parts"].items())
+    line = (
+        f"- PIGI's mean is {gap['mean_seconds']:+.2f} s per problem against the Oracle's: "
+        f"{parts}."
+    )
+    if gap["largest_seed"] is not None:
+        line += (
+            f" {gap['largest_seed']} alone adds {gap['largest_mean_seconds']:+.2f} s of it."
+        )
+    if gap["ratio_with_oracles_failing_plans"] is not None:
+        line += (
+            " Had its failing plans cost what the Oracle's did, PIGI's mean would be "
+            f"{gap['ratio_with_oracles_failing_plans']:.2f}x the Oracle's."
+        )
+    return line
 
 
 CUT_TARGET = "pigi_cuts_mean_vs_baseline_paper_by_80_percent"

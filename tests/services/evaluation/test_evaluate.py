@@ -415,6 +415,32 @@ def test_slower_problems_are_told_apart_by_failed_plans_per_baseline():
     assert set(only_ours["slower_than"]) == {"baseline"}
 
 
+def test_pigis_seconds_over_the_oracles_are_split_by_where_they_go():
+    from services.evaluation.diagnosis import over_oracle
+
+    def row(planner, total, wasted):
+        return {**_row(0, planner, total, 0), "wasted_seconds": wasted}
+
+    by_seed = {
+        1: {"pigi": row("pigi", 3.0, 1.5), "oracle": row("oracle", 1.0, 0.0)},
+        2: {"pigi": row("pigi", 1.0, 0.0), "oracle": row("oracle", 1.2, 0.5)},
+    }
+    gap = over_oracle(by_seed, [1, 2])
+    # per problem: PIGI 2.0 s, the Oracle 1.1 s; failing plans 0.75 against 0.25, the
+    # solution 0.95 against 0.55; the rest (_row's total less its parts) 0.0 against 0.1
+    assert gap["mean_seconds"] == pytest.approx(0.9)
+    assert gap["parts"] == pytest.approx(
+        {"failing_plans": 0.5, "solution_refinement": 0.4, "task_planning": 0.0,
+         "scoring": 0.1, "rest": -0.1}
+    )  # fmt: skip
+    assert gap["largest_seed"] == 1 and gap["largest_mean_seconds"] == pytest.approx(1.0)
+    assert gap["ratio_with_oracles_failing_plans"] == pytest.approx(1.5 / 1.1)
+    rows = [{**r, "seed": seed} for seed, rs in by_seed.items() for r in rs.values()]
+    why = "\n".join(explain(summarise(rows, ["pigi", "oracle"])))
+    assert "+0.90 s per problem against the Oracle's: refining plans that failed +0.50 s" in why
+    assert "1.36x the Oracle's" in why
+
+
 def test_the_default_is_four_planners_with_the_baseline_first(capsys):
     from services.cli.main import main
     from services.evaluation.run import PLANNERS as DEFAULT
