@@ -221,13 +221,10 @@ _PART_TEXT = {
 def _over_oracle(gap: dict) -> str:
     parts = ", ".join(f"{_PART_TEXT[k]} {v:+.2f} s" for k, v in gap["parts"].items())
     line = (
-        f"- PIGI's mean is {gap['mean_seconds']:+.2f} s per problem against the Oracle's: "
-        f"{parts}."
+        f"- PIGI's mean is {gap['mean_seconds']:+.2f} s per problem against the Oracle's: {parts}."
     )
     if gap["largest_seed"] is not None:
-        line += (
-            f" {gap['largest_seed']} alone adds {gap['largest_mean_seconds']:+.2f} s of it."
-        )
+        line += f" {gap['largest_seed']} alone adds {gap['largest_mean_seconds']:+.2f} s of it."
     if gap["ratio_with_oracles_failing_plans"] is not None:
         line += (
             " Had its failing plans cost what the Oracle's did, PIGI's mean would be "
