@@ -29,6 +29,7 @@ import numpy as np
 from bench_output import emit
 from tqdm import tqdm
 
+from services.cli.arguments import positive
 from services.planner.dataset.generate import code_version
 from services.planner.refinement.budget import Budget
 from services.planner.refinement.refiner import Refiner
@@ -87,11 +88,8 @@ def _label(budget: Budget) -> str:
 
 
 def _draws(text: str) -> int | None:
-    if text == "all":
-        return None
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"expected 'all' or a positive number, got {text!r}")
-    return int(text)
+    """`all` (None: the whole budget) or a positive number of draws."""
+    return None if text == "all" else positive(text)
 
 
 def _share(refined: int, tries: int) -> dict:

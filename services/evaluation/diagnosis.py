@@ -41,12 +41,18 @@ def diagnose(by_seed: dict[int, dict[str, dict]], seeds: list[int], planners: li
     return out
 
 
-# The parts of a row's total seconds, in report order; the rest (validation, setup) is the
-# total less these.
-_PARTS = ("failing_plans", "solution_refinement", "task_planning", "scoring")
+_PART_TEXT = {
+    "failing_plans": "refining plans that failed",
+    "solution_refinement": "refining the solution",
+    "task_planning": "task planning (PIGI renders its crops beside K*)",
+    "scoring": "scoring",
+    "rest": "the rest (validation, setup)",
+}
 
 
 def _parts(row: dict) -> dict[str, float]:
+    """A row's total seconds by where they went (the keys of `_PART_TEXT`, in its order);
+    the rest (validation, setup) is the total less the others."""
     wasted = row.get("wasted_seconds") or 0.0
     parts = {
         "failing_plans": wasted,
@@ -66,13 +72,14 @@ def over_oracle(by_seed: dict[int, dict[str, dict]], seeds: list[int]) -> dict:
     Oracle's did (the Oracle refines failing plans too, where its labels know no feasible
     plan among the first candidates)."""
     n = len(seeds) or 1
-    gap = dict.fromkeys((*_PARTS, "rest"), 0.0)
+    gap = dict.fromkeys(_PART_TEXT, 0.0)
     by_problem = {}
     for seed in seeds:
-        pigi, oracle = _parts(by_seed[seed]["pigi"]), _parts(by_seed[seed]["oracle"])
+        pigi, oracle = by_seed[seed]["pigi"], by_seed[seed]["oracle"]
+        mine, its = _parts(pigi), _parts(oracle)
         for part in gap:
-            gap[part] += (pigi[part] - oracle[part]) / n
-        by_problem[seed] = sum(pigi.values()) - sum(oracle.values())
+            gap[part] += (mine[part] - its[part]) / n
+        by_problem[seed] = pigi["total_seconds"] - oracle["total_seconds"]
     pigi_mean = sum(by_seed[s]["pigi"]["total_seconds"] for s in seeds) / n
     oracle_mean = sum(by_seed[s]["oracle"]["total_seconds"] for s in seeds) / n
     largest = max(by_problem, key=by_problem.get) if by_problem else None
@@ -207,15 +214,6 @@ def explain(summary: dict) -> list[str]:
             "the Oracle itself misses the target."
         )
     return lines
-
-
-_PART_TEXT = {
-    "failing_plans": "refining plans that failed",
-    "solution_refinement": "refining the solution",
-    "task_planning": "task planning (PIGI renders its crops beside K*)",
-    "scoring": "scoring",
-    "rest": "the rest (validation, setup)",
-}
 
 
 def _over_oracle(gap: dict) -> str:

@@ -21,7 +21,7 @@ class Budget:
     # The plan's first action has no action to backtrack to, so it draws until the plan's
     # draws are out (None); with `samples_per_action` there too, a plan whose first action
     # needed more than 6 draws failed with most of its 30 unspent: a feasible plan refined
-    # again then succeeded in 70-95% of fresh tries (docs/architecture.md). An int is that
+    # again then succeeded in 70-95% of fresh tries (docs/datasets.md). An int is that
     # many draws (6: the refiner before 2026-12-25).
     first_action_draws: int | None = None
     motion_checks: int = 2000  # validity checks per OMPL query

@@ -5,8 +5,9 @@ Each action has a sampler (pick, place, pull) that yields candidate bindings (ba
 grasp, IK solution, approach and OMPL arm motion); a candidate is taken only when every
 step is collision-free. When an action runs out of candidates the search backtracks to
 the previous action and draws a new candidate there; the first action, with none before
-it, draws until the plan's budget is out (`Budget.first_action_draws`). A plan's refinement depends only on
-the problem, the skeleton and the seed (`context.plan_generators`).
+it, draws until the plan's budget is out (`Budget.first_action_draws`). A plan's
+refinement depends only on the problem, the skeleton and the seed
+(`context.plan_generators`).
 """
 
 from __future__ import annotations
