@@ -403,9 +403,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--early-retries",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
+        default=True,
         help="pigi, oracle: try a plan that failed in sampling again as soon as its odds "
-        "after the failure beat the next plan's score (default: after every first try)",
+        "after the failure beat the next plan's score (default: on; off: after every "
+        "first try)",
     )
     run.add_argument("--refine-seed", type=non_negative, default=0)
     run.add_argument("--out", help="where to write the solution JSON")

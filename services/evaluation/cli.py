@@ -110,8 +110,8 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--threshold", str(args.threshold)]
     if args.first_draws is not None:
         words += ["--first-draws", str(args.first_draws)]
-    if args.early_retries:
-        words += ["--early-retries"]
+    if not args.early_retries:
+        words += ["--no-early-retries"]
     if args.refine_seed:
         words += ["--refine-seed", str(args.refine_seed)]
     if args.oracle_labels:
@@ -152,9 +152,11 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--early-retries",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
+        default=True,
         help="pigi and oracle: a plan that failed in sampling is tried again as soon as its "
-        "odds after the failure beat the next plan's score (default: after every first try)",
+        "odds after the failure beat the next plan's score (default: on; off: after every "
+        "first try)",
     )
     p.add_argument(
         "--refine-seed",

@@ -278,8 +278,7 @@ def _described(draws: dict) -> str:
     words = [f"refine seed {draws['refine_seed']}", f"the Oracle on {source}"]
     if draws["first_draws"] is not None:
         words.append(f"--first-draws {draws['first_draws']}")
-    if draws["early_retries"]:
-        words.append("--early-retries")
+    words.append("--early-retries" if draws["early_retries"] else "--no-early-retries")
     return ", ".join(words)
 
 

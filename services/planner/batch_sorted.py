@@ -25,7 +25,7 @@ plans scored alike take turns in their pass first. A wrong guess costs a third; 
 feasible plan that needs many draws pays for its first try twice (measured: no gain for
 PIGI, `docs/architecture.md`).
 
-Ours, optional (`early_retries`): with a scorer whose scores are feasibility odds (PIGI,
+Ours, on by default (`early_retries`): with a scorer whose scores are feasibility odds (PIGI,
 the Oracle; not the Baseline, whose 1.0 says nothing), a plan that failed in sampling is
 tried again with fresh draws before the set-aside plans whose scores its odds after the
 failure (`retry_odds`) beat, instead of after every plan has had its first try. The plans
@@ -83,8 +83,8 @@ class PlannerConfig:
     # A plan's first try gets this many draws (None: the budget's); see the module doc.
     first_draws: int | None = None
     # Retry a plan that failed in sampling before the set-aside plans its odds beat (for a
-    # scorer whose scores are odds); see the module doc.
-    early_retries: bool = False
+    # scorer whose scores are odds; on by default); see the module doc.
+    early_retries: bool = True
 
     @property
     def first_budget(self) -> Budget | None:
@@ -107,7 +107,7 @@ class PlannerConfig:
         precheck: bool | None = None,
         demote: bool | None = None,
         first_draws: int | None = None,
-        early_retries: bool = False,
+        early_retries: bool = True,
     ) -> PlannerConfig:
         """The one place a config is built from user options (CLI, jobs, dataset
         generation, evaluation). Unset budgets take the refiner's defaults; an unset

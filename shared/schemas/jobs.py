@@ -49,8 +49,8 @@ class PlanOptions(BaseModel):
     # budget after the others of its pass); None: the whole budget at once
     first_draws: int | None = Field(None, ge=1, le=MAX_ATTEMPTS)
     # with a scorer whose scores are odds (pigi, oracle): a plan that failed in sampling is
-    # tried again once its odds after the failure beat the next plan's score
-    early_retries: bool = False
+    # tried again once its odds after the failure beat the next plan's score (on by default)
+    early_retries: bool = True
     # more attempts if the job's worker dies while running it (never after an exception);
     # None: the service's `retries` setting
     retries: int | None = Field(None, ge=0, le=MAX_RETRIES)

@@ -367,16 +367,16 @@ def test_the_reproduce_command_carries_a_threshold_and_first_draws_that_were_set
 
     args = argparse.Namespace(problem_set="fridge-to-fridge", n=5, planners="pigi", out="o",
                               model="m.pt", via="process", workers=1, max_seconds=None,
-                              threshold=None, first_draws=None, early_retries=False,
+                              threshold=None, first_draws=None, early_retries=True,
                               refine_seed=0, oracle_labels=None)  # fmt: skip
     assert "--threshold" not in _command(args) and "--first-draws" not in _command(args)
-    assert "--early-retries" not in _command(args)
+    assert "early-retries" not in _command(args)
     args.threshold = 0.0
     assert _command(args).endswith("--threshold 0.0")
     args.first_draws = 10
     assert _command(args).endswith("--threshold 0.0 --first-draws 10")
-    args.early_retries = True
-    assert _command(args).endswith("--first-draws 10 --early-retries")
+    args.early_retries = False
+    assert _command(args).endswith("--first-draws 10 --no-early-retries")
 
 
 def test_each_planner_runs_with_its_own_precheck_and_the_shared_budgets(tmp_path):
@@ -524,9 +524,9 @@ def test_given_oracle_labels_need_no_baseline_run_and_must_cover_the_problems(tm
     # and so are rows whose plans spent their draws otherwise
     (out / "results.jsonl").write_text(json.dumps({**_row(TEST_SEED_START, "oracle", 1.0, 0),
                                                    "refine_seed": 1, "labels_given": True,
-                                                   "early_retries": True}) + "\n")  # fmt: skip
+                                                   "early_retries": False}) + "\n")  # fmt: skip
     assert main([*resume, "--refine-seed", "1"]) == 2
-    assert "--early-retries" in capsys.readouterr().err
+    assert "--no-early-retries" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main([*base, "--refine-seed", "-1"])
     assert "--refine-seed" in capsys.readouterr().err
@@ -540,7 +540,7 @@ def test_the_reproduce_command_carries_the_refine_seed_and_given_labels():
     args = argparse.Namespace(problem_set="fridge-to-fridge", n=5, planners="pigi,oracle",
                               out="o", model="m.pt", via="process", workers=1,
                               max_seconds=None, threshold=None, first_draws=None,
-                              early_retries=False, refine_seed=0,
+                              early_retries=True, refine_seed=0,
                               oracle_labels=None)  # fmt: skip
     assert "--refine-seed" not in _command(args) and "--oracle-labels" not in _command(args)
     args.refine_seed, args.oracle_labels = 1, "docs/results/fridge-to-fridge/oracle_labels.json"
@@ -610,7 +610,8 @@ def test_pigi_rows_scored_by_another_model_are_not_resumed(tmp_path, capsys):
     config = EvaluateConfig(problem_set="table-to-fridge", n=1, out=out, planners=("pigi",),
                             model=str(old))  # fmt: skip
     out.mkdir()
-    row = {**_row(TEST_SEED_START, "pigi", 1.0, 0), "model": config.model_digest()}
+    drawn = {**_row(TEST_SEED_START, "pigi", 1.0, 0), **config.draws()}  # this run's draws
+    row = {**drawn, "model": config.model_digest()}
     (out / "results.jsonl").write_text(json.dumps(row) + "\n")
     assert mismatch(config) is None  # the same model: its rows resume
     assert mismatch(replace(config, planners=("baseline",))) is None  # no PIGI this time
@@ -621,6 +622,6 @@ def test_pigi_rows_scored_by_another_model_are_not_resumed(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "error: --out:" in err and "new.pt" in err and config.model_digest() in err
     # rows from before rows recorded their model are not taken for this one's either
-    (out / "results.jsonl").write_text(json.dumps(_row(TEST_SEED_START, "pigi", 1.0, 0)) + "\n")
+    (out / "results.jsonl").write_text(json.dumps(drawn) + "\n")
     assert main([*base, "--model", str(old)]) == 2
     assert "did not record" in capsys.readouterr().err

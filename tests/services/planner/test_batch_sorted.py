@@ -443,22 +443,23 @@ def test_the_plans_that_passed_the_threshold_go_before_an_early_retry(refined_on
     refined_only.add(_UNLUCKY)
     config = PlannerConfig.from_options(max_seconds=60.0, demote=False)
     scorer = _Odds({_UNLUCKY: 0.95}, rest=0.6)
-    on = plan(problem, scorer, replace(config, early_retries=True)).statistics
-    off = plan(problem, scorer, config).statistics
+    on = plan(problem, scorer, config).statistics
+    off = plan(problem, scorer, replace(config, early_retries=False)).statistics
     assert on.success and off.success
     assert [(a.plan, a.status) for a in on.attempts] == [(a.plan, a.status) for a in off.attempts]
     assert len(on.attempts) == len(set(on.candidates)) + 1  # every first try, then the retry
 
 
-def test_job_options_and_the_clis_carry_early_retries():
+def test_early_retries_are_on_by_default_and_job_options_and_the_clis_turn_them_off():
     from services.cli.main import _plan_config, build_parser
     from services.planner.jobs import planner_config
     from shared.schemas.jobs import JobRequest
 
+    assert PlannerConfig.from_options().early_retries and PlanOptions().early_retries
     request = JobRequest(problem_set="table-to-fridge", seed=0,
-                         options=PlanOptions(early_retries=True))  # fmt: skip
-    assert planner_config(request, {}).early_retries
-    assert not PlannerConfig.from_options().early_retries
-    args = build_parser().parse_args(["plan", "--problem-set", "table-to-fridge", "--seed", "0",
-                                      "--early-retries"])  # fmt: skip
-    assert _plan_config(args).early_retries
+                         options=PlanOptions(early_retries=False))  # fmt: skip
+    assert not planner_config(request, {}).early_retries
+    words = ["plan", "--problem-set", "table-to-fridge", "--seed", "0"]
+    assert _plan_config(build_parser().parse_args(words)).early_retries
+    args = build_parser().parse_args([*words, "--no-early-retries"])
+    assert not _plan_config(args).early_retries
