@@ -2,11 +2,13 @@
 every model they compare, the labelled data loaded once, and a resumable table of rows.
 
 Each row is one trained model, written to `<out>/<study>.json` as soon as it is done, so a
-stopped study resumes where it was; a row made with another budget is trained again.
+stopped study resumes where it was; a row made with another budget, or on datasets whose
+labels have changed since (a recheck pass, a regenerated set), is trained again.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -70,8 +72,21 @@ class Study:
         for option in ("balance_datasets", "step_weight"):  # off: rows from before it reused
             if not budget[option]:
                 del budget[option]
-        signature = {"datasets": list(self.datasets), "budget": budget}
+        signature = {
+            "datasets": list(self.datasets),
+            "labels": [dataset_digest(d) for d in self.datasets],
+            "budget": budget,
+        }
         return json.loads(json.dumps(signature))  # as it reads back from the file
+
+
+def dataset_digest(dataset: str | Path) -> str:
+    """The first 16 hex digits of the sha256 of a dataset's problem records (its
+    `problems.jsonl.gz`, written byte for byte alike for alike records), so a study's rows
+    are never resumed on labels they were not trained on."""
+    from services.scorer.data import records_file
+
+    return hashlib.sha256(records_file(dataset).read_bytes()).hexdigest()[:16]
 
 
 def load_data(study: Study) -> tuple[list[Example], dict]:

@@ -60,9 +60,14 @@ class Example:
         )
 
 
-def read_records(path: str | Path) -> list[ProblemRecord]:
+def records_file(path: str | Path) -> Path:
+    """A dataset's problem records: `problems.jsonl.gz` in its folder, or the file named."""
     path = Path(path)
-    file = path / "problems.jsonl.gz" if path.is_dir() else path
+    return path / "problems.jsonl.gz" if path.is_dir() else path
+
+
+def read_records(path: str | Path) -> list[ProblemRecord]:
+    file = records_file(path)
     opener = gzip.open if file.suffix == ".gz" else open
     with opener(file, "rt") as fh:
         return [ProblemRecord.model_validate_json(line) for line in fh if line.strip()]

@@ -12,7 +12,7 @@ from services.cli.main import main
 from services.evaluation import ablations, generalisation, study
 from services.evaluation.study import Budget, Study
 from services.scorer.checkpoint import read_checkpoint
-from services.scorer.data import examples_from_records, read_records
+from services.scorer.data import dump_records, examples_from_records, read_records
 from tests.builders import tiny_dataset as tiny
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -62,6 +62,23 @@ def test_a_new_budget_trains_again(dataset, tmp_path):
     other = Study(s.datasets, s.out, s.checkpoints, Budget(**{**vars(s.budget), "seed": 1}),
                   False)  # fmt: skip
     assert not study.Rows(s.out / "ablations.json", other.signature()).done("no-values")
+
+
+def test_rows_made_on_other_labels_are_not_resumed(dataset, tmp_path):
+    """A recheck pass rewrites a dataset's labels in place: the study's rows made before it
+    are trained again, and rows on the same labels resume."""
+    import shutil
+
+    copy = tmp_path / "table-to-fridge"
+    shutil.copytree(dataset, copy)
+    s = _study(copy, tmp_path)
+    rows = study.Rows(s.out / "ablations.json", s.signature())
+    rows.put({"name": "full"})
+    assert study.Rows(s.out / "ablations.json", s.signature()).done("full")
+    records = read_records(copy)
+    records[0].plans[0].label = 1 - (records[0].plans[0].label or 0)
+    dump_records(copy, records)
+    assert not study.Rows(s.out / "ablations.json", s.signature()).done("full")
 
 
 def test_goal_assets_name_the_goal_food_and_fridge(dataset):
