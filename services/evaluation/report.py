@@ -11,6 +11,7 @@ from pathlib import Path
 
 from services.evaluation.diagnosis import BASELINES, diagnose, explain
 from services.evaluation.draws import row_draws
+from services.evaluation.intervals import LEVEL, target_intervals
 
 PARTS = ("task_planning_seconds", "scoring_seconds", "refinement_seconds")
 PART_NAMES = {"task_planning_seconds": "task planning", "scoring_seconds": "scoring",
@@ -72,6 +73,8 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
         }
     out["cuts"] = _cuts(out["planners"])
     out["targets"] = _targets(out)
+    for name, bounds in target_intervals(by_seed, seeds, planners).items():
+        out["targets"][name]["interval"] = bounds  # 90% over resampled problems
     out["diagnosis"] = diagnose(by_seed, seeds, planners)
     out["solved_by_all"] = _solved_by_all(by_seed, seeds, planners)
     return out
@@ -211,11 +214,25 @@ def _target_value(name: str, target: dict) -> str:
     if v is None:
         return "-"
     bound = target.get("at_most", target.get("at_least"))
+    return _against(v, bound, *_shown(name))
+
+
+def _interval(name: str, target: dict) -> str:
+    """Where the target's value falls on resampled problem sets (`intervals.py`), if known."""
+    if not target.get("interval"):
+        return ""
+    bound = target.get("at_most", target.get("at_least"))
+    low, high = (_against(x, bound, *_shown(name)) for x in target["interval"])
+    return f" ({100 * LEVEL:.0f}% of resampled problem sets: {low} to {high})"
+
+
+def _shown(name: str) -> tuple:
+    """How a target's values are written, and with how many digits."""
     if name.startswith("pigi_mean_within"):
-        return _against(v, bound, _times, 2)
+        return _times, 2
     if name.startswith("pigi_median"):
-        return _against(v, bound, fmt, 1)
-    return _against(v, bound, _pct, 0)
+        return fmt, 1
+    return _pct, 0
 
 
 def _verdict(met: bool | None) -> str:
@@ -264,7 +281,7 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
     for name, target in summary["targets"].items():
         lines.append(
             f"- {TARGET_TEXT.get(name, name.replace('_', ' '))}: "
-            f"{_target_value(name, target)}: {_verdict(target['met'])}"
+            f"{_target_value(name, target)}: {_verdict(target['met'])}{_interval(name, target)}"
         )
     why = explain(summary)
     if why:

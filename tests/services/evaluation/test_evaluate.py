@@ -147,6 +147,28 @@ def test_a_target_missed_by_less_than_its_rounding_shows_the_digits_that_miss():
     assert "baseline-paper at least 80%: 90%: met" in text  # no digits it does not need
 
 
+def test_a_target_comes_with_where_it_falls_on_resampled_problems():
+    """PIGI is 1.5x the Oracle on every problem but one, where both take 10 s: the ratio is
+    1.33x, and resampled sets that draw that problem more often come nearer 1, so the
+    interval reaches under 1.2x. It comes from a seeded generator: the same on every call."""
+    pigi = (1.5,) * 19 + (10.0,)
+    rows = _rows({"baseline-paper": (10.0,) * 20, "baseline": (3.0,) * 19 + (10.0,),
+                  "pigi": pigi, "oracle": (1.0,) * 19 + (10.0,)})  # fmt: skip
+    s = summarise(rows, PLANNERS)
+    ratio = s["targets"]["pigi_mean_within_1.2x_oracle"]
+    low, high = ratio["interval"]
+    assert ratio["value"] == pytest.approx(1.925 / 1.45)
+    assert 1.1 < low < 1.2 < ratio["value"] < high <= 1.5  # 1.5: sets without that problem
+    assert summarise(rows, PLANNERS)["targets"] == s["targets"]
+    cut = s["targets"]["pigi_cuts_mean_vs_baseline_paper_by_80_percent"]["interval"]
+    assert cut[0] < 1 - 1.925 / 10.0 < cut[1]
+    assert "interval" not in s["targets"]["every_solution_valid"]
+    text = markdown("table-to-fridge", s, "pigi evaluate")
+    assert f"1.2x the Oracle's: {ratio['value']:.2f}x: MISSED (90% of resampled" in text
+    one = summarise([r for r in rows if r["seed"] == 1], PLANNERS)  # one problem: none
+    assert "interval" not in one["targets"]["pigi_mean_within_1.2x_oracle"]
+
+
 def test_the_summary_and_figures_show_four_planners(tmp_path):
     rows = _rows({"baseline-paper": (40.0, 60.0), "baseline": (10.0, 30.0),
                   "pigi": (2.0, 2.6), "oracle": (1.0, 3.0)})  # fmt: skip
