@@ -108,11 +108,12 @@ def chosen(record: ProblemRecord, scores: list[float], top: int) -> list[str]:
 
 
 def unspent(record: ProblemRecord) -> list[str]:
-    """The negatives whose refinement, or a recheck of it, gave up with draws unspent."""
+    """The negatives whose latest try (their refinement, or the last recheck of it) gave
+    up with draws unspent: one that has spent its budget since is not taken again, so a
+    second pass with other draws does not refine the first pass's plans once more."""
+    latest = {p.plan: p.rechecks[-1].outcome if p.rechecks else p.outcome for p in record.plans}
     return [
-        p.plan
-        for p in record.plans
-        if p.label == 0 and AttemptStatus.FAILURE in (p.outcome, *(r.outcome for r in p.rechecks))
+        p.plan for p in record.plans if p.label == 0 and latest[p.plan] == AttemptStatus.FAILURE
     ]
 
 

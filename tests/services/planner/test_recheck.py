@@ -170,10 +170,21 @@ def test_an_unspent_pass_takes_the_negatives_that_gave_up_with_draws_left():
             source_before=LabelSource.REFINED,
         )
     )
+    spent_since = _plan("pick(g1) place(g1, s1)", 0, LabelSource.REFINED, AttemptStatus.FAILURE)
+    spent_since.rechecks.append(
+        Recheck(
+            name="unspent",
+            outcome=AttemptStatus.TIMEOUT,
+            seconds=1.0,
+            label_before=0,
+            source_before=LabelSource.REFINED,
+        )
+    )
     record = _record(
         [
             _plan("pick(a1) place(a1, s1)", 0, LabelSource.REFINED, AttemptStatus.FAILURE),
             failed_once,  # its recheck gave up early
+            spent_since,  # an earlier unspent pass spent its budget: not again
             _plan("pick(c1) place(c1, s1)", 0, LabelSource.REFINED, AttemptStatus.TIMEOUT),
             _plan("pick(d1) place(d1, s1)", 0, LabelSource.REFINED, AttemptStatus.PRECHECK),
             _plan("pick(e1) place(e1, s1)", 1, LabelSource.SOLUTION, AttemptStatus.SUCCESS),
