@@ -28,7 +28,9 @@ def _bounds(values: np.ndarray) -> list[float] | None:
 
 def target_intervals(by_seed: dict, seeds: list[int], planners: list[str]) -> dict:
     """The bootstrap interval of each target judged on means (`report._targets`' names),
-    for the targets whose planners were run; none with fewer than two problems."""
+    for the targets whose planners were run; none with fewer than two problems, and none
+    for the share of the Oracle's saving when some resampled set has the Oracle no faster
+    than the baseline (the share's denominator then crosses zero)."""
     if len(seeds) < 2 or "pigi" not in planners:
         return {}
     rng = np.random.default_rng(SEED)
@@ -48,7 +50,8 @@ def target_intervals(by_seed: dict, seeds: list[int], planners: list[str]) -> di
             )
         if "baseline" in means and "oracle" in means:
             base, oracle = means["baseline"], means["oracle"]
-            out["pigi_achieves_70_percent_of_oracle_saving_vs_baseline"] = _bounds(
-                (base - pigi) / (base - oracle)
-            )
+            if np.all(base > oracle):  # else the share has no sign to trust: no interval
+                out["pigi_achieves_70_percent_of_oracle_saving_vs_baseline"] = _bounds(
+                    (base - pigi) / (base - oracle)
+                )
     return {name: bounds for name, bounds in out.items() if bounds is not None}

@@ -165,6 +165,17 @@ def test_a_target_comes_with_where_it_falls_on_resampled_problems():
     assert "interval" not in s["targets"]["every_solution_valid"]
     text = markdown("table-to-fridge", s, "pigi evaluate")
     assert f"1.2x the Oracle's: {ratio['value']:.2f}x: MISSED (90% of resampled" in text
+    share = s["targets"]["pigi_achieves_70_percent_of_oracle_saving_vs_baseline"]
+    assert share["interval"][0] < share["value"] < share["interval"][1]
+    # An Oracle slower than the baseline on one problem in three: some resampled sets have
+    # it no faster, and the share, whose sign then flips, gets no interval.
+    rows = _rows({"baseline-paper": (10.0,) * 3, "baseline": (2.0, 2.0, 1.0),
+                  "pigi": (1.5,) * 3, "oracle": (1.0, 1.0, 2.0)})  # fmt: skip
+    s = summarise(rows, PLANNERS)
+    share = s["targets"]["pigi_achieves_70_percent_of_oracle_saving_vs_baseline"]
+    assert share["value"] == pytest.approx((5 / 3 - 1.5) / (5 / 3 - 4 / 3))
+    assert "interval" not in share
+    assert "interval" in s["targets"]["pigi_mean_within_1.2x_oracle"]
     one = summarise([r for r in rows if r["seed"] == 1], PLANNERS)  # one problem: none
     assert "interval" not in one["targets"]["pigi_mean_within_1.2x_oracle"]
 

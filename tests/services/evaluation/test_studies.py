@@ -12,7 +12,7 @@ from services.cli.main import main
 from services.evaluation import ablations, generalisation, study
 from services.evaluation.study import Budget, Study
 from services.scorer.checkpoint import read_checkpoint
-from services.scorer.data import dump_records, examples_from_records, read_records
+from services.scorer.data import examples_from_records, read_records
 from tests.builders import tiny_dataset as tiny
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -69,15 +69,18 @@ def test_rows_made_on_other_labels_are_not_resumed(dataset, tmp_path):
     are trained again, and rows on the same labels resume."""
     import shutil
 
+    from services.planner.dataset import store
+
     copy = tmp_path / "table-to-fridge"
     shutil.copytree(dataset, copy)
-    s = _study(copy, tmp_path)
-    rows = study.Rows(s.out / "ablations.json", s.signature())
-    rows.put({"name": "full"})
-    assert study.Rows(s.out / "ablations.json", s.signature()).done("full")
     records = read_records(copy)
+    store.rewrite(copy, records)  # as a recheck pass writes it
+    s = _study(copy, tmp_path)
+    study.Rows(s.out / "ablations.json", s.signature()).put({"name": "full"})
+    store.rewrite(copy, records)  # the same labels written again: the same bytes
+    assert study.Rows(s.out / "ablations.json", s.signature()).done("full")
     records[0].plans[0].label = 1 - (records[0].plans[0].label or 0)
-    dump_records(copy, records)
+    store.rewrite(copy, records)
     assert not study.Rows(s.out / "ablations.json", s.signature()).done("full")
 
 
