@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -63,11 +64,26 @@ def _evaluate(args: argparse.Namespace) -> None:
     from services.planner.dataset.generate import code_version
 
     code = code_version()  # before the run: what the rows are made by
+    if older := _other_code(config, code):
+        print(f"pigi evaluate: note: {config.out} holds rows made by code {older}, and this is "
+              f"{code}: they are kept as they are (an empty --out remakes them)",
+              file=sys.stderr)  # fmt: skip
     rows = evaluate(config, progress=not args.quiet)
     summary = write(args.problem_set, rows, list(planners), config.out, _command(args), code)
     print((config.out / "summary.md").read_text())
     if summary["problems"] == 0:
         raise CliError("no problem has a row for every planner")
+
+
+def _other_code(config: EvaluateConfig, code: str) -> str:
+    """The code versions, other than `code`, of the rows already in `config.out` for its
+    set ('' when none): a resumed run keeps them, so a reader should know (a refiner change
+    makes the same planner plan otherwise)."""
+    from services.evaluation.run import read_rows
+
+    rows = read_rows(config.out / "results.jsonl")
+    older = {r.get("code") for r in rows if r["problem_set"] == config.problem_set}
+    return ", ".join(sorted(str(c) for c in older - {code}))
 
 
 def _given_labels(

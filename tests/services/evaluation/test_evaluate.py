@@ -565,6 +565,22 @@ def test_given_oracle_labels_need_no_baseline_run_and_must_cover_the_problems(tm
     assert "--refine-seed" in capsys.readouterr().err
 
 
+def test_a_resumed_run_names_the_code_its_kept_rows_were_made_by(tmp_path):
+    from services.evaluation.cli import _other_code
+
+    config = EvaluateConfig(
+        problem_set="table-to-fridge", n=2, out=tmp_path, planners=("baseline",)
+    )
+    assert _other_code(config, "new") == ""  # nothing to resume
+    rows = [{**_row(TEST_SEED_START, "baseline", 1.0, 0), "code": "old"},
+            {**_row(TEST_SEED_START + 1, "baseline", 1.0, 0), "code": "new"},
+            {**_row(TEST_SEED_START, "baseline", 1.0, 0), "code": "other",
+             "problem_set": "fridge-to-fridge"}]  # fmt: skip
+    (tmp_path / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert _other_code(config, "new") == "old"  # another set's rows are not this run's
+    assert _other_code(config, "old") == "new"
+
+
 def test_the_reproduce_command_carries_the_refine_seed_and_given_labels():
     import argparse
 
