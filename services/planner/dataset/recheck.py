@@ -15,8 +15,9 @@ positive; a plan that had only the paper's label, or none, takes the recheck's o
 Every recheck is kept with the plan (`LabelledPlan.rechecks`: the pass, its outcome and
 the label before it), so the labelling pass's own numbers stay measurable.
 
-With `unspent`, no scorer chooses: the pass refines every negative whose refinement ended
-`failure`, a search that gave up with draws left. Before `Budget.first_action_draws`, a
+With `unspent`, no scorer chooses: the pass refines every negative whose latest try (its
+refinement, or the last recheck of it) ended `failure`, a search that gave up with draws
+left. Before `Budget.first_action_draws`, a
 plan's first action gave up after `samples_per_action` draws, so a plan whose first
 action needed more failed that way with most of its budget unspent; today's refiner
 spends the whole budget there, and a failed plan ends `timeout`.
