@@ -84,15 +84,15 @@ model: $(STAMP)
 	  --seed 0 --loss bce+listwise --door-poses --plan-values --context-once --plan-causal --step-loss 1 \
 	  --select sampled_infeasible_before_mean --balance-datasets
 
-# The evaluation of docs/results/ (issue 8; its four evaluate runs took 16 minutes on the
-# 2-core machine that made the committed rows, the studies after them longer):
+# The evaluation of docs/results/ (issue 8; its four evaluate runs took 17 minutes on the
+# 2-core machine that made the committed rows, the studies after them 40):
 # baseline-paper (the paper's baseline), baseline (ours, with the opening check), PIGI and
 # Oracle on 50 held-out problems per set (seeds 100000-100049, 120 s cap per problem and
 # planner); the same with other draws (refine seed 1, the Oracle on the first run's labels);
 # then the ablations and leave-one-asset-out.
 DATASETS := --dataset data/table-to-fridge --dataset data/fridge-to-fridge
 # The model studies train every model as the shipped one (docs/model.md), on a shorter budget
-# (the committed studies were made with this STUDY at 854684d: README).
+# (the committed studies were made with this STUDY at 45287ee: README).
 STUDY := --loss bce+listwise --select top1 --batch-problems 4 --door-poses --plan-values --context-once --plan-causal --step-loss 1 --max-len 56 --threads 2 --balance-datasets
 results: $(STAMP)
 	$(PIGI) evaluate --problem-set table-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/table-to-fridge
