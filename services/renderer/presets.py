@@ -37,11 +37,17 @@ MARGIN = 1.06
 
 
 def scene_balls(scene: Scene) -> list[Ball]:
-    """Spheres that contain every body and link of the scene (the robot excluded)."""
+    """Spheres that contain every body and link of the scene (the robot excluded); for a
+    scene without bodies, one sphere about its bounds, so a camera still has something to
+    frame."""
     balls: list[Ball] = []
     for body in scene.bodies:
         balls += base_balls(body)
         balls += [b for link in body.links for b in link_balls(body, link)]
+    if not balls:
+        lower, upper = np.asarray(scene.bounds.lower), np.asarray(scene.bounds.upper)
+        centre = tuple(float(v) for v in (lower + upper) / 2)
+        balls.append(Ball(centre, float(np.linalg.norm(upper - lower)) / 2))
     return balls
 
 

@@ -57,6 +57,16 @@ def test_render_png_round_trip(client, scene_json):
     assert 'pigi_renderer_requests_total{outcome="ok"}' in metrics
 
 
+def test_a_scene_without_bodies_renders_its_bounds(client, scene_json):
+    """Found by the schema fuzz test: the preset framed no spheres at all and the service
+    answered 500. An empty scene gets a camera on its bounds and no objects."""
+    empty = {**scene_json, "bodies": [], "regions": []}
+    reply = client.post("/v1/render", json={"scene": empty, "preset": "fridges"})
+    assert reply.status_code == 200, reply.text
+    body = reply.json()
+    assert body["objects"] == {} and len(body["cameras"]) == 1
+
+
 def test_render_problem_as_npz_with_explicit_camera(client, open_problem):
     camera = {"position": [-1.5, 0.0, 1.5], "target": [0.3, 0.0, 0.8], "width": 160, "height": 120}
     reply = client.post(
