@@ -280,6 +280,9 @@ def _recheck(args: argparse.Namespace) -> None:
         raise CliError("--model: required to choose the plans (or --unspent)")
     if args.model is not None and args.unspent:
         raise CliError("--unspent: chooses the plans itself; drop --model")
+    if args.top is not None and args.unspent:
+        raise CliError("--top: an --unspent pass takes every such negative; drop --top")
+    top = TOP_PLANS if args.top is None else args.top
     scorer = None
     if args.unspent:
         name = args.name or f"unspent seed {args.seed}"
@@ -289,10 +292,10 @@ def _recheck(args: argparse.Namespace) -> None:
             scorer = load_scorer(args.model)
         except (OSError, ValueError, KeyError) as err:
             raise CliError(f"--model {args.model}: cannot load: {err}") from None
-        name = args.name or f"{Path(args.model).name}@{digest} top {args.top} seed {args.seed}"
+        name = args.name or f"{Path(args.model).name}@{digest} top {top} seed {args.seed}"
     config = RecheckConfig(
         name=name,
-        top=args.top,
+        top=top,
         seed=args.seed,
         planner=PlannerConfig.from_options(
             plan_seconds=args.plan_seconds, plan_attempts=args.plan_attempts
@@ -304,6 +307,7 @@ def _recheck(args: argparse.Namespace) -> None:
 
 
 SERVICES = ("renderer", "scorer", "planner")
+TOP_PLANS = 3  # `recheck`: a model's first plans per problem, by default
 STALE = "stale"  # `generate --retry stale`: records whose problem the generator no longer makes
 DEFAULT_PORTS = {"renderer": 8003, "scorer": 8004, "planner": 8002}
 
@@ -476,10 +480,12 @@ def build_parser() -> argparse.ArgumentParser:
     again.add_argument(
         "--unspent",
         action="store_true",
-        help="instead of a model's first plans: every negative whose refinement gave up "
-        "with draws unspent (status failure)",
+        help="instead of a model's first plans: every negative whose latest try (its "
+        "refinement or last recheck) gave up with draws unspent (status failure)",
     )
-    again.add_argument("--top", type=positive, default=3, help="plans per problem (default 3)")
+    again.add_argument(
+        "--top", type=positive, help=f"a model's plans per problem (default {TOP_PLANS})"
+    )
     again.add_argument(
         "--seed", type=non_negative, default=4, help="refinement samples (labelling used 3)"
     )

@@ -210,7 +210,11 @@ def test_an_unspent_pass_needs_no_scorer_and_a_model_pass_does(tmp_path):
 
 @pytest.mark.parametrize(
     ("extra", "field"),
-    [([], "--model"), (["--model", "models/fridges.pt", "--unspent"], "--unspent")],
+    [
+        ([], "--model"),
+        (["--model", "models/fridges.pt", "--unspent"], "--unspent"),
+        (["--unspent", "--top", "2"], "--top"),
+    ],
 )
 def test_cli_asks_for_one_way_of_choosing_the_plans(tmp_path, extra, field):
     store.append(tmp_path, _record([_plan(REACH, 0, LabelSource.REFINED)]))
