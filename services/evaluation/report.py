@@ -74,7 +74,7 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
     out["cuts"] = _cuts(out["planners"])
     out["targets"] = _targets(out)
     for name, bounds in target_intervals(by_seed, seeds, planners).items():
-        out["targets"][name]["interval"] = bounds  # 90% over resampled problems
+        out["targets"][name]["interval"] = bounds  # `LEVEL` of resampled problem sets
     out["diagnosis"] = diagnose(by_seed, seeds, planners)
     out["solved_by_all"] = _solved_by_all(by_seed, seeds, planners)
     return out
@@ -213,17 +213,19 @@ def _target_value(name: str, target: dict) -> str:
         return "no solutions" if v is None else f"{v} of {target['solutions']} not valid"
     if v is None:
         return "-"
-    bound = target.get("at_most", target.get("at_least"))
-    return _against(v, bound, *_shown(name))
+    return _against(v, _bound(target), *_shown(name))
 
 
 def _interval(name: str, target: dict) -> str:
     """Where the target's value falls on resampled problem sets (`intervals.py`), if known."""
     if not target.get("interval"):
         return ""
-    bound = target.get("at_most", target.get("at_least"))
-    low, high = (_against(x, bound, *_shown(name)) for x in target["interval"])
+    low, high = (_against(x, _bound(target), *_shown(name)) for x in target["interval"])
     return f" ({100 * LEVEL:.0f}% of resampled problem sets: {low} to {high})"
+
+
+def _bound(target: dict) -> float:
+    return target.get("at_most", target.get("at_least"))
 
 
 def _shown(name: str) -> tuple:

@@ -112,10 +112,12 @@ def unspent(record: ProblemRecord) -> list[str]:
     """The negatives whose latest try (their refinement, or the last recheck of it) gave
     up with draws unspent: one that has spent its budget since is not taken again, so a
     second pass with other draws does not refine the first pass's plans once more."""
-    latest = {p.plan: p.rechecks[-1].outcome if p.rechecks else p.outcome for p in record.plans}
-    return [
-        p.plan for p in record.plans if p.label == 0 and latest[p.plan] == AttemptStatus.FAILURE
-    ]
+    return [p.plan for p in record.plans if p.label == 0 and _latest(p) == AttemptStatus.FAILURE]
+
+
+def _latest(plan: LabelledPlan) -> AttemptStatus | None:
+    """How the plan's latest try ended: its last recheck's, else its refinement's."""
+    return plan.rechecks[-1].outcome if plan.rechecks else plan.outcome
 
 
 def check_plans(problem: Problem, plans: list[str], config: RecheckConfig) -> ProblemCheck:

@@ -159,26 +159,21 @@ def test_a_pass_refines_with_the_real_refiner_relabels_and_resumes(tmp_path):
     assert [len(e.checks) for e in read_journal(tmp_path)] == [2]
 
 
+def _negative_rechecked(text: str, outcome: AttemptStatus, recheck: AttemptStatus):
+    """A refined negative whose refinement ended `outcome`, rechecked once to `recheck`."""
+    plan = _plan(text, 0, LabelSource.REFINED, outcome)
+    again = Recheck(name="earlier pass", outcome=recheck, seconds=0.1, label_before=0,
+                    source_before=LabelSource.REFINED)  # fmt: skip
+    plan.rechecks.append(again)
+    return plan
+
+
 def test_an_unspent_pass_takes_the_negatives_that_gave_up_with_draws_left():
-    failed_once = _plan("pick(b1) place(b1, s1)", 0, LabelSource.REFINED, AttemptStatus.TIMEOUT)
-    failed_once.rechecks.append(
-        Recheck(
-            name="earlier pass",
-            outcome=AttemptStatus.FAILURE,
-            seconds=0.1,
-            label_before=0,
-            source_before=LabelSource.REFINED,
-        )
+    failed_once = _negative_rechecked(
+        "pick(b1) place(b1, s1)", AttemptStatus.TIMEOUT, AttemptStatus.FAILURE
     )
-    spent_since = _plan("pick(g1) place(g1, s1)", 0, LabelSource.REFINED, AttemptStatus.FAILURE)
-    spent_since.rechecks.append(
-        Recheck(
-            name="unspent",
-            outcome=AttemptStatus.TIMEOUT,
-            seconds=1.0,
-            label_before=0,
-            source_before=LabelSource.REFINED,
-        )
+    spent_since = _negative_rechecked(
+        "pick(g1) place(g1, s1)", AttemptStatus.FAILURE, AttemptStatus.TIMEOUT
     )
     record = _record(
         [
