@@ -507,11 +507,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     from services.evaluation.cli import add_evaluate_parser
     from services.evaluation.studies_cli import add_study_parsers
-    from services.scorer.cli import add_ensemble_parser, add_train_parser
+    from services.scorer.cli import add_calibrate_parser, add_ensemble_parser, add_train_parser
     from services.stack.cli import add_commands
 
     add_train_parser(sub)
     add_ensemble_parser(sub)
+    add_calibrate_parser(sub)
     add_evaluate_parser(sub)
     add_study_parsers(sub)
     add_commands(sub)
@@ -526,7 +527,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pigi {args.command}: error: {err}", file=sys.stderr)
         return 2
     except ValueError as err:  # the scorer's trainer reports bad input this way
-        if args.command not in ("train", "ensemble"):
+        if args.command not in ("train", "ensemble", "calibrate"):
             raise
         print(f"pigi {args.command}: error: {err}", file=sys.stderr)
         return 2

@@ -1,4 +1,6 @@
-"""Checkpoints: config, weights (with the text table), vocabulary, normalisation, progress.
+"""Checkpoints: config, weights (with the text table), vocabulary, normalisation, progress,
+and the calibration that makes the network's scores odds (`calibration.py`; a file without
+one scores with the plain sigmoid).
 
 Everything the server needs is in the one file: `load_model(path)` rebuilds the network
 from the stored config and weights alone. An ensemble's file (`save_ensemble`) holds its
@@ -14,6 +16,7 @@ from pathlib import Path
 
 import torch
 
+from services.scorer.calibration import Calibration
 from services.scorer.ensemble import PigiEnsemble
 from services.scorer.model import PigiConfig, PigiNet
 from services.scorer.values import NORMALISATION
@@ -32,6 +35,8 @@ def save_checkpoint(path: str | Path, model: PigiNet, progress: dict) -> None:
         "normalisation": dict(NORMALISATION),
         "progress": progress,
     }
+    if model.calibration.fitted:
+        blob["calibration"] = model.calibration.to_dict()
     write_checkpoint(path, blob)
 
 
@@ -95,5 +100,6 @@ def load_model(
         member.load_state_dict(state)
         members.append(member)
     model = PigiEnsemble(members) if "members" in blob else members[0]
+    model.calibration = Calibration.from_dict(blob.get("calibration"))
     model.to(device).eval()
     return model, blob

@@ -108,6 +108,7 @@ def _train(args: argparse.Namespace) -> None:
         balance_datasets=args.balance_datasets,
         ema=args.ema,
         step_weight=args.step_loss,
+        calibrate=not args.no_calibrate,
         model=model,
     )
     progress = train(cfg)
@@ -291,6 +292,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         help="the same as --plan-slots for the goal and init literals' tokens",
     )
     p.add_argument("--no-augment", action="store_true", help="no image augmentation")
+    p.add_argument(
+        "--no-calibrate",
+        action="store_true",
+        help="leave the scores as the network's sigmoid (by default the kept model's "
+        "calibration is fitted on its training problems: docs/model.md)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_train)
     return p
@@ -299,8 +306,8 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
 def _ensemble(args: argparse.Namespace) -> None:
     from pathlib import Path
 
-    from services.scorer.checkpoint import save_ensemble, write_checkpoint
-    from services.scorer.train import split_of, validate_saved
+    from services.scorer.checkpoint import read_checkpoint, save_ensemble
+    from services.scorer.train import calibrate_saved, training_split
 
     for member in args.member:
         if not Path(member).is_file():
@@ -308,21 +315,48 @@ def _ensemble(args: argparse.Namespace) -> None:
     blob = save_ensemble(args.out, args.member)
     out = {"out": args.out, "members": len(args.member)}
     if not args.no_validate:
-        records = blob["progress"]["members"]
-        if any("train_config" not in r for r in records):
-            raise ValueError("--member: a member without its training record; pass --no-validate")
-        splits = {(tuple(r["datasets"]), split_of(r["train_config"])) for r in records}
-        if len(splits) > 1:
-            raise ValueError(
-                "--member: the members were validated on other problems (train them with "
-                "one --split-seed and the same --dataset), or pass --no-validate"
-            )
-        ((datasets, (fraction, seed)),) = splits
-        metrics, by_dataset = validate_saved(args.out, list(datasets), fraction, seed)
-        blob["progress"].update(metrics=metrics, metrics_by_dataset=by_dataset)
-        write_checkpoint(args.out, blob)
-        out.update(val=metrics, val_by_dataset=by_dataset)
+        try:
+            training_split(blob, "--member")
+        except ValueError as err:
+            raise ValueError(f"{err}; or pass --no-validate") from None
+        record = calibrate_saved(args.out, args.out)
+        progress = read_checkpoint(args.out)["progress"]
+        out.update(
+            val=progress["metrics"],
+            val_by_dataset=progress.get("metrics_by_dataset"),
+            calibration=record,
+        )
     print(json.dumps(out, indent=1))
+
+
+def _calibrate(args: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from services.scorer.train import calibrate_saved
+
+    if not Path(args.model).is_file():
+        raise ValueError(f"--model {args.model}: no such checkpoint file")
+    if args.threads is not None:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    out = args.out or args.model
+    record = calibrate_saved(args.model, out)
+    print(json.dumps({"out": out, "calibration": record}, indent=1))
+
+
+def add_calibrate_parser(subparsers) -> argparse.ArgumentParser:
+    """Add `calibrate` to `pigi`'s subparsers; sets `run=` to the handler."""
+    p = subparsers.add_parser(
+        "calibrate",
+        help="fit a trained checkpoint's calibration (its scores made odds) on its own "
+        "training problems",
+    )
+    p.add_argument("--model", required=True, help="a trained checkpoint")
+    p.add_argument("--out", help="checkpoint to write (default: --model, in place)")
+    p.add_argument("--threads", type=positive, help="torch CPU threads")
+    p.set_defaults(run=_calibrate)
+    return p
 
 
 def add_ensemble_parser(subparsers) -> argparse.ArgumentParser:
@@ -337,7 +371,9 @@ def add_ensemble_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--no-validate",
         action="store_true",
-        help="do not measure the ensemble on the members' shared validation problems",
+        help="do not fit the ensemble's calibration on the members' shared training "
+        "problems, nor measure it on their validation problems (its scores are then the "
+        "sigmoid of the mean logit)",
     )
     p.set_defaults(run=_ensemble)
     return p

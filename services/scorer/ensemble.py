@@ -12,6 +12,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from services.scorer.calibration import IDENTITY
 from services.scorer.model import PigiNet, bce_loss
 
 
@@ -26,6 +27,7 @@ class PigiEnsemble(nn.Module):
                 raise ValueError(f"member {i}: its config differs from member 0's")
         self.members = nn.ModuleList(members)
         self.config = members[0].config
+        self.calibration = IDENTITY  # of the members' mean logit (`load_model`)
 
     def encode_objects(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """(M, O, d_model): each member's object embeddings."""

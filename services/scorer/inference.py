@@ -122,7 +122,7 @@ class Scorer:
             batch = collate_plans(feats, tokens, c.max_len, c.use_init, c.use_values, seed=0)
         batch = {k: v.to(self.device) for k, v in batch.items()}
         logits, _ = self.model(batch, objects=objects)
-        return torch.sigmoid(logits).cpu().tolist()
+        return self.model.calibration.probabilities(logits).cpu().tolist()
 
     def make_prepared(self, problem: Problem, crops: Crops | None = None) -> Prepared:
         """Features and object embeddings of `problem`, made now and not kept."""

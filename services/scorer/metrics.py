@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.scorer.calibration import log_loss
+
 # Validation metrics that can pick the kept checkpoint (pigi train --select), and whether
 # higher is better. The planner's metrics come first: they are what a score is for.
 SELECTABLE = {
@@ -85,6 +87,7 @@ def classification(scores, labels, threshold: float = 0.5) -> dict[str, float]:
         "auroc": auroc(scores, labels),
         "tpr": recall,
         "tnr": tnr,
+        "log_loss": log_loss(scores, labels),
         "n": len(labels),
     }
 

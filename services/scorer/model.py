@@ -16,6 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from services.scorer.calibration import IDENTITY
 from services.scorer.features import GOAL, INIT, OBJECT, PLAN, TEXT, VALUE
 from services.scorer.images import build_image_encoder
 from services.scorer.values import SIZED_VALUE_DIM, VALUE_DIM
@@ -142,6 +143,7 @@ class PigiNet(nn.Module):
     def __init__(self, config: PigiConfig) -> None:
         super().__init__()
         self.config = c = config
+        self.calibration = IDENTITY  # set by `load_model` from a fitted checkpoint
         if c.plan_causal and not c.context_once:
             raise ValueError("plan_causal: needs context_once (the plan's own attention)")
         d = c.d_model

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from services.scorer import calibration
 from services.scorer.augment import Augment
 from services.scorer.batch import Item, collate_for, step_targets
 from services.scorer.checkpoint import save_checkpoint
@@ -100,6 +101,9 @@ class TrainConfig:
     # see them (None: none, as validation). The planner scores every candidate K* gives,
     # and a model that never saw the ones past the labelled ranks can put them first.
     rank_unattempted: int | None = None
+    # When training ends, fit the kept model's calibration on its training problems, so its
+    # scores are odds (`calibration.py`); validation's metrics are then the calibrated ones.
+    calibrate: bool = True
     model: dict = field(default_factory=dict)  # PigiConfig overrides (d_model, no_* ...)
 
 
@@ -185,11 +189,16 @@ def _by_dataset(examples: list[Example], groups: list, datasets: list[str]) -> d
 
 @torch.no_grad()
 def group_scores(
-    model: PigiNet, groups: list[list[Item]], device, batch_problems: int = 32
+    model: PigiNet,
+    groups: list[list[Item]],
+    device,
+    batch_problems: int = 32,
+    logits_only: bool = False,
 ) -> tuple[list[list[float]], float]:
     """Each group's plans scored by `model` as validation scores them (`batch_problems`
     problems a batch, init literals dropped by a generator seeded 0), and the loss summed
-    over the plans."""
+    over the plans. With `logits_only`, the network's logits instead of the scores (its
+    calibration not applied)."""
     model.eval()
     g = torch.Generator().manual_seed(0)
     scores: list[list[float]] = []
@@ -200,7 +209,8 @@ def group_scores(
         batch = collate_for(model.config, items, generator=g)
         batch = {k: v.to(device) for k, v in batch.items()}
         logits, loss = model(batch, batch.get("labels"))  # none for unlabelled plans
-        chunk_scores = torch.sigmoid(logits).cpu().tolist() if items else []
+        out = logits if logits_only else model.calibration.probabilities(logits)
+        chunk_scores = out.cpu().tolist() if items else []
         start = 0
         for grp in chunk:
             scores.append(chunk_scores[start : start + len(grp)])
@@ -240,6 +250,34 @@ def evaluate(
     out.update(planning(per_problem))
     out["loss"] = loss_sum / max(len(labels), 1)
     return out
+
+
+def fit_calibration(
+    model: PigiNet,
+    train_groups: list[list[Item]],
+    val_groups: list[list[Item]],
+    val_unattempted: list[list[Item]],
+    device,
+) -> tuple[dict, dict]:
+    """Fit `model`'s calibration on its training problems' labelled plans (`calibration.py`)
+    and set it. Returns the record (the fit, and validation's classification before and
+    after it) and validation's metrics with it."""
+    scores, _ = group_scores(model, train_groups, device, logits_only=True)
+    labels = [int(it.label) for grp in train_groups for it in grp]
+    before = evaluate(model, val_groups, device, unattempted=val_unattempted)
+    model.calibration = calibration.fit(
+        np.array([v for s in scores for v in s]), np.array(labels), len(train_groups)
+    )
+    after = evaluate(model, val_groups, device, unattempted=val_unattempted)
+    shown = ("accuracy", "balanced_accuracy", "log_loss")
+    record = {
+        **model.calibration.to_dict(),
+        "validation": {
+            "before": {k: before[k] for k in shown if k in before},
+            "after": {k: after[k] for k in shown if k in after},
+        },
+    }
+    return record, after
 
 
 def weight_average(model: PigiNet, decay: float | None):
@@ -303,23 +341,46 @@ def split_of(train_config: dict) -> tuple[float, int]:
     return train_config["val_fraction"], train_config["seed"] if seed is None else seed
 
 
-def validate_saved(
-    path: str | Path, datasets: list[str], val_fraction: float, split_seed: int
-) -> tuple[dict, dict[str, dict]]:
-    """A saved model's (or ensemble's) metrics on the validation problems of the split
-    (`split_by_problem(..., val_fraction, split_seed)`), overall and per dataset."""
-    from services.scorer.checkpoint import read_checkpoint
+def training_split(blob: dict, field_name: str) -> tuple[list[str], float, int]:
+    """The datasets, validation fraction and split seed a checkpoint's model was trained on
+    (an ensemble's members must share theirs); errors name `field_name`."""
+    progress = blob.get("progress", {})
+    records = progress.get("members") or [progress]
+    if any("train_config" not in r or "datasets" not in r for r in records):
+        raise ValueError(f"{field_name}: a checkpoint without its training record")
+    splits = {(tuple(r["datasets"]), split_of(r["train_config"])) for r in records}
+    if len(splits) > 1:
+        raise ValueError(
+            f"{field_name}: the members were validated on other problems (train them with "
+            "one --split-seed and the same --dataset)"
+        )
+    ((datasets, (fraction, seed)),) = splits
+    return list(datasets), fraction, seed
 
-    crop_size = read_checkpoint(path)["config"]["crop_size"]
-    examples, crops = load_examples(datasets, crop_size, progress=True)
-    _, val_ex = split_by_problem(examples, val_fraction, split_seed)
-    model, groups, device = _loaded_groups(path, val_ex, crops)
+
+def calibrate_saved(path: str | Path, out: str | Path) -> dict:
+    """Fit a saved model's (or ensemble's) calibration on the training problems of its own
+    split (every label), and write it to `out` with validation's metrics under it. Returns
+    the calibration's record."""
+    from services.scorer.checkpoint import read_checkpoint, write_checkpoint
+
+    blob = read_checkpoint(path)
+    datasets, fraction, seed = training_split(blob, "--model")
+    examples, crops = load_examples(datasets, blob["config"]["crop_size"], progress=True)
+    train_ex, val_ex = split_by_problem(examples, fraction, seed)
+    model, groups, device = _loaded_groups(path, train_ex + val_ex, crops)
+    train_groups, val_groups = groups[: len(train_ex)], groups[len(train_ex) :]
     vocab = Vocabulary(model.config.words)
-    extra = [_unattempted(e, grp[0].feats, vocab) for e, grp in zip(val_ex, groups, strict=True)]
-    by_dataset = _metrics_by_dataset(model, val_ex, groups, extra, datasets, device)
-    return evaluate(model, groups, device, unattempted=extra), {
-        ds: m for ds, m in by_dataset.items() if m
-    }
+    extra = [_unattempted(e, g[0].feats, vocab) for e, g in zip(val_ex, val_groups, strict=True)]
+    record, metrics = fit_calibration(model, train_groups, val_groups, extra, device)
+    blob["calibration"] = model.calibration.to_dict()
+    blob["progress"].update(calibration=record, metrics=metrics)
+    if len(datasets) > 1:
+        blob["progress"]["metrics_by_dataset"] = _metrics_by_dataset(
+            model, val_ex, val_groups, extra, datasets, device
+        )
+    write_checkpoint(out, blob)
+    return record
 
 
 def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -> dict:
@@ -358,6 +419,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
         e.key: featurize_for(model_cfg, e.problem, crops[e.key], vocab, e.key) for e in examples
     }
     train_ex, val_ex = split_by_problem(examples, *split_of(asdict(cfg)))
+    every_train_ex = train_ex  # every label: what the calibration is fitted on
     if cfg.irrelevant_per_problem is not None:
         thin = np.random.default_rng([cfg.seed, 7])
         train_ex = [e.thinned(cfg.irrelevant_per_problem, thin) for e in train_ex]
@@ -509,6 +571,23 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
     blob = read_checkpoint(cfg.out)
     blob["progress"]["history"] = history
     blob["progress"]["epochs_run"] = len(history)
-    blob["progress"]["total_seconds"] = progress["total_seconds"]
+    fitted_on = [y for e in every_train_ex for y in e.labels]
+    if cfg.calibrate and val_groups and 0 < sum(fitted_on) < len(fitted_on):
+        from services.scorer.checkpoint import load_model
+
+        kept, _ = load_model(cfg.out, device)
+        labelled = (
+            train_groups
+            if every_train_ex is train_ex
+            else [_items(e, feats[e.key], vocab) for e in every_train_ex]
+        )
+        record, metrics = fit_calibration(kept, labelled, val_groups, val_unattempted, device)
+        blob["calibration"] = kept.calibration.to_dict()
+        blob["progress"].update(calibration=record, metrics=metrics)
+        if len(cfg.datasets) > 1:
+            blob["progress"]["metrics_by_dataset"] = _metrics_by_dataset(
+                kept, val_ex, val_groups, val_unattempted, cfg.datasets, device
+            )
+    blob["progress"]["total_seconds"] = time.perf_counter() - start
     torch.save(blob, cfg.out)
     return blob["progress"]

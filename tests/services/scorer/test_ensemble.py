@@ -31,14 +31,18 @@ def test_an_ensemble_scores_the_mean_of_its_members_logits(members, tiny_dataset
     record = read_records(tiny_dataset)[0]
     plans = [TaskPlan.parse(p.plan) for p in record.plans]
     crops = LocalImages(ensemble.config.crop_size).crops(record.problem)
-    alone = [
-        Scorer(model=load_model(path)[0], device="cpu").score(record.problem, plans, crops)
-        for path in (first, second)
-    ]
+    members_ = [load_model(path)[0] for path in (first, second)]
+    alone = [Scorer(model=m, device="cpu").score(record.problem, plans, crops) for m in members_]
     assert alone[0] != alone[1]  # other draws, other models
+    # each member's own calibration undone: the ensemble averages the networks' logits
+    raw = [
+        [(_logit(p) - m.calibration.bias) / m.calibration.scale for p in scores]
+        for m, scores in zip(members_, alone, strict=True)
+    ]
+    assert all(m.calibration.fitted for m in members_) and not ensemble.calibration.fitted
     both = Scorer(model=ensemble, device="cpu").score(record.problem, plans, crops)
-    for a, b, e in zip(*alone, both, strict=True):
-        assert math.isclose(_logit(e), (_logit(a) + _logit(b)) / 2, abs_tol=1e-4)
+    for a, b, e in zip(*raw, both, strict=True):
+        assert math.isclose(_logit(e), (a + b) / 2, abs_tol=1e-3)
     # prepared ahead (the planner's path: each member's objects encoded once) alike
     prepared = Scorer(model=ensemble, device="cpu")
     prepared.prepare(record.problem)
@@ -69,7 +73,13 @@ def test_the_command_measures_the_ensemble_on_the_shared_validation_problems(
     )
     printed = json.loads(capsys.readouterr().out)
     assert printed["members"] == 2 and {"top1", "auroc", "accuracy"} <= set(printed["val"])
-    assert read_checkpoint(out)["progress"]["metrics"]["auroc"] == printed["val"]["auroc"]
+    blob = read_checkpoint(out)
+    assert blob["progress"]["metrics"]["auroc"] == printed["val"]["auroc"]
+    # its own calibration, fitted on the members' training problems
+    assert blob["calibration"]["scale"] == printed["calibration"]["scale"]
+    assert (
+        blob["calibration"]["problems"] == read_checkpoint(first)["progress"]["train"]["problems"]
+    )
     # on the members' own validation problems: the plans theirs were measured on
     assert printed["val"]["n"] == read_checkpoint(first)["progress"]["val"]["plans"]
 

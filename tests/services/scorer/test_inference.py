@@ -85,7 +85,7 @@ def _plain_scores(scorer: Scorer, problem, plans: list[TaskPlan]) -> list[float]
         items = [Item(feats, plan_tokens(p, scorer.vocab, feats)) for p in plans]
         batch = collate_for(c, items, with_images=False, seed=0)
         logits, _ = scorer.model(batch, objects=objects)
-    return torch.sigmoid(logits).tolist()
+    return scorer.model.calibration.probabilities(logits).tolist()
 
 
 @pytest.mark.parametrize("seed", [100003, 7])

@@ -311,11 +311,11 @@ def test_a_windowed_selection_keeps_the_weights_of_the_epoch_it_chose(
     falling = iter([(3.0,), (2.0,), (1.0,)])
     monkeypatch.setattr(training, "selection_key", lambda val, select: next(falling))
     out = tmp_path / "windowed.pt"
-    progress = train_tiny(tiny_dataset, out, epochs=3, select_window=3)
+    progress = train_tiny(tiny_dataset, out, epochs=3, select_window=3, calibrate=False)
     vals = [row["val"] for row in progress["history"]]
     assert progress["best_epoch"] == 1 and progress["metrics"] == vals[0]
     assert len({v["loss"] for v in vals}) == 3  # each epoch's weights are told apart
-    metrics, _ = training.validate_saved(
-        out, [str(tiny_dataset)], *training.split_of(progress["train_config"])
-    )
+    examples, crops = training.load_examples([str(tiny_dataset)], 64, progress=False)
+    _, val_ex = split_by_problem(examples, *training.split_of(progress["train_config"]))
+    metrics = training.evaluate_checkpoint(out, val_ex, crops)
     assert metrics["loss"] == pytest.approx(vals[0]["loss"], rel=1e-6)
