@@ -8,7 +8,9 @@ summary.md, each naming the cause (budget, refinement, model) and what would clo
 
 from __future__ import annotations
 
-THRESHOLD = 0.5  # the batch-sorted planner's cut: plans scored below it are refined last
+from shared.schemas.outcome import AttemptPass
+
+THRESHOLD = 0.5  # the batch-sorted planner's cut (rows before `solution_tried_in`)
 BASELINES = ("baseline-paper", "baseline")  # the length orders PIGI is measured against
 
 
@@ -94,14 +96,21 @@ def over_oracle(by_seed: dict[int, dict[str, dict]], seeds: list[int]) -> dict:
     }
 
 
+def set_aside(row: dict) -> bool:
+    """Whether a solved row's solution was a plan the planner had set aside: tried after
+    every plan over its batch's floor (`AttemptPass.SET_ASIDE`). Rows made before the
+    planner said so: whether it was scored under the threshold."""
+    if not row["success"]:
+        return False
+    if "solution_tried_in" in row:
+        return row["solution_tried_in"] == AttemptPass.SET_ASIDE
+    return row.get("solution_score") is not None and row["solution_score"] < THRESHOLD
+
+
 def _pigi(by_seed, seeds, planners) -> dict:
     pigi = {s: by_seed[s]["pigi"] for s in seeds}
     total = sum(r["total_seconds"] for r in pigi.values()) or 1.0
-    deferred = [
-        s for s, r in pigi.items()
-        if r["success"] and r.get("solution_score") is not None
-        and r["solution_score"] < THRESHOLD
-    ]  # fmt: skip
+    deferred = [s for s, r in pigi.items() if set_aside(r)]
     worst = sorted(pigi, key=lambda s: -pigi[s]["total_seconds"])[:3]
     facts = {
         "deferred_seeds": deferred,
@@ -179,10 +188,11 @@ def explain(summary: dict) -> list[str]:
     if pigi["deferred_seeds"]:
         lines.append(
             f"- On {len(pigi['deferred_seeds'])} problems ({_seeds(pigi['deferred_seeds'])}) "
-            f"PIGI scored the plan that refined below {THRESHOLD}, so it refined every plan "
-            f"above it first; they take {100 * pigi['deferred_time_share']:.0f}% of PIGI's "
-            "time. That is the model's recall on feasible plans at the set-aside threshold "
-            "(its validation metrics: docs/model.md)."
+            "the plan that refined was one PIGI had set aside (scored under its batch's "
+            "floor, or demoted after a failure), so it refined every plan over the floor "
+            f"first; they take {100 * pigi['deferred_time_share']:.0f}% of PIGI's time. "
+            "Those it scored low are the model's misses on feasible plans (its validation "
+            "metrics: docs/model.md)."
         )
     lines.append(
         f"- PIGI's three slowest problems ({_seeds(pigi['worst_seeds'])}) take "

@@ -9,7 +9,7 @@ import json
 import statistics
 from pathlib import Path
 
-from services.evaluation.diagnosis import BASELINES, diagnose, explain
+from services.evaluation.diagnosis import BASELINES, diagnose, explain, set_aside
 from services.evaluation.draws import row_draws
 from services.evaluation.intervals import LEVEL, target_intervals
 
@@ -67,9 +67,7 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
             "infeasible_sampled": _stats(
                 [r["infeasible_sampled"] for r in solved if r.get("infeasible_sampled") is not None]
             ),
-            "deferred_solutions": sum(
-                r["solution_score"] is not None and r["solution_score"] < 0.5 for r in solved
-            ),
+            "deferred_solutions": sum(set_aside(r) for r in solved),
         }
     out["cuts"] = _cuts(out["planners"])
     out["targets"] = _targets(out)
@@ -274,7 +272,8 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
     if "pigi" in summary["planners"]:
         d = summary["planners"]["pigi"]["deferred_solutions"]
         headline.append(
-            f"- PIGI scored the plan that refined below 0.5 (so refined it late) on {d} problems."
+            f"- The plan that refined was one PIGI had set aside (refined after every plan "
+            f"over its batch's floor) on {d} problems."
         )
     if headline:  # none without PIGI: every headline compares PIGI
         lines += ["", "## Headline", "", *headline]

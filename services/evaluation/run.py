@@ -134,8 +134,10 @@ def row_of(problem: Problem, planner: str, solution: Solution, via: str) -> dict
         "wasted_seconds": sum(a.seconds for a in s.attempts if not a.success),
         "candidates": len(s.candidates),
         "code": _code(),  # the version that planned this row (a resumed run may mix them)
-        # the scorer's belief in the plan that refined (below the threshold: it was deferred)
+        # the scorer's belief in the plan that refined, and the planner's pass that tried it
+        # (`set aside`: after every plan over its batch's floor)
         "solution_score": next((a.score for a in s.attempts if a.success), None),
+        "solution_tried_in": next((a.tried_in.value for a in s.attempts if a.success), None),
     }
 
 

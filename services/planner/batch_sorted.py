@@ -48,7 +48,7 @@ from services.planner.task_planning import plan_topk
 from services.planner.validator import Violation, validate
 from shared.domain.symbolic import ground, involved_bodies
 from shared.schemas import ActionName, Problem, TaskPlan
-from shared.schemas.outcome import AttemptStatus, PlannerName
+from shared.schemas.outcome import AttemptPass, AttemptStatus, PlannerName
 from shared.schemas.solution import PlanAttempt, Solution, Statistics
 
 THRESHOLD = 0.5
@@ -191,17 +191,18 @@ def plan(
             first: bool = True,
             seed: int | None = None,
             round_: int | None = 0,
+            tried_in: AttemptPass = AttemptPass.FIRST,
         ) -> Solution | None:
-            """Refine `task_plan`: its first try (with `first_draws`, if set), or later
-            ones with the whole budget (draws from `seed`, default the refiner's). A try
-            of `round_` that fails in sampling waits for the next round's early retry
-            (`early_retries`; None: it does not)."""
+            """Refine `task_plan` in the pass `tried_in`: its first try (with
+            `first_draws`, if set), or later ones with the whole budget (draws from `seed`,
+            default the refiner's). A try of `round_` that fails in sampling waits for the
+            next round's early retry (`early_retries`; None: it does not)."""
             if on_start:
                 on_start(len(stats.attempts) + 1, score, task_plan)
             budget = first_budget if first else None
             result = refiner.refine(task_plan, budget, seed)
             stats.refinement_seconds += result.seconds
-            record = result.attempt(score)
+            record = result.attempt(score, tried_in)
             t = time.perf_counter()
             solution = validated(problem, scorer.name, result, record, stats)
             stats.validation_seconds += time.perf_counter() - t
@@ -235,7 +236,9 @@ def plan(
                     return None
                 waiting.pop(i)
                 retried.add((task_plan.skeleton, round_))
-                solution = attempt(score, task_plan, False, config.seed + round_, round_)
+                solution = attempt(
+                    score, task_plan, False, config.seed + round_, round_, AttemptPass.EARLY_RETRY
+                )
                 if solution is not None:
                     return solution
             return None
@@ -250,7 +253,13 @@ def plan(
                 if not waiting:
                     return None
                 score, task_plan = unfinished.pop(waiting[0])
-                solution = attempt(score, task_plan, first=False, seed=config.seed + RETRY_SEED)
+                solution = attempt(
+                    score,
+                    task_plan,
+                    first=False,
+                    seed=config.seed + RETRY_SEED,
+                    tried_in=AttemptPass.SECOND_TRY,
+                )
                 if solution is not None:
                     return solution
             return None
@@ -317,7 +326,9 @@ def plan(
                 min(range(len(deferred)), key=lambda i: later(deferred[i]))
             )
             solution = (
-                second_tries(above=score) or early_tries(above=score) or attempt(score, task_plan)
+                second_tries(above=score)
+                or early_tries(above=score)
+                or attempt(score, task_plan, tried_in=AttemptPass.SET_ASIDE)
             )
             if solution is not None:
                 return _finish(solution, stats, start)
@@ -332,7 +343,9 @@ def plan(
                 break
             if (task_plan.skeleton, round_) in retried:
                 continue
-            solution = attempt(score, task_plan, False, config.seed + round_, round_=None)
+            solution = attempt(
+                score, task_plan, False, config.seed + round_, None, AttemptPass.RETRY
+            )
             if solution is not None:
                 return _finish(solution, stats, start)
     stats.total_seconds = time.perf_counter() - start

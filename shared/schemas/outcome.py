@@ -18,6 +18,16 @@ class AttemptStatus(StrEnum):
     INVALID = "invalid"  # refined, but the validator refused the trajectory
 
 
+class AttemptPass(StrEnum):
+    """The pass of the batch-sorted planner that tried a plan (`batch_sorted.py`)."""
+
+    FIRST = "first"  # its batch's plans over the batch's floor, in descending score
+    SECOND_TRY = "second try"  # the whole budget after a first try's fewer draws (`first_draws`)
+    EARLY_RETRY = "early retry"  # failed once, tried again before set-aside plans it beats
+    SET_ASIDE = "set aside"  # under its batch's floor, demoted, or pulling a door no goal involves
+    RETRY = "retry"  # every plan again with fresh draws, once all have failed
+
+
 class Sampler(StrEnum):
     """The step of an action's refinement that ran out of candidates."""
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, computed_field
 
-from shared.schemas.outcome import AttemptStatus, Sampler, describe
+from shared.schemas.outcome import AttemptPass, AttemptStatus, Sampler, describe
 from shared.schemas.plan import TaskPlan
 from shared.schemas.problem import Problem
 from shared.schemas.version import SCHEMA_VERSION
@@ -81,6 +81,7 @@ class PlanAttempt(BaseModel):
     sampler: Sampler | None = None
     colliding: list[str] = []  # most often seen colliding parts, most frequent first
     violation: str | None = None  # the validator's verdict on an `invalid` refinement
+    tried_in: AttemptPass = AttemptPass.FIRST  # which of the planner's passes tried it
 
     @property
     def success(self) -> bool:

@@ -6,7 +6,7 @@ from pydantic import BaseModel
 
 from services.planner.refinement.opening import Shut
 from shared.schemas import TaskPlan
-from shared.schemas.outcome import AttemptStatus, Sampler, describe
+from shared.schemas.outcome import AttemptPass, AttemptStatus, Sampler, describe
 from shared.schemas.solution import Binding, PlanAttempt, Segment
 
 
@@ -49,11 +49,13 @@ class Refinement(BaseModel):
             self.status, self.failed_text, self.failed_action, self.sampler, self.colliding
         )
 
-    def attempt(self, score: float) -> PlanAttempt:
-        """The record of this refinement in a planner run's statistics."""
+    def attempt(self, score: float, tried_in: AttemptPass = AttemptPass.FIRST) -> PlanAttempt:
+        """The record of this refinement in a planner run's statistics, tried in the
+        planner's pass `tried_in`."""
         return PlanAttempt(
             plan=self.plan.skeleton,
             score=score,
+            tried_in=tried_in,
             status=self.status,
             seconds=self.seconds,
             attempts=self.attempts,

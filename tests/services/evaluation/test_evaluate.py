@@ -122,6 +122,24 @@ def test_summary_cuts_and_targets():
     assert "The Oracle cuts baseline-paper's mean by 96%: a better order" in why
 
 
+def test_a_solution_is_set_aside_by_the_pass_that_tried_it_not_by_its_score():
+    """A calibrated model scores most solutions under 0.5 and the planner still refines
+    them in its first pass (a batch with at most one plan over the threshold keeps every
+    plan over the floor): the row's pass decides. Rows made before it: the score."""
+    from services.evaluation.diagnosis import set_aside
+
+    low_first = {**_row(1, "pigi", 2.0, 0), "solution_score": 0.2, "solution_tried_in": "first"}
+    high_aside = {**_row(2, "pigi", 2.0, 0), "solution_tried_in": "set aside"}
+    assert not set_aside(low_first) and set_aside(high_aside)
+    assert set_aside({**_row(3, "pigi", 2.0, 0), "solution_score": 0.2})  # an older row
+    assert not set_aside(_row(4, "pigi", 2.0, 0, success=False))
+    rows = _rows({p: (10.0, 10.0) for p in PLANNERS})
+    rows[4], rows[5] = low_first, high_aside  # pigi's two problems
+    s = summarise(rows, PLANNERS)
+    assert s["planners"]["pigi"]["deferred_solutions"] == 1
+    assert s["diagnosis"]["pigi"]["deferred_seeds"] == [2]
+
+
 def test_a_cut_the_oracle_misses_too_is_not_blamed_on_the_order():
     """PIGI as fast as the Oracle, both cutting the paper's baseline by 70%: no order of
     the same plans reaches 80%, and the summary says so."""

@@ -14,7 +14,7 @@ from services.planner.scoring import BaselineScorer
 from shared.domain.symbolic import ground
 from shared.schemas import TaskPlan
 from shared.schemas.jobs import PlanOptions
-from shared.schemas.outcome import AttemptStatus, PlannerName
+from shared.schemas.outcome import AttemptPass, AttemptStatus, PlannerName
 from shared.schemas.solution import PlanAttempt
 
 
@@ -422,10 +422,10 @@ def test_early_retries_try_a_likely_plan_again_before_set_aside_ones(refined_onl
     table = {_UNLUCKY: 0.95, _GOAL: 0.9}
     solution = plan(problem, _Odds(table), config)
     assert solution.plan.skeleton == _UNLUCKY
-    assert [(a.plan, a.status) for a in solution.statistics.attempts] == [
-        (_UNLUCKY, AttemptStatus.TIMEOUT),
-        (_GOAL, AttemptStatus.FAILURE),  # refined_only's stand-in
-        (_UNLUCKY, AttemptStatus.SUCCESS),
+    assert [(a.plan, a.status, a.tried_in) for a in solution.statistics.attempts] == [
+        (_UNLUCKY, AttemptStatus.TIMEOUT, AttemptPass.FIRST),
+        (_GOAL, AttemptStatus.FAILURE, AttemptPass.FIRST),  # refined_only's stand-in
+        (_UNLUCKY, AttemptStatus.SUCCESS, AttemptPass.EARLY_RETRY),
     ]
     # Off, or with scores that are no odds (a plain order), the retry waits for the rest.
     for scorer, early in ((_Odds(table), False), (_Ranked(table), True)):
@@ -433,6 +433,11 @@ def test_early_retries_try_a_likely_plan_again_before_set_aside_ones(refined_onl
         assert stats.success and len(stats.attempts) > 10
         assert [a.plan for a in stats.attempts].count(_UNLUCKY) == 2
         assert stats.attempts[2].plan != _UNLUCKY
+        # each try says which pass it was: the set-aside plans, then every plan again
+        assert stats.attempts[-1].tried_in == AttemptPass.RETRY
+        # the rest score 0.3 (under the threshold: set aside) as odds, 0.6 (over it) ranked
+        expected = AttemptPass.SET_ASIDE if early is False else AttemptPass.FIRST
+        assert stats.attempts[2].tried_in == expected
 
 
 def test_the_plans_that_passed_the_threshold_go_before_an_early_retry(refined_only):
