@@ -123,6 +123,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             config=app.state.blob["config"],
             metrics=progress.get("metrics", {}),
             progress=progress,
+            calibration=app.state.blob.get("calibration"),
         )
 
     def refuse(message: str):

@@ -55,9 +55,20 @@ class ScoreResponse(BaseModel):
     timings: ScoreTimings
 
 
+class CalibrationInfo(BaseModel):
+    """What makes the network's logits feasibility odds: `sigmoid(scale * logit + bias)`,
+    fitted on `plans` labelled plans of `problems` training problems."""
+
+    scale: float
+    bias: float
+    problems: int
+    plans: int
+
+
 class ModelInfo(BaseModel):
     model_id: str
     device: str
     config: dict
     metrics: dict
     progress: dict = Field(default_factory=dict)
+    calibration: CalibrationInfo | None = None  # none: the scores are the plain sigmoid

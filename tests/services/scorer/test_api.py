@@ -48,6 +48,10 @@ def test_probes_model_and_metrics(client):
     assert client.get("/readyz").status_code == 200
     info = client.get("/v1/model").json()
     assert info["config"]["d_model"] == 32 and "accuracy" in info["metrics"]
+    # the tiny model's calibration, fitted when its training ended
+    fitted = info["progress"]["calibration"]
+    assert info["calibration"] == {k: fitted[k] for k in ("scale", "bias", "problems", "plans")}
+    assert info["calibration"]["plans"] == info["progress"]["train"]["plans"]
     assert "pigi_scorer_requests" in client.get("/metrics").text
     assert "/v1/score" in client.get("/openapi.json").json()["paths"]
 
