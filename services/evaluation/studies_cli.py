@@ -32,6 +32,7 @@ def _study(args: argparse.Namespace):
         batch_problems=args.batch_problems,
         balance_datasets=args.balance_datasets,
         step_weight=args.step_loss,
+        calibrate=not args.no_calibrate,
         # context_once and plan_causal only when asked: rows made before the options keep
         # their signature
         model={"door_poses": args.door_poses, "plan_values": args.plan_values}
@@ -100,6 +101,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--step-loss", type=non_negative_float, default=b.step_weight,
                    metavar="WEIGHT", help="as pigi train (every model)")  # fmt: skip
     p.add_argument("--balance-datasets", action="store_true", help="as pigi train (every model)")
+    p.add_argument("--no-calibrate", action="store_true", help="as pigi train (every model)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 

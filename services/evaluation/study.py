@@ -36,6 +36,7 @@ class Budget:
     model: dict = field(default_factory=dict)  # PigiConfig overrides shared by every model
     balance_datasets: bool = False  # as `pigi train --balance-datasets`
     step_weight: float = 0.0  # as `pigi train --step-loss`
+    calibrate: bool = True  # as `pigi train` (off: `--no-calibrate`)
 
     def train_config(self, datasets: list[str], out: Path, model: dict, progress: bool):
         from services.scorer.train import TrainConfig
@@ -53,6 +54,7 @@ class Budget:
             irrelevant_per_problem=self.irrelevant_per_problem,
             balance_datasets=self.balance_datasets,
             step_weight=self.step_weight,
+            calibrate=self.calibrate,
             progress=progress,
             model={"max_len": self.max_len, **self.model, **model},
         )
@@ -69,7 +71,8 @@ class Study:
     def signature(self) -> dict:
         """What a row must have been made with to be reused on resume."""
         budget = asdict(self.budget)
-        for option in ("balance_datasets", "step_weight"):  # off: rows from before it reused
+        # off: rows from before the option reused (they were made without it)
+        for option in ("balance_datasets", "step_weight", "calibrate"):
             if not budget[option]:
                 del budget[option]
         signature = {

@@ -148,6 +148,11 @@ def test_the_studies_train_with_the_shipped_models_switches(dataset):
     assert not plain.budget.train_config([str(dataset)], dataset, {}, False).balance_datasets
     assert "balance_datasets" not in plain.signature()["budget"]
     assert balanced.signature()["budget"]["balance_datasets"] is True
+    # models are calibrated as pigi train's, so rows made before calibration do not resume
+    assert plain.budget.train_config([str(dataset)], dataset, {}, False).calibrate
+    assert plain.signature()["budget"]["calibrate"] is True
+    uncalibrated = study_of(parser.parse_args([*base, "--no-calibrate"]))
+    assert "calibrate" not in uncalibrated.signature()["budget"]  # rows from before it resume
 
 
 def test_the_studies_train_with_the_causal_plan_and_the_step_loss_when_asked(dataset, capsys):
