@@ -28,6 +28,7 @@ from services.scorer.data import (
     cached_crops,
     examples_from_records,
     read_records,
+    records_file,
     split_by_problem,
     summary,
 )
@@ -366,6 +367,9 @@ def calibrate_saved(path: str | Path, out: str | Path) -> dict:
 
     blob = read_checkpoint(path)
     datasets, fraction, seed = training_split(blob, "--model")
+    for dataset in datasets:
+        if not records_file(dataset).is_file():
+            raise ValueError(f"--model: trained on {dataset}, which is not here (no records)")
     examples, crops = load_examples(datasets, blob["config"]["crop_size"], progress=True)
     train_ex, val_ex = split_by_problem(examples, fraction, seed)
     model, groups, device = _loaded_groups(path, train_ex + val_ex, crops)

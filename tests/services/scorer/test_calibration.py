@@ -12,7 +12,12 @@ import torch
 from services.cli.main import main
 from services.scorer import calibration
 from services.scorer.calibration import IDENTITY, Calibration
-from services.scorer.checkpoint import load_model, read_checkpoint, save_checkpoint
+from services.scorer.checkpoint import (
+    load_model,
+    read_checkpoint,
+    save_checkpoint,
+    write_checkpoint,
+)
 from services.scorer.data import read_records
 from services.scorer.inference import LocalImages, Scorer
 from shared.schemas import TaskPlan
@@ -132,3 +137,10 @@ def test_the_command_refuses_a_missing_file_or_one_without_its_training_record(
     assert main(["calibrate", "--model", str(tmp_path / "bare.pt")]) != 0
     err = capsys.readouterr().err.strip()
     assert "--model" in err and "training record" in err and len(err.splitlines()) == 1
+    # trained on a dataset that is gone
+    blob = read_checkpoint(loadable[0])
+    blob["progress"]["datasets"] = [str(tmp_path / "gone")]
+    write_checkpoint(tmp_path / "moved.pt", blob)
+    assert main(["calibrate", "--model", str(tmp_path / "moved.pt")]) != 0
+    err = capsys.readouterr().err.strip()
+    assert "--model" in err and "gone" in err and len(err.splitlines()) == 1
