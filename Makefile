@@ -72,7 +72,8 @@ datasets: $(STAMP) $(RECHECK_MODEL) $(RECHECK2_MODEL)
 
 # The shipped checkpoint remade (docs/model.md, "Shipped checkpoint"): its command, on the
 # datasets as they were when it was trained (SHIPPED_DATA: before the second recheck pass),
-# into build/fridges.pt. About 22 minutes here.
+# into build/fridges.pt, its calibration fitted on them when training ends. About 23
+# minutes here.
 SHIPPED_DATA ?= f47e523
 model: $(STAMP)
 	for set in table-to-fridge fridge-to-fridge; do \
