@@ -365,7 +365,10 @@ def calibrate_saved(path: str | Path, out: str | Path) -> dict:
     the calibration's record."""
     from services.scorer.checkpoint import read_checkpoint, write_checkpoint
 
-    blob = read_checkpoint(path)
+    try:
+        blob = read_checkpoint(path)
+    except ValueError as err:
+        raise ValueError(f"--model: {err}") from None
     datasets, fraction, seed = training_split(blob, "--model")
     for dataset in datasets:
         if not records_file(dataset).is_file():

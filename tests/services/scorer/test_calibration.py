@@ -132,6 +132,10 @@ def test_the_command_refuses_a_missing_file_or_one_without_its_training_record(
 ):
     assert main(["calibrate", "--model", str(tmp_path / "none.pt")]) != 0
     assert "--model" in capsys.readouterr().err
+    (tmp_path / "text.pt").write_text("not a checkpoint")
+    assert main(["calibrate", "--model", str(tmp_path / "text.pt")]) != 0
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pigi calibrate: error: --model:") and len(err.splitlines()) == 1
     model, _ = load_model(loadable[0])
     save_checkpoint(tmp_path / "bare.pt", model, {})
     assert main(["calibrate", "--model", str(tmp_path / "bare.pt")]) != 0
