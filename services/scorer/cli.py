@@ -306,25 +306,23 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
 def _ensemble(args: argparse.Namespace) -> None:
     from pathlib import Path
 
-    from services.scorer.checkpoint import read_checkpoint, save_ensemble
-    from services.scorer.train import calibrate_saved, training_split
+    from services.scorer.checkpoint import save_ensemble
+    from services.scorer.train import calibrate_saved
 
     for member in args.member:
         if not Path(member).is_file():
             raise ValueError(f"--member {member}: no such checkpoint file")
-    blob = save_ensemble(args.out, args.member)
+    save_ensemble(args.out, args.member)
     out = {"out": args.out, "members": len(args.member)}
     if not args.no_validate:
         try:
-            training_split(blob, "--member")
+            progress = calibrate_saved(args.out, args.out, "--member")["progress"]
         except ValueError as err:
             raise ValueError(f"{err}; or pass --no-validate") from None
-        record = calibrate_saved(args.out, args.out)
-        progress = read_checkpoint(args.out)["progress"]
         out.update(
             val=progress["metrics"],
             val_by_dataset=progress.get("metrics_by_dataset"),
-            calibration=record,
+            calibration=progress["calibration"],
         )
     print(json.dumps(out, indent=1))
 
@@ -341,7 +339,7 @@ def _calibrate(args: argparse.Namespace) -> None:
 
         torch.set_num_threads(args.threads)
     out = args.out or args.model
-    record = calibrate_saved(args.model, out)
+    record = calibrate_saved(args.model, out)["progress"]["calibration"]
     print(json.dumps({"out": out, "calibration": record}, indent=1))
 
 

@@ -359,35 +359,50 @@ def training_split(blob: dict, field_name: str) -> tuple[list[str], float, int]:
     return list(datasets), fraction, seed
 
 
-def calibrate_saved(path: str | Path, out: str | Path) -> dict:
+def _calibrated(
+    blob: dict,
+    model: PigiNet,
+    train_groups: list[list[Item]],
+    val_ex: list[Example],
+    val_groups: list[list[Item]],
+    val_unattempted: list[list[Item]],
+    datasets: list[str],
+    device,
+) -> None:
+    """Fit `model`'s calibration (`fit_calibration`) and put it in its checkpoint's `blob`,
+    with its record and validation's calibrated metrics in the progress record."""
+    record, metrics = fit_calibration(model, train_groups, val_groups, val_unattempted, device)
+    blob["calibration"] = model.calibration.to_dict()
+    blob["progress"].update(calibration=record, metrics=metrics)
+    if len(datasets) > 1:
+        blob["progress"]["metrics_by_dataset"] = _metrics_by_dataset(
+            model, val_ex, val_groups, val_unattempted, datasets, device
+        )
+
+
+def calibrate_saved(path: str | Path, out: str | Path, field_name: str = "--model") -> dict:
     """Fit a saved model's (or ensemble's) calibration on the training problems of its own
     split (every label), and write it to `out` with validation's metrics under it. Returns
-    the calibration's record."""
+    the blob written; errors name `field_name`."""
     from services.scorer.checkpoint import read_checkpoint, write_checkpoint
 
     try:
         blob = read_checkpoint(path)
     except ValueError as err:
-        raise ValueError(f"--model: {err}") from None
-    datasets, fraction, seed = training_split(blob, "--model")
+        raise ValueError(f"{field_name}: {err}") from None
+    datasets, fraction, seed = training_split(blob, field_name)
     for dataset in datasets:
         if not records_file(dataset).is_file():
-            raise ValueError(f"--model: trained on {dataset}, which is not here (no records)")
+            raise ValueError(f"{field_name}: trained on {dataset}, which is not here (no records)")
     examples, crops = load_examples(datasets, blob["config"]["crop_size"], progress=True)
     train_ex, val_ex = split_by_problem(examples, fraction, seed)
     model, groups, device = _loaded_groups(path, train_ex + val_ex, crops)
     train_groups, val_groups = groups[: len(train_ex)], groups[len(train_ex) :]
     vocab = Vocabulary(model.config.words)
     extra = [_unattempted(e, g[0].feats, vocab) for e, g in zip(val_ex, val_groups, strict=True)]
-    record, metrics = fit_calibration(model, train_groups, val_groups, extra, device)
-    blob["calibration"] = model.calibration.to_dict()
-    blob["progress"].update(calibration=record, metrics=metrics)
-    if len(datasets) > 1:
-        blob["progress"]["metrics_by_dataset"] = _metrics_by_dataset(
-            model, val_ex, val_groups, extra, datasets, device
-        )
+    _calibrated(blob, model, train_groups, val_ex, val_groups, extra, datasets, device)
     write_checkpoint(out, blob)
-    return record
+    return blob
 
 
 def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -> dict:
@@ -588,13 +603,7 @@ def train(cfg: TrainConfig, examples: list[Example] | None = None, crops=None) -
             if every_train_ex is train_ex
             else [_items(e, feats[e.key], vocab) for e in every_train_ex]
         )
-        record, metrics = fit_calibration(kept, labelled, val_groups, val_unattempted, device)
-        blob["calibration"] = kept.calibration.to_dict()
-        blob["progress"].update(calibration=record, metrics=metrics)
-        if len(cfg.datasets) > 1:
-            blob["progress"]["metrics_by_dataset"] = _metrics_by_dataset(
-                kept, val_ex, val_groups, val_unattempted, cfg.datasets, device
-            )
+        _calibrated(blob, kept, labelled, val_ex, val_groups, val_unattempted, cfg.datasets, device)
     blob["progress"]["total_seconds"] = time.perf_counter() - start
     torch.save(blob, cfg.out)
     return blob["progress"]
