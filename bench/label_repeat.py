@@ -26,7 +26,7 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
-from bench_output import emit
+from bench_output import emit, save_figure
 from tqdm import tqdm
 
 from services.cli.arguments import positive
@@ -119,11 +119,7 @@ def figure(rows: list[dict], path: Path, title: str) -> None:
     ax.set_xticks(x, labels, fontsize=7)
     ax.set_ylim(0, 1)
     ax.set_ylabel("refined again, share of tries")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, ax, path, title)
 
 
 def main() -> None:

@@ -388,8 +388,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--first-draws",
         type=positive,
-        help="draws for each plan's first try; a plan out of them is tried again with the "
-        "whole budget after the others of its pass (default: the whole budget at once)",
+        help="draws a plan's search makes in one turn; a plan not refined in them waits, its "
+        "search stopped, and goes on later from there: with odds (pigi, oracle) once they "
+        "beat the next plan's score (default: the whole budget at once)",
     )
     run.add_argument("--max-seconds", type=positive_float, help="overall time cap")
     run.add_argument(

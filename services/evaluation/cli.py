@@ -163,8 +163,8 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--first-draws",
         type=positive,
-        help="every planner: draws for each plan's first try, a plan out of them tried "
-        "again with the whole budget after the others of its pass (default: off)",
+        help="every planner: draws a plan's search makes in one turn, a plan not refined "
+        "in them going on later from where it stopped (default: off)",
     )
     p.add_argument(
         "--early-retries",

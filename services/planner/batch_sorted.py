@@ -17,13 +17,16 @@ every plan has failed, each is tried again with fresh samples, the likeliest tri
 (`retries`): a plan scored sure is tried in every round before a doubted one is tried
 again.
 
-Ours, optional (`first_draws`): a plan's first try gets fewer candidate draws than the
-budget. Most feasible plans refine within a third of the draws, while an infeasible plan
-that reaches sampling spends them all, so a plan that runs out of the fewer draws is
-tried again with the whole budget (fresh draws) before any lower-scored plan's first try;
-plans scored alike take turns in their pass first. A wrong guess costs a third; a
-feasible plan that needs many draws pays for its first try twice (measured: no gain for
-PIGI, `docs/architecture.md`).
+Ours, optional (`first_draws`): a plan's search runs in turns of that many candidate
+draws (`refiner.Search`), so a plan not refined in its turn waits, its search stopped where
+it stood, while other plans have theirs, and goes on later from there: no draw is made
+twice. Most feasible plans refine within a third of the budget's draws, while an
+infeasible plan that reaches sampling spends them all. With a scorer whose scores are odds,
+a stopped search goes on as soon as its odds after the draws it made (`stopped_odds`) beat
+the next plan's score; with another (the Baseline), once the plans scored higher have had
+their turns, and then to its end. Where a search's draws failed by its first stop counts
+for demotion as a failure does (a plan that would meet it waits), and a search still
+stopped when the planner ends is recorded as `stopped`, with its draws and seconds.
 
 Ours, on by default (`early_retries`): with a scorer whose scores are feasibility odds (PIGI,
 the Oracle; not the Baseline, whose 1.0 says nothing), a plan that failed in sampling is
@@ -37,11 +40,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from services.planner.failed_steps import FailedSteps
 from services.planner.refinement.outcome import Refinement
-from services.planner.refinement.refiner import Budget, Refiner
+from services.planner.refinement.refiner import Budget, Refiner, Search
 from services.planner.remote_scorer import ScorerUnavailable
 from services.planner.scoring import Preparation, Scorer
 from services.planner.task_planning import plan_topk
@@ -55,11 +58,16 @@ THRESHOLD = 0.5
 # The authors' rule for a batch the model doubts (NOTES.md): when at most one of its plans
 # passes the threshold, every plan of the batch scored over this floor is refined in turn.
 FALLBACK = 1e-4
-# The draws of a second try (`first_draws`) come from their own stream, which no round uses.
-RETRY_SEED = 7919
+# A feasible plan's search that has not refined after some draws refines within the next
+# FEASIBLE_HALF_DRAWS draws about half the time (`bench/draws_to_refine.py`: 30
+# fridge-to-fridge training problems' solutions, 8 fresh seeds each, 45% not refined after
+# 10 draws, 25% after 20, 15% after 30).
+FEASIBLE_HALF_DRAWS = 10
 # How often a feasible plan fails one refinement at the default budget: a plan labelled
 # feasible refined again in 69-71% of fresh tries (bench/label_repeat.py, both Fridges sets).
 FEASIBLE_FAILS = 0.3
+# The passes in which a plan has its first try (its search in turns, with `first_draws`).
+FIRST_TRIES = frozenset({AttemptPass.FIRST, AttemptPass.SET_ASIDE})
 # The failures fresh draws may undo (`early_retries`): a sampler ran out, or the budget did.
 SAMPLED = frozenset({AttemptStatus.FAILURE, AttemptStatus.TIMEOUT})
 
@@ -80,18 +88,18 @@ class PlannerConfig:
     # front (off: the paper's baseline, which knows neither).
     precheck: bool = True
     demote: bool = True  # set aside plans that take a step that failed (off: the paper's)
-    # A plan's first try gets this many draws (None: the budget's); see the module doc.
+    # A plan's search runs in turns of this many draws (None: at once); see the module doc.
     first_draws: int | None = None
     # Retry a plan that failed in sampling before the set-aside plans its odds beat (for a
     # scorer whose scores are odds; on by default); see the module doc.
     early_retries: bool = True
 
     @property
-    def first_budget(self) -> Budget | None:
-        """The budget of a plan's first try, when it is smaller than the whole budget."""
+    def turn_draws(self) -> int | None:
+        """The draws of a search's turn, when a turn ends before the budget's draws do."""
         if self.first_draws is None or self.first_draws >= self.budget.attempts:
             return None
-        return replace(self.budget, attempts=self.first_draws)
+        return self.first_draws
 
     @classmethod
     def from_options(
@@ -179,29 +187,53 @@ def plan(
     early = config.early_retries and getattr(scorer, "probabilities", False)
     waiting: list[tuple[float, TaskPlan, int]] = []  # failed in sampling: (score, plan, round)
     retried: set[tuple[str, int]] = set()  # (skeleton, round) tried early
-    with Refiner(
-        problem, budget=config.budget, seed=config.seed, precheck=config.precheck
-    ) as refiner:
-        first_budget = config.first_budget
-        unfinished: list[tuple[float, TaskPlan]] = []  # out of their first try's draws
+    with (
+        Refiner(
+            problem, budget=config.budget, seed=config.seed, precheck=config.precheck
+        ) as refiner,
+        Stopped(early) as stopped,
+    ):
+        turn = config.turn_draws
 
         def attempt(
             score: float,
-            task_plan: TaskPlan,
-            first: bool = True,
+            task_plan: TaskPlan | Search,
             seed: int | None = None,
             round_: int | None = 0,
             tried_in: AttemptPass = AttemptPass.FIRST,
         ) -> Solution | None:
-            """Refine `task_plan` in the pass `tried_in`: its first try (with
-            `first_draws`, if set), or later ones with the whole budget (draws from `seed`,
-            default the refiner's). A try of `round_` that fails in sampling waits for the
-            next round's early retry (`early_retries`; None: it does not)."""
+            """Refine `task_plan` in the pass `tried_in`, with draws from `seed` (default
+            the refiner's), or give a stopped search (`first_draws`) its next turn. A plan's
+            first search stops after a turn's draws; a try of `round_` that fails in
+            sampling waits for the next round's early retry (`early_retries`; None: it
+            does not)."""
+            if isinstance(task_plan, Search):
+                search, task_plan, tried_in = task_plan, task_plan.plan, AttemptPass.SECOND_TRY
+                draws = turn if early else None
+            else:
+                draws = turn if tried_in in FIRST_TRIES else None
+                search = None if draws is None else refiner.search(task_plan, None, seed)
             if on_start:
                 on_start(len(stats.attempts) + 1, score, task_plan)
-            budget = first_budget if first else None
-            result = refiner.refine(task_plan, budget, seed)
-            stats.refinement_seconds += result.seconds
+            if search is None:
+                result = refiner.refine(task_plan, None, seed)
+                stats.refinement_seconds += result.seconds
+            else:
+                spent = search.seconds
+                result = search.run(draws)
+                stats.refinement_seconds += search.seconds - spent
+                if result is None:  # not a failure yet, but where its draws failed is news
+                    stopped.add(score, search)
+                    if search.turns == 1:
+                        report = search.report()
+                        failed.record(
+                            task_plan,
+                            report.status,
+                            report.failed_action,
+                            report.colliding,
+                            report.sampler,
+                        )
+                    return None
             record = result.attempt(score, tried_in)
             t = time.perf_counter()
             solution = validated(problem, scorer.name, result, record, stats)
@@ -212,12 +244,10 @@ def plan(
             if solution is not None:
                 stats.success = True
                 return solution
-            if budget is not None and _out_of_draws(result, budget):
-                unfinished.append((score, task_plan))  # not a failure yet
-                return None
-            failed.record(
-                task_plan, record.status, record.failed_action, record.colliding, record.sampler
-            )
+            if search is None or search.turns == 1:  # a stopped one's first stop said
+                failed.record(
+                    task_plan, record.status, record.failed_action, record.colliding, record.sampler
+                )
             stats.infeasible_refined += 1
             stats.prechecked += record.status == AttemptStatus.PRECHECK
             retry = None if round_ is None else round_ + 1
@@ -237,29 +267,21 @@ def plan(
                 waiting.pop(i)
                 retried.add((task_plan.skeleton, round_))
                 solution = attempt(
-                    score, task_plan, False, config.seed + round_, round_, AttemptPass.EARLY_RETRY
+                    score, task_plan, config.seed + round_, round_, AttemptPass.EARLY_RETRY
                 )
                 if solution is not None:
                     return solution
             return None
 
         def second_tries(above: float | None = None) -> Solution | None:
-            """The plans out of their first try's draws, in the order they were tried:
-            those scored over `above` (all when None). Called with the next plan's score
-            before its first try, so no plan is tried before a better-scored one has had
-            the whole budget; plans scored alike (the Baseline's) take turns in the pass."""
+            """The stopped searches (`first_draws`) that go on before a plan scored
+            `above` has its first try (all when None), each for its next turn, the likeliest
+            first (`Stopped.next`)."""
             while not out_of_time():
-                waiting = [i for i, (s, _) in enumerate(unfinished) if above is None or s > above]
-                if not waiting:
+                found = stopped.next(above)
+                if found is None:
                     return None
-                score, task_plan = unfinished.pop(waiting[0])
-                solution = attempt(
-                    score,
-                    task_plan,
-                    first=False,
-                    seed=config.seed + RETRY_SEED,
-                    tried_in=AttemptPass.SECOND_TRY,
-                )
+                solution = attempt(*found)
                 if solution is not None:
                     return solution
             return None
@@ -298,7 +320,7 @@ def plan(
                         continue
                     solution = second_tries(above=score)  # better-scored plans first
                     if solution is not None:
-                        return _finish(solution, stats, start)
+                        return _finish(solution, stats, start, stopped)
                     if config.demote and failed.covers(task_plan):
                         stats.demoted += 1
                         deferred.append((score, task_plan))
@@ -307,10 +329,11 @@ def plan(
                         break
                     solution = attempt(score, task_plan)
                     if solution is not None:
-                        return _finish(solution, stats, start)
-            solution = second_tries()
+                        return _finish(solution, stats, start, stopped)
+            # Before K*'s next batch, whose plans go first only from the threshold up.
+            solution = second_tries(above=config.threshold)
             if solution is not None:
-                return _finish(solution, stats, start)
+                return _finish(solution, stats, start, stopped)
             if found.exhausted or out_of_time():
                 break
 
@@ -331,10 +354,10 @@ def plan(
                 or attempt(score, task_plan, tried_in=AttemptPass.SET_ASIDE)
             )
             if solution is not None:
-                return _finish(solution, stats, start)
+                return _finish(solution, stats, start, stopped)
         solution = second_tries()
         if solution is not None:
-            return _finish(solution, stats, start)
+            return _finish(solution, stats, start, stopped)
         # Refinement samples: a plan that failed may refine with fresh samples. Each plan
         # is tried again with new seeds, one per round, the likeliest tries first.
         counts = failed.failures if config.demote else None
@@ -343,11 +366,10 @@ def plan(
                 break
             if (task_plan.skeleton, round_) in retried:
                 continue
-            solution = attempt(
-                score, task_plan, False, config.seed + round_, None, AttemptPass.RETRY
-            )
+            solution = attempt(score, task_plan, config.seed + round_, None, AttemptPass.RETRY)
             if solution is not None:
-                return _finish(solution, stats, start)
+                return _finish(solution, stats, start, stopped)
+        stats.attempts += stopped.records()
     stats.total_seconds = time.perf_counter() - start
     return Solution(problem=problem, planner=scorer.name, statistics=stats)
 
@@ -409,9 +431,65 @@ def _uninvolved_pulls(problem: Problem) -> Callable[[TaskPlan], bool]:
     return uninvolved
 
 
-def _out_of_draws(result: Refinement, budget: Budget) -> bool:
-    """The refinement ran out of `budget`'s draws (not of its time, not of candidates)."""
-    return result.status == AttemptStatus.TIMEOUT and result.attempts > budget.attempts
+def stopped_odds(score: float, draws: int) -> float:
+    """The odds that a plan is feasible once its search has made `draws` draws without
+    refining, its score read as the odds before any: a feasible plan's search goes
+    `FEASIBLE_HALF_DRAWS` draws more without refining half the time."""
+    p = min(max(score, 0.0), 1.0)
+    kept = p * 0.5 ** (draws / FEASIBLE_HALF_DRAWS)
+    doubt = 1.0 - p
+    return kept / (kept + doubt) if kept + doubt > 0 else 0.0
+
+
+class Stopped:
+    """The searches stopped after a turn (`first_draws`), each with its plan's score.
+    With odds (`odds`), one goes on before a plan scored `above` while its `stopped_odds`
+    beat that score, the likeliest first; without, while its own score does, in the
+    order they stopped. Closed (`with`), it gives up the searches left."""
+
+    def __init__(self, odds: bool) -> None:
+        self.odds = odds
+        self._searches: list[tuple[float, Search]] = []
+
+    def add(self, score: float, search: Search) -> None:
+        self._searches.append((score, search))
+
+    def next(self, above: float | None = None) -> tuple[float, Search] | None:
+        """The (score, search) to go on with before a plan scored `above` (None: any)."""
+        if not self._searches:
+            return None
+        if self.odds:
+            i = max(
+                range(len(self._searches)),
+                key=lambda j: stopped_odds(self._searches[j][0], self._searches[j][1].draws),
+            )
+            score, search = self._searches[i]
+            ahead = stopped_odds(score, search.draws)
+            if above is not None and ahead <= above:
+                return None
+            return self._searches.pop(i)
+        for i, (score, _) in enumerate(self._searches):
+            if above is None or score > above:
+                return self._searches.pop(i)
+        return None
+
+    def __enter__(self) -> Stopped:
+        return self
+
+    def records(self) -> list[PlanAttempt]:
+        """The searches still stopped, as attempts (`AttemptStatus.STOPPED`) with their
+        draws and seconds so far, in the order they stopped."""
+        return [
+            search.report().attempt(
+                score, AttemptPass.FIRST if search.turns == 1 else AttemptPass.SECOND_TRY
+            )
+            for score, search in self._searches
+        ]
+
+    def __exit__(self, *exc: object) -> None:
+        for _, search in self._searches:
+            search.close()
+        self._searches.clear()
 
 
 def validated(
@@ -442,7 +520,8 @@ def validated(
     return solution
 
 
-def _finish(solution: Solution, stats: Statistics, start: float) -> Solution:
+def _finish(solution: Solution, stats: Statistics, start: float, stopped: Stopped) -> Solution:
+    stats.attempts += stopped.records()
     stats.total_seconds = time.perf_counter() - start
     solution.statistics = stats
     return solution

@@ -44,9 +44,12 @@ from shared.schemas import TaskPlan
 from shared.schemas.outcome import AttemptStatus, Sampler
 from shared.schemas.plan import Action, ActionName, next_place
 
-# Outcomes that name the action the samplers gave up on. An `invalid` refinement reached
-# the end, so it says nothing about a step.
-_EVIDENCE = frozenset({AttemptStatus.FAILURE, AttemptStatus.TIMEOUT, AttemptStatus.PRECHECK})
+# Outcomes that name the action the samplers gave up on (a search stopped after a turn,
+# `first_draws`: where its draws failed so far). An `invalid` refinement reached the end,
+# so it says nothing about a step.
+_EVIDENCE = frozenset(
+    {AttemptStatus.FAILURE, AttemptStatus.TIMEOUT, AttemptStatus.PRECHECK, AttemptStatus.STOPPED}
+)
 _ACTING = (ActionName.PICK, ActionName.PULL)  # what makes a part one a plan can change
 
 Parts = frozenset[str]

@@ -45,8 +45,8 @@ class PlanOptions(BaseModel):
     refine_seed: int = Field(0, ge=0, le=MAX_SEED)
     precheck: bool | None = None  # the opening precheck; None: the planner's default
     demote: bool | None = None  # plans that would meet a failure again later; None: default
-    # draws for each plan's first try (a plan out of them is tried again with the whole
-    # budget after the others of its pass); None: the whole budget at once
+    # draws a plan's search makes in one turn (a plan not refined in them goes on later
+    # from where its search stopped); None: the whole budget at once
     first_draws: int | None = Field(None, ge=1, le=MAX_ATTEMPTS)
     # with a scorer whose scores are odds (pigi, oracle): a plan that failed in sampling is
     # tried again once its odds after the failure beat the next plan's score (on by default)

@@ -16,13 +16,16 @@ class AttemptStatus(StrEnum):
     TIMEOUT = "timeout"  # the plan's budget (draws or seconds) ran out first
     PRECHECK = "precheck"  # stopped before any sampling: doors, a lid, no grasp that fits
     INVALID = "invalid"  # refined, but the validator refused the trajectory
+    # its search ran in turns (`first_draws`) and was still stopped, draws unspent, when the
+    # planner ended (a solution found first): no failure, and no refinement either
+    STOPPED = "stopped"
 
 
 class AttemptPass(StrEnum):
     """The pass of the batch-sorted planner that tried a plan (`batch_sorted.py`)."""
 
     FIRST = "first"  # its batch's plans over the batch's floor, in descending score
-    SECOND_TRY = "second try"  # the whole budget after a first try's fewer draws (`first_draws`)
+    SECOND_TRY = "second try"  # a search stopped after its first turn, gone on (`first_draws`)
     EARLY_RETRY = "early retry"  # failed once, tried again before set-aside plans it beats
     SET_ASIDE = "set aside"  # under its batch's floor, demoted, or pulling a door no goal involves
     RETRY = "retry"  # every plan again with fresh draws, once all have failed
@@ -86,6 +89,8 @@ def describe(
     where = f"action {failed_action} ({action})" if failed_action is not None else "plan"
     if status == AttemptStatus.INVALID:
         return f"{status}: the validator refused the refined plan: {violation}"
+    if status == AttemptStatus.STOPPED and failed_action is None:
+        return f"{status}: its draws so far met no failure"
     if status == AttemptStatus.PRECHECK and sampler == Sampler.COVER:
         return f"{status}: {where}: the way in from above is covered by " + ", ".join(colliding)
     if status == AttemptStatus.PRECHECK and sampler == Sampler.HAND:

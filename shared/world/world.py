@@ -207,6 +207,22 @@ class World:
             self._robot.set_base(*state.robot_base)
             self._robot.set_arm(state.robot_arm)
 
+    def snapshot(self) -> int:
+        """An exact copy of every pose and joint now, kept in the physics client until
+        `drop`ped (`state` and `restore` round a pose through its yaw; this does not). A
+        snapshot holds the bodies there are, so the hand, loaded on first use, is loaded
+        first: a later first use would leave the snapshot nothing to restore into."""
+        if self._robot is not None:
+            self.hand  # noqa: B018 (loaded, not used)
+        return self.client.saveState()
+
+    def back_to(self, snapshot: int) -> None:
+        """Put every pose and joint back as they were at `snapshot`, exactly."""
+        self.client.restoreState(stateId=snapshot)
+
+    def drop(self, snapshot: int) -> None:
+        self.client.removeState(snapshot)
+
     @contextmanager
     def saved(self) -> Iterator[WorldState]:
         """Restore the world to its current state on exit, whatever happened inside."""

@@ -53,6 +53,7 @@ class Context:
     upper: np.ndarray
     deadline: float
     attempts: int = 0
+    stop_at: int | None = None  # the search stops before a draw past this many (`Search`)
     failures: Counter[tuple[int, Sampler]] = field(default_factory=Counter)
 
     @classmethod

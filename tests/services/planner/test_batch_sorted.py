@@ -100,37 +100,6 @@ def test_a_failed_step_sets_the_plans_that_take_it_aside():
     assert demoting.infeasible_refined <= plain.infeasible_refined
 
 
-def test_a_plan_out_of_its_first_draws_is_tried_again_with_the_whole_budget():
-    """With `first_draws` below what the solution needs (a three-action plan takes three
-    draws at least), its first try runs out of draws, is not counted as a failure, and its
-    second try, with the whole budget, refines it."""
-    from tests.builders import one_fridge_problem
-
-    problem = one_fridge_problem(door_angle=0.0)
-    config = PlannerConfig.from_options(max_seconds=60.0, first_draws=2)
-    assert config.first_budget is not None and config.first_budget.attempts == 2
-    solution = plan(problem, BaselineScorer(), config)
-    stats = solution.statistics
-    assert stats.success
-    tries = [a for a in stats.attempts if a.plan == solution.plan.skeleton]
-    assert [a.status for a in tries] == [AttemptStatus.TIMEOUT, AttemptStatus.SUCCESS]
-    assert tries[0].attempts == 3  # the draw that found the budget spent
-    failures = [a for a in stats.attempts if a.status != AttemptStatus.SUCCESS]
-    out_of_draws = [a for a in failures if a.status == AttemptStatus.TIMEOUT and a.attempts == 3]
-    assert stats.infeasible_refined == len(failures) - len(out_of_draws)
-    # the same config plans the same way again
-    again = plan(problem, BaselineScorer(), config).statistics
-    assert [(a.plan, a.status, a.attempts) for a in again.attempts] == [
-        (a.plan, a.status, a.attempts) for a in stats.attempts
-    ]
-
-
-def test_first_draws_at_or_over_the_budget_change_nothing():
-    assert PlannerConfig.from_options(first_draws=None).first_budget is None
-    assert PlannerConfig.from_options(first_draws=30, plan_attempts=30).first_budget is None
-    assert PlannerConfig.from_options(first_draws=10, plan_attempts=30).first_budget.attempts == 10
-
-
 def test_job_options_and_the_cli_carry_first_draws():
     from services.cli.main import _plan_config, build_parser
     from services.planner.jobs import planner_config
@@ -156,20 +125,26 @@ class _Ranked:
         return [self.table.get(p.skeleton, 0.6) for p in plans]
 
 
-def test_a_better_scored_plan_out_of_its_first_draws_goes_before_worse_ones():
-    """With a model's scores, the top plan that ran out of its first draws has its second
-    try before any lower-scored plan has its first."""
+def test_a_better_scored_plan_stopped_after_its_first_draws_goes_on_before_worse_ones():
+    """With a model's scores, the top plan whose search stopped after its first draws goes
+    on before any lower-scored plan has its first try; read as odds, while its odds after
+    those draws still beat the next plan's score."""
     from tests.builders import one_fridge_problem
 
     problem = one_fridge_problem(door_angle=0.0)
     best = "pull(fridge1::door1) pick(tomato1) place(tomato1, fridge1::space1)"
     config = PlannerConfig.from_options(max_seconds=60.0, first_draws=2)
-    solution = plan(problem, _Ranked({best: 0.9}), config)
+    for scorer in (_Ranked({best: 0.9}), _Odds({best: 0.9}, rest=0.6)):
+        solution = plan(problem, scorer, config)
+        assert solution.plan.skeleton == best
+        assert [(a.plan, a.status, a.tried_in) for a in solution.statistics.attempts] == [
+            (best, AttemptStatus.SUCCESS, AttemptPass.SECOND_TRY)
+        ]
+    # Odds 0.62 fall under 0.6 after two draws without a refinement: the next plan first.
+    solution = plan(problem, _Odds({best: 0.62}, rest=0.6), config)
     assert solution.plan.skeleton == best
-    assert [(a.plan, a.status) for a in solution.statistics.attempts] == [
-        (best, AttemptStatus.TIMEOUT),
-        (best, AttemptStatus.SUCCESS),
-    ]
+    tried = [a.plan for a in solution.statistics.attempts]
+    assert tried[-1] == best and len(tried) > 1
 
 
 class _First(Exception):
