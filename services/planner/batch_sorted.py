@@ -63,9 +63,11 @@ FALLBACK = 1e-4
 # fridge-to-fridge training problems' solutions, 8 fresh seeds each, 45% not refined after
 # 10 draws, 25% after 20, 15% after 30).
 FEASIBLE_HALF_DRAWS = 10
-# How often a feasible plan fails one refinement at the default budget: a plan labelled
-# feasible refined again in 69-71% of fresh tries (bench/label_repeat.py, both Fridges sets).
-FEASIBLE_FAILS = 0.3
+# How often a feasible plan fails one refinement at the default budget: the solutions of 30
+# training problems per Fridges set refined again in 85% and 84% of fresh tries
+# (`bench/draws_to_refine.py`; 0.3 from the refiner before the first action drew until the
+# budget is out; the 50 test problems per set, draw 0, were decided alike with either).
+FEASIBLE_FAILS = 0.15
 # The passes in which a plan has its first try (its search in turns, with `first_draws`).
 FIRST_TRIES = frozenset({AttemptPass.FIRST, AttemptPass.SET_ASIDE})
 # The failures fresh draws may undo (`early_retries`): a sampler ran out, or the budget did.

@@ -385,7 +385,7 @@ class _Odds(_Ranked):
 
 def test_early_retries_try_a_likely_plan_again_before_set_aside_ones(refined_only):
     """The best plan (0.95) fails its first try in sampling and the next (0.9) fails too;
-    the rest are set aside (0.3). The best plan's odds after its failure (0.85) beat
+    the rest are set aside (0.3). The best plan's odds after its failure (0.74) beat
     theirs, so with `early_retries` it is tried again (the next round's draws) before them
     and refines; without, every set-aside plan goes first."""
     from services.planner.batch_sorted import retry_odds
