@@ -246,7 +246,7 @@ def plan(
             if solution is not None:
                 stats.success = True
                 return solution
-            if search is None or search.turns == 1:  # a stopped one's first stop said
+            if search is None or search.turns == 1:  # else recorded at its first stop
                 failed.record(
                     task_plan, record.status, record.failed_action, record.colliding, record.sampler
                 )

@@ -89,8 +89,12 @@ def describe(
     where = f"action {failed_action} ({action})" if failed_action is not None else "plan"
     if status == AttemptStatus.INVALID:
         return f"{status}: the validator refused the refined plan: {violation}"
-    if status == AttemptStatus.STOPPED and failed_action is None:
-        return f"{status}: its draws so far met no failure"
+    hits = f"; collisions with {', '.join(colliding)}" if colliding else ""
+    if status == AttemptStatus.STOPPED:
+        if failed_action is None:
+            return f"{status}: its draws so far met no failure"
+        most = f" ({sampler}, most)" if sampler is not None else ""
+        return f"{status}: {where} failed its draws so far{most}{hits}"
     if status == AttemptStatus.PRECHECK and sampler == Sampler.COVER:
         return f"{status}: {where}: the way in from above is covered by " + ", ".join(colliding)
     if status == AttemptStatus.PRECHECK and sampler == Sampler.HAND:
@@ -99,6 +103,5 @@ def describe(
         return f"{status}: {where}: no grasp fits " + ", ".join(colliding) + " for its next place"
     if status == AttemptStatus.PRECHECK:
         return f"{status}: {where}: the way through the front is shut by " + ", ".join(colliding)
-    hits = f"; collisions with {', '.join(colliding)}" if colliding else ""
     ran_out = f"{sampler} ran out" if sampler is not None else "nothing to sample"
     return f"{status}: {where}: {ran_out}{hits}"

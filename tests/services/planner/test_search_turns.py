@@ -194,3 +194,16 @@ def test_where_a_stopped_search_failed_so_far_demotes_the_plans_that_meet_it():
     assert failed.covers(plan_)
     failed.record(TaskPlan.parse(PICK_PLACE), AttemptStatus.STOPPED, None)  # nothing failed
     assert len(failed) == 1
+
+
+def test_a_stopped_search_reads_as_where_its_draws_failed_so_far():
+    from shared.schemas.outcome import Sampler, describe
+
+    assert describe(AttemptStatus.STOPPED) == "stopped: its draws so far met no failure"
+    line = describe(
+        AttemptStatus.STOPPED, "place(tomato1, fridge1::space1)", 2, Sampler.APPROACH, ["table1"]
+    )
+    assert line == (
+        "stopped: action 2 (place(tomato1, fridge1::space1)) failed its draws so far "
+        "(approach, most); collisions with table1"
+    )
