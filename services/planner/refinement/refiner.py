@@ -97,8 +97,9 @@ class Search:
     with the plan's draws unspent. Between turns the refiner's World is as the search
     found it, so other plans can be refined in it; the next turn puts the world back where
     this search stood and goes on with the same generators, so a search run in turns
-    makes exactly the draws, and ends exactly as, one run at once. A stopped search that
-    will not be run again is `close`d."""
+    makes exactly the draws, and ends exactly as, one run at once; once it has ended, the
+    world is as a plain `refine` leaves it. A stopped search that will not be run again is
+    `close`d."""
 
     def __init__(self, refiner: Refiner, ctx: Context, plan: TaskPlan) -> None:
         self.refiner = refiner
@@ -125,7 +126,7 @@ class Search:
             return self.result
         world, ctx = self.refiner.world, self.ctx
         start = time.perf_counter()
-        found = None if draws is None else world.snapshot()  # a run to the end stops not
+        found = None if draws is None else world.snapshot()  # a turn with no quota ends
         ctx.deadline = start + self._left
         ctx.stop_at = None if draws is None else ctx.attempts + draws
         self.turns += 1
