@@ -115,9 +115,40 @@ def _plan_config(args: argparse.Namespace):
     )
 
 
+class PlanProgress:
+    """`pigi plan`'s lines as the planner goes: each plan it starts refining, and how each
+    refinement ended. With `--first-draws` a search stops after its turn and goes on later:
+    a plan started while the one before it has not ended says that one stopped, and a
+    stopped plan's next turn, after others, says it goes on."""
+
+    def __init__(self, out=None) -> None:
+        self.out = out
+        self._pending: set[str] = set()  # started, not ended
+        self._last: str | None = None
+
+    def _print(self, line: str) -> None:
+        print(line, file=self.out, flush=True)
+
+    def started(self, i: int, score: float, task_plan) -> None:
+        key = task_plan.skeleton
+        if key == self._last and key in self._pending:
+            return  # its next turn, nothing between
+        if self._last in self._pending:
+            self._print("     stopped: its turn's draws are spent; it goes on later")
+        verb = "going on with" if key in self._pending else "refining"
+        self._pending.add(key)
+        self._last = key
+        self._print(f"{i:3d}  score {score:.2f}  {verb} {task_plan}")
+
+    def finished(self, record) -> None:
+        self._pending.discard(record.plan)
+        # The reason is rendered from the typed attempt; it names the status when it failed.
+        self._print(f"     {record.reason} ({record.seconds:.2f} s)")
+
+
 def _plan(args: argparse.Namespace) -> None:
     from services.planner.batch_sorted import plan
-    from shared.schemas.solution import PlanAttempt
+    from shared.schemas.outcome import AttemptStatus
 
     problem = _problem_from_args(args)
     scorer = _scorer(args)
@@ -128,23 +159,21 @@ def _plan(args: argparse.Namespace) -> None:
         flush=True,
     )
 
-    def started(i: int, score: float, task_plan) -> None:
-        print(f"{i:3d}  score {score:.2f}  refining {task_plan}", flush=True)
-
-    def finished(record: PlanAttempt) -> None:
-        # The reason is rendered from the typed attempt; it names the status when it failed.
-        print(f"     {record.reason} ({record.seconds:.2f} s)", flush=True)
-
+    progress = PlanProgress()
     try:
-        solution = plan(problem, scorer, config, on_attempt=finished, on_start=started)
+        solution = plan(
+            problem, scorer, config, on_attempt=progress.finished, on_start=progress.started
+        )
     except KeyError as err:
         raise CliError(str(err).strip("'\"")) from None
     s = solution.statistics
     if s.scorer_unavailable:
         print("warning: the scorer could not be reached; plans were refined in baseline order")
+    left = sum(a.status == AttemptStatus.STOPPED for a in s.attempts)
     print(
-        f"{'solved' if s.success else 'not solved'}: {len(s.attempts)} plans refined, "
-        f"{s.infeasible_refined} infeasible before the solution; task planning "
+        f"{'solved' if s.success else 'not solved'}: {len(s.attempts) - left} plans refined"
+        + (f" ({left} more stopped part way)" if left else "")
+        + f", {s.infeasible_refined} infeasible before the solution; task planning "
         f"{s.task_planning_seconds:.2f} s, scoring {s.scoring_seconds:.2f} s, refinement "
         f"{s.refinement_seconds:.2f} s, total {s.total_seconds:.2f} s"
     )

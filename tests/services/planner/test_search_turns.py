@@ -207,3 +207,27 @@ def test_a_stopped_search_reads_as_where_its_draws_failed_so_far():
         "stopped: action 2 (place(tomato1, fridge1::space1)) failed its draws so far "
         "(approach, most); collisions with table1"
     )
+
+
+def test_pigi_plan_says_when_a_search_stops_and_goes_on():
+    import io
+
+    from services.cli.main import PlanProgress
+    from shared.schemas.solution import PlanAttempt
+
+    out = io.StringIO()
+    progress = PlanProgress(out)
+    a, b = TaskPlan.parse(PULL_PICK_PLACE), TaskPlan.parse(PICK_PLACE)
+    progress.started(1, 0.9, a)
+    progress.started(1, 0.9, a)  # its next turn at once: nothing new to say
+    progress.started(1, 0.6, b)
+    progress.finished(PlanAttempt(plan=b.skeleton, score=0.6, status="precheck", seconds=0.01))
+    progress.started(2, 0.9, a)
+    progress.finished(PlanAttempt(plan=a.skeleton, score=0.9, status="success", seconds=0.5))
+    lines = out.getvalue().splitlines()
+    assert [line.split()[3:5] for line in lines if "score" in line] == [
+        ["refining", "pull(fridge1::door1)"],
+        ["refining", "pick(tomato1)"],
+        ["going", "on"],
+    ]
+    assert lines[1].strip().startswith("stopped:") and lines[-1].strip().startswith("refined")
