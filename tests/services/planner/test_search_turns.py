@@ -231,3 +231,11 @@ def test_pigi_plan_says_when_a_search_stops_and_goes_on():
         ["going", "on"],
     ]
     assert lines[1].strip().startswith("stopped:") and lines[-1].strip().startswith("refined")
+
+
+def test_a_refiner_closes_the_searches_left_stopped_before_its_world():
+    with Refiner(one_fridge_problem(door_angle=0.0), seed=0) as refiner:
+        search = refiner.search(TaskPlan.parse(PULL_PICK_PLACE))
+        assert search.run(2) is None
+    assert search._run.gi_frame is None  # closed while the world was still there
+    assert refiner.world.client is None
