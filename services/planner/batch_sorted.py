@@ -381,8 +381,15 @@ def retry_odds(score: float, failed: int) -> float:
     the odds before any: a feasible plan fails a refinement `FEASIBLE_FAILS` of the time,
     an infeasible one always. A score of 1 (the Baseline's, a label the Oracle knows) stays
     1; a score of 0 stays 0."""
+    return _odds_after(score, FEASIBLE_FAILS**failed)
+
+
+def _odds_after(score: float, unrefined: float) -> float:
+    """The odds that a plan is feasible after evidence that a feasible plan shows with
+    probability `unrefined` and an infeasible one always (no refinement yet), its score
+    read as the odds before it; a score is clipped to [0, 1]."""
     p = min(max(score, 0.0), 1.0)
-    kept = p * FEASIBLE_FAILS**failed
+    kept = p * unrefined
     doubt = 1.0 - p
     return kept / (kept + doubt) if kept + doubt > 0 else 0.0
 
@@ -437,10 +444,7 @@ def stopped_odds(score: float, draws: int) -> float:
     """The odds that a plan is feasible once its search has made `draws` draws without
     refining, its score read as the odds before any: a feasible plan's search goes
     `FEASIBLE_HALF_DRAWS` draws more without refining half the time."""
-    p = min(max(score, 0.0), 1.0)
-    kept = p * 0.5 ** (draws / FEASIBLE_HALF_DRAWS)
-    doubt = 1.0 - p
-    return kept / (kept + doubt) if kept + doubt > 0 else 0.0
+    return _odds_after(score, 0.5 ** (draws / FEASIBLE_HALF_DRAWS))
 
 
 class Stopped:
