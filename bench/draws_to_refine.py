@@ -6,8 +6,8 @@ which a feasible plan's search goes `FEASIBLE_HALF_DRAWS` more draws without ref
 the time. This bench measures that on a dataset's problems (training data, not the test
 seeds): each drawn problem's solution, refined `--seeds` times with draws no labelling pass
 used, and for each draw count d the share of tries not refined by then (the survival S(d)),
-beside the model's 0.5 ** (d / FEASIBLE_HALF_DRAWS). It also gives the share of a turn of
-each size that ends in a refinement.
+beside the model's 0.5 ** (d / FEASIBLE_HALF_DRAWS), and the share of tries that refine
+within the whole budget.
 
 Usage: python bench/draws_to_refine.py --dataset data/fridge-to-fridge [--problems 40]
            [--seeds 8] [--out bench/results/draws_to_refine_fridge-to-fridge.json]
