@@ -72,6 +72,8 @@ def _train(args: argparse.Namespace) -> None:
         model["shuts"] = True
     if args.sizes:
         model["sizes"] = True
+    if args.clearances:
+        model["clearances"] = True
     if args.plan_values:
         model["plan_values"] = True
     if args.context_once:
@@ -262,6 +264,12 @@ def add_train_parser(subparsers) -> argparse.ArgumentParser:
         action="store_true",
         help="init literals give every body, door and region its size, which its image "
         "(a crop scaled to fit) does not (Extent(obj, s); docs/model.md)",
+    )
+    p.add_argument(
+        "--clearances",
+        action="store_true",
+        help="a pull's token carries how near its handle's path comes to the open doors "
+        "beside it, given the plan's earlier pulls (docs/model.md)",
     )
     p.add_argument(
         "--plan-values",

@@ -10,11 +10,13 @@ an object with neither gets the learned "no image" embedding (see docs/model.md)
 from __future__ import annotations
 
 import contextlib
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from services.scorer.values import SIZED_VALUE_DIM, value_vector
+from services.scorer.values import CLEARED_VALUE_DIM, clearance_vector, value_vector
+from shared.domain.door_arcs import pull_clearance, siblings
 from shared.domain.literals import init_literals
 from shared.schemas import Literal, Problem, TaskPlan, Value
 from shared.schemas.io import SchemaError
@@ -41,7 +43,7 @@ class ProblemFeatures:
     objects: list[str]  # the object table, in order of first appearance
     crops: np.ndarray  # (O, C, H, W, 3) uint8; zeros where has_image is False
     has_image: np.ndarray  # (O,) bool
-    values: np.ndarray  # (V, SIZED_VALUE_DIM) float32 (`values.value_vector`)
+    values: np.ndarray  # (V, CLEARED_VALUE_DIM) float32 (`values.value_vector`)
     goal: list[list[Element]]
     init: list[list[Element]]
     parents: bool = False  # a part's tokens carry its body too (see `part_body`)
@@ -49,6 +51,9 @@ class ProblemFeatures:
     # indices of each object's own init literals (its pose, a door's angle and panel).
     plan_values: bool = False
     object_values: dict[str, list[int]] = field(default_factory=dict)
+    # With `clearances`, a pull's token carries the value of its clearance given which of
+    # its door's siblings the plan pulled before it: (door, those siblings) -> value index.
+    pull_values: dict[tuple[str, frozenset[str]], int] = field(default_factory=dict)
     index: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -133,11 +138,12 @@ def featurize(
     plan_values: bool = False,
     shuts: bool = False,
     sizes: bool = False,
+    clearances: bool = False,
 ) -> ProblemFeatures:
     """The object, value and token tables of one problem; `crops` maps name -> per-camera;
     `parents` as in `part_body`, `door_poses` as in `init_literals` (the model's config
-    says which it was trained with, as `shuts` and `sizes`); `plan_values` as in
-    `ProblemFeatures`."""
+    says which it was trained with, as `shuts` and `sizes`); `plan_values` and
+    `clearances` as in `ProblemFeatures`."""
     objects: dict[str, int] = {}  # first appearance in goal then init: crop-independent
     values: list[np.ndarray] = []
     goal = _literal_tokens(list(problem.goal), vocab, objects, values, problem, parents)
@@ -156,7 +162,8 @@ def featurize(
         if source is not None:
             images[i] = np.stack(crops[source])
             has[i] = True
-    table = np.stack(values) if values else np.zeros((0, SIZED_VALUE_DIM), np.float32)
+    pulls = _pull_values(problem, values) if clearances else {}
+    table = np.stack(values) if values else np.zeros((0, CLEARED_VALUE_DIM), np.float32)
     return ProblemFeatures(
         key=key or f"{problem.problem_set}:{problem.seed}",
         objects=names,
@@ -168,7 +175,27 @@ def featurize(
         parents=parents,
         plan_values=plan_values,
         object_values=owned,
+        pull_values=pulls,
     )
+
+
+MAX_SIBLINGS = 3  # a door with more siblings reads its clearance as the scene has them
+
+
+def _pull_values(problem: Problem, values: list[np.ndarray]) -> dict:
+    """Each door's clearance for every set of its siblings a plan may have pulled before
+    it (`door_arcs.pull_clearance`), appended to `values`; keyed as `pull_values`."""
+    out: dict[tuple[str, frozenset[str]], int] = {}
+    for body in problem.scene.bodies:
+        for door in body.doors:
+            names = [d.name for d in siblings(body, door)]
+            if len(names) > MAX_SIBLINGS:
+                names = []
+            for r in range(len(names) + 1):
+                for pulled in itertools.combinations(names, r):
+                    values.append(clearance_vector(pull_clearance(body, door, pulled)))
+                    out[(f"{body.name}::{door.name}", frozenset(pulled))] = len(values) - 1
+    return out
 
 
 def featurize_for(
@@ -187,11 +214,13 @@ def featurize_for(
         plan_values=config.plan_values,
         shuts=config.shuts,
         sizes=config.sizes,
+        clearances=config.clearances,
     )
 
 
 def plan_tokens(plan: TaskPlan, vocab: Vocabulary, feats: ProblemFeatures) -> list[list[Element]]:
     tokens = []
+    pulled: set[str] = set()  # the doors pulled so far, as `body::door`
     for action in plan.actions:
         elements: list[Element] = [(TEXT, vocab(str(action.name)))]
         for arg in action.args:
@@ -203,5 +232,18 @@ def plan_tokens(plan: TaskPlan, vocab: Vocabulary, feats: ProblemFeatures) -> li
                 elements.append((OBJECT, feats.index[body]))
             if feats.plan_values:
                 elements += [(VALUE, i) for i in feats.object_values.get(arg, [])]
+        if feats.pull_values and action.name == "pull" and action.args:
+            elements += _clearance(feats, action.args[0], pulled)
+            pulled.add(action.args[0])
         tokens.append(elements)
     return tokens
+
+
+def _clearance(feats: ProblemFeatures, door: str, pulled: set[str]) -> list[Element]:
+    """The element of a pull's clearance, given the doors the plan pulled before it."""
+    body = door.partition("::")[0]
+    before = frozenset(
+        d.partition("::")[2] for d in pulled if d != door and d.partition("::")[0] == body
+    )
+    index = feats.pull_values.get((door, before), feats.pull_values.get((door, frozenset())))
+    return [] if index is None else [(VALUE, index)]

@@ -19,7 +19,7 @@ from torch import nn
 from services.scorer.calibration import IDENTITY
 from services.scorer.features import GOAL, INIT, OBJECT, PLAN, TEXT, VALUE
 from services.scorer.images import build_image_encoder
-from services.scorer.values import SIZED_VALUE_DIM, VALUE_DIM
+from services.scorer.values import CLEARED_VALUE_DIM, SIZED_VALUE_DIM, VALUE_DIM
 from services.scorer.vocab import SENTENCE_DIM, default_words
 
 
@@ -47,6 +47,10 @@ class PigiConfig:
     # init literals give every body, door and region its size (extents.py); value_dim
     # follows (values.SIZED_VALUE_DIM)
     sizes: bool = False
+    # A pull's token carries its clearance: how near the handle's path comes to the open
+    # doors beside it, given the plan's earlier pulls (door_arcs.py); value_dim follows
+    # (values.CLEARED_VALUE_DIM)
+    clearances: bool = False
     # Each object's image embedding plus an identity tag: two doors that look alike stay
     # two objects. Tags are shuffled per problem in training (`shuffled_tags`), so a tag
     # means "the same object as elsewhere in this sequence", never a particular object.
@@ -77,6 +81,8 @@ class PigiConfig:
     def __post_init__(self) -> None:
         if self.sizes:  # a size's flag and numbers follow the first VALUE_DIM (values.py)
             self.value_dim = SIZED_VALUE_DIM
+        if self.clearances:  # a clearance's flag and number follow the sizes'
+            self.value_dim = CLEARED_VALUE_DIM
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -92,6 +98,7 @@ class PigiConfig:
         d.setdefault("plan_values", False)
         d.setdefault("shuts", False)
         d.setdefault("sizes", False)
+        d.setdefault("clearances", False)
         d.setdefault("context_once", False)
         d.setdefault("step_head", False)
         d.setdefault("plan_causal", False)

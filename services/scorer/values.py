@@ -8,7 +8,9 @@ one vector of sum(lengths) numbers and prefixed with a one-hot of its type (pape
 Sizes (`Extent` literals, `pigi train --sizes`) came later: their flag and numbers follow
 those VALUE_DIM, so a vector's first VALUE_DIM numbers are what models before them read
 (`PigiConfig.value_dim`). Each extent is on a log scale, 1 cm to 3 m onto [0, 1]: an item,
-a door and a table differ by tens of times, and each matters at its own scale.
+a door and a table differ by tens of times, and each matters at its own scale. A pull's
+clearance (`pigi train --clearances`, `shared/domain/door_arcs.py`) came after them: its
+flag and its metres over `FAR` follow the sizes' numbers.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import math
 
 import numpy as np
 
+from shared.domain.door_arcs import FAR
 from shared.schemas import Literal, Scene, Value, ValueKind
 from shared.schemas.literals import VALUE_LENGTH
 
@@ -24,6 +27,7 @@ KINDS = [ValueKind.POSE, ValueKind.ANGLE, ValueKind.BCONF]
 OFFSETS = {k: sum(VALUE_LENGTH[j] for j in KINDS[:i]) for i, k in enumerate(KINDS)}
 VALUE_DIM = len(KINDS) + sum(VALUE_LENGTH[k] for k in KINDS)  # 3 + 8 = 11
 SIZED_VALUE_DIM = VALUE_DIM + 1 + VALUE_LENGTH[ValueKind.SIZE]  # a size's flag, then 3
+CLEARED_VALUE_DIM = SIZED_VALUE_DIM + 2  # a pull's clearance: its flag, then 1
 SIZE_RANGE = (0.01, 3.0)  # metres: the extents the log scale maps onto [0, 1]
 
 NORMALISATION = {
@@ -33,6 +37,8 @@ NORMALISATION = {
     "layout": f"one-hot over {[str(k) for k in KINDS]} then the padded tuple ({VALUE_DIM})",
     "size": f"after those, a size flag and log(extent / {SIZE_RANGE[0]} m) / "
     f"log({SIZE_RANGE[1]} / {SIZE_RANGE[0]}), clipped to [0, 1] ({SIZED_VALUE_DIM})",
+    "clearance": f"after those, a clearance flag and metres / {FAR} m, clipped to [0, 1] "
+    f"({CLEARED_VALUE_DIM})",
 }
 
 
@@ -72,13 +78,13 @@ def normalise(value: Value, scene: Scene, upper: float | None = None) -> list[fl
 
 
 def value_vector(value: Value, scene: Scene, literal: Literal | None = None) -> np.ndarray:
-    """The one-hot-typed, zero-padded feature vector of one value (SIZED_VALUE_DIM long; a
-    model without sizes reads the first VALUE_DIM)."""
+    """The one-hot-typed, zero-padded feature vector of one value (CLEARED_VALUE_DIM long;
+    a model without sizes reads the first VALUE_DIM)."""
     upper = None
     if value.kind == ValueKind.ANGLE and literal is not None:
         limits = door_limits(scene)
         upper = next((limits[a] for a in literal.objects if a in limits), None)
-    out = np.zeros(SIZED_VALUE_DIM, dtype=np.float32)
+    out = np.zeros(CLEARED_VALUE_DIM, dtype=np.float32)
     if value.kind == ValueKind.SIZE:
         out[VALUE_DIM] = 1.0
         start = VALUE_DIM + 1
@@ -87,4 +93,13 @@ def value_vector(value: Value, scene: Scene, literal: Literal | None = None) -> 
         start = len(KINDS) + OFFSETS[value.kind]
     numbers = normalise(value, scene, upper)
     out[start : start + len(numbers)] = numbers
+    return out
+
+
+def clearance_vector(metres: float) -> np.ndarray:
+    """The feature vector of a pull's clearance (`door_arcs.pull_clearance`), laid out as
+    `value_vector`'s are."""
+    out = np.zeros(CLEARED_VALUE_DIM, dtype=np.float32)
+    out[SIZED_VALUE_DIM] = 1.0
+    out[SIZED_VALUE_DIM + 1] = float(np.clip(metres / FAR, 0.0, 1.0))
     return out

@@ -31,7 +31,7 @@ from services.planner.problems.errors import SamplingFailed
 from services.planner.problems.openable import unopenable_goal
 from services.planner.problems.state import item_names, label_stem, rounded, with_state
 from services.planner.refinement.place import MIN_LEVEL_Z
-from services.planner.refinement.pull import BLOCKING_DEPTH, opening_floor
+from services.planner.refinement.pull import BLOCKING_DEPTH
 from shared.assets import (
     BASE_CABINETS,
     BOTTLES,
@@ -52,6 +52,7 @@ from shared.assets.counter import CounterAsset, Hole
 from shared.assets.items import ItemAsset
 from shared.assets.pot import PotAsset
 from shared.assets.sampling import uniform
+from shared.domain.door_arcs import opening_floor
 from shared.schemas import AABB, Body, Literal, Pose, Problem, Region, RobotConfig, Scene
 from shared.world import World
 from shared.world.robot import HAND_HALF_WIDTH, PALM_DEPTH, TUCKED_ARM
@@ -682,7 +683,7 @@ def _swings_blocked(
     world: World, angles: dict[str, float], doors: list[tuple[str, float]], bodies: set[str]
 ) -> list[tuple[str, str]]:
     """The doors of `bodies` (the goal regions') that no pull can open, each with what it
-    meets: a pull opens a door at least to `pull.opening_floor`, and the action set has
+    meets: a pull opens a door at least to `door_arcs.opening_floor`, and the action set has
     no push, so a door whose swing there meets a neighbour's open door (or anything else
     standing) leaves its space shut for good. Checked in steps of SWING_STEP."""
     blocked = []

@@ -13,20 +13,14 @@ from services.planner.refinement import arm, base
 from services.planner.refinement.collision import COLLISION_TOLERANCE
 from services.planner.refinement.context import Context, Step
 from services.planner.refinement.frames import gripper_orientation
+from shared.domain.door_arcs import opening_floor
 from shared.schemas import Action
 from shared.schemas.outcome import Sampler
 from shared.schemas.solution import MAX_BASE_STEP, MAX_BASE_TURN, MAX_DOOR_STEP, Binding, Segment
 from shared.world.robot import TUCKED_ARM
 
-MIN_OPENING = 1.2  # rad: a pull opens a door at least this far (or 0.5 rad past where it is)
 BLOCKING_DEPTH = COLLISION_TOLERANCE / 2  # stricter than the validator, as every check here
 BACK_STEPS = 4  # waypoints of the base backing off the handle, APPROACH in all
-
-
-def opening_floor(angle: float, upper: float) -> float:
-    """The least angle a pull opens a door standing at `angle` to (draws go from there to
-    the door's `upper` limit)."""
-    return min(upper, max(angle + 0.5, MIN_OPENING))
 
 
 def handle(ctx: Context, door: str, angle: float):

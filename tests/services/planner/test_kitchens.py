@@ -336,7 +336,8 @@ def test_every_door_of_a_goal_cabinet_can_swing_open(problem_set, blocked_before
     goal cabinet's door whose swing meets a neighbour's open door would leave its space
     shut for good: the generator draws again (`blocked_before`: a seed whose problem was
     generated so before, and unsolved)."""
-    from services.planner.refinement.pull import BLOCKING_DEPTH, opening_floor
+    from services.planner.refinement.pull import BLOCKING_DEPTH
+    from shared.domain.door_arcs import opening_floor
 
     for seed in [*range(6), blocked_before]:
         p = problem(problem_set, seed)

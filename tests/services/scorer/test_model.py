@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from services.scorer.batch import Item, collate
@@ -123,7 +124,7 @@ def test_sizes_add_an_extent_token_per_part_read_only_by_a_model_trained_with_th
     and three numbers after the first VALUE_DIM; a model without sizes (as every model
     before them) reads those first VALUE_DIM numbers alone, and scores as it did."""
     from services.scorer.features import featurize_for
-    from services.scorer.values import SIZED_VALUE_DIM, VALUE_DIM
+    from services.scorer.values import CLEARED_VALUE_DIM, SIZED_VALUE_DIM, VALUE_DIM
 
     problem = one_fridge_problem(0.0)
     scene = problem.scene
@@ -135,7 +136,7 @@ def test_sizes_add_an_extent_token_per_part_read_only_by_a_model_trained_with_th
     sized = featurize_for(sized_cfg, problem, crops, vocab)
     parts = len(scene.bodies) + len(scene.door_names()) + len(scene.regions)
     assert len(sized.init) == len(plain.init) + parts
-    assert plain.values.shape[1] == sized.values.shape[1] == SIZED_VALUE_DIM
+    assert plain.values.shape[1] == sized.values.shape[1] == CLEARED_VALUE_DIM
     flags = sized.values[:, VALUE_DIM]
     assert flags.sum() == parts and not sized.values[flags == 1, :VALUE_DIM].any()
     assert not plain.values[:, VALUE_DIM:].any()
@@ -239,3 +240,51 @@ def test_every_scene_category_has_a_phrase():
     from shared.schemas.scene import Category
 
     assert {f"@{c}" for c in Category} <= set(PHRASES)
+
+
+def test_clearances_give_each_pull_its_value_by_the_pulls_before_it():
+    """With `clearances`, a pull's token carries one more value: its clearance given the
+    doors of its body the plan pulled before it, so the same pull reads differently after
+    another. A model trained with them reads CLEARED_VALUE_DIM numbers; older configs
+    have none."""
+    from services.planner.problems import generate_problem
+    from services.scorer.features import featurize_for
+    from services.scorer.values import CLEARED_VALUE_DIM, SIZED_VALUE_DIM
+    from shared.domain.door_arcs import FAR, pull_clearance
+
+    problem = generate_problem("fridge-to-fridge", 4)  # fridge2: three shut doors
+    rng = np.random.default_rng(0)
+    crops = {
+        name: [rng.integers(0, 255, (64, 64, 3), dtype=np.uint8)]
+        for name in [*problem.scene.door_names(), *(r.name for r in problem.scene.regions)]
+    }
+    plain_cfg = PigiConfig(**SMALL, door_poses=True, plan_values=True)
+    cfg = PigiConfig(**SMALL, door_poses=True, plan_values=True, clearances=True)
+    vocab = Vocabulary(cfg.words)
+    plain = featurize_for(plain_cfg, problem, crops, vocab)
+    feats = featurize_for(cfg, problem, crops, vocab)
+    after = TaskPlan.parse("pull(fridge2::door3) pull(fridge2::door1) pick(cheese1)")
+    alone = TaskPlan.parse("pull(fridge2::door1) pick(cheese1)")
+    fridge2 = problem.scene.body("fridge2")
+    door1 = fridge2.doors[0]
+    for plan, token, pulled in ((after, 1, ["door3"]), (alone, 0, [])):
+        tokens = plan_tokens(plan, vocab, feats)
+        pull = tokens[token]
+        assert len(pull) == len(plan_tokens(plan, vocab, plain)[token]) + 1
+        kind, index = pull[-1]
+        assert kind == 3  # VALUE
+        row = feats.values[index]
+        assert row[SIZED_VALUE_DIM] == 1.0 and not row[:SIZED_VALUE_DIM].any()
+        want = min(pull_clearance(fridge2, door1, pulled) / FAR, 1.0)
+        assert row[SIZED_VALUE_DIM + 1] == pytest.approx(want)
+        assert len(tokens[-1]) == len(plan_tokens(plan, vocab, plain)[-1])  # a pick: none
+    assert feats.values[plan_tokens(after, vocab, feats)[1][-1][1], -1] < 0.01
+    assert feats.values[plan_tokens(alone, vocab, feats)[0][-1][1], -1] == 1.0
+    torch.manual_seed(0)
+    model = PigiNet(cfg).eval()
+    assert model.value_mlp[0].in_features == CLEARED_VALUE_DIM
+    logits, _ = model(collate([Item(feats, plan_tokens(after, vocab, feats), 1.0)], 64))
+    assert torch.isfinite(logits).all()
+    old = cfg.to_dict()
+    del old["clearances"]
+    assert PigiConfig.from_dict(old).clearances is False
