@@ -25,14 +25,6 @@ class Budget:
     # many draws (6: the refiner before 2026-12-25).
     first_action_draws: int | None = None
     motion_checks: int = 2000  # validity checks per OMPL query
-    # Grips of a door's handle a pull may take: with 2, a robot that meets something along
-    # the arc lets go where it was last free and takes the handle again once (`pull.py`).
-    # 1 is every pull before 2026-12-25, and the datasets' labels.
-    pull_grips: int = 1
-
-    def __post_init__(self) -> None:
-        if self.pull_grips < 1:
-            raise ValueError(f"pull_grips must be at least 1, not {self.pull_grips}")
 
 
 class OutOfBudget(Exception):

@@ -1,8 +1,6 @@
 """The pull sampler: grasp a door's handle, then open the door to a sampled angle with the
 arm held still and the holonomic base following the handle's arc (as a person walks a
-door open). With `Budget.pull_grips` over 1, a robot that meets something along the arc
-lets go where it was last free and takes the handle again from another base pose, as a
-person does whose way is blocked by the door beside it or the table."""
+door open)."""
 
 from __future__ import annotations
 
@@ -23,8 +21,6 @@ from shared.world.robot import TUCKED_ARM
 
 BLOCKING_DEPTH = COLLISION_TOLERANCE / 2  # stricter than the validator, as every check here
 BACK_STEPS = 4  # waypoints of the base backing off the handle, APPROACH in all
-# rad: a grip that lets go (`Budget.pull_grips`) has opened the door at least this far
-MIN_GRIP_TURN = 0.2
 
 
 def handle(ctx: Context, door: str, angle: float):
@@ -56,32 +52,8 @@ def pull(ctx: Context, action: Action, index: int) -> Step | None:
         ctx.fail(index, Sampler.DOOR_ANGLE)
         return None
     a1 = float(ctx.rng.uniform(lo, spec.joint.upper))
-    segments: list[Segment] = []
-    here, angle = world.robot.base(), a0
-    grips = ctx.budget.pull_grips
-    for grip in range(grips):
-        took = _grip(ctx, door, angle, a1, here, index, may_let_go=grip < grips - 1)
-        if took is None:
-            return None
-        more, angle, here = took
-        segments += more
-        if angle >= a1:
-            break
-    binding = Binding(action=index, text=str(action), base=here, door_angle=a1)
-    return Step(binding, segments, None)
-
-
-def _grip(
-    ctx: Context, door: str, a0: float, a1: float, start_base, index: int, may_let_go: bool
-) -> tuple[list[Segment], float, tuple[float, float, float]] | None:
-    """One grip of the handle: from `start_base`, a base pose and the arm's reach to the
-    handle with the door at `a0`, then the arc towards `a1`, the back-off and the arm
-    tucked. Returns its segments, the angle it left the door at and the base's last pose.
-    Where the robot meets something along the arc and `may_let_go`, it lets go where the
-    arc was last free (at least `MIN_GRIP_TURN` on), for another grip to go on from there;
-    a door that itself meets something goes no further whoever holds it."""
-    world = ctx.world
     pos, quat, approach = handle(ctx, door, a0)
+    start_base = world.robot.base()
     at = base.base_for(ctx, pos, approach, index, None)
     if at is None:
         return None
@@ -92,21 +64,15 @@ def _grip(
     motion, line = reached
     q_hold = line[-1]
     arc_base, arc_angles = _arc(ctx, door, a0, a1, at, pos, approach)
-    for k in range(1, len(arc_base)):
-        world.set_door(door, arc_angles[k])
-        world.robot.set_base(*arc_base[k])
+    for b, angle in zip(arc_base[1:], arc_angles[1:], strict=True):
+        world.set_door(door, angle)
+        world.robot.set_base(*b)
         world.robot.set_arm(q_hold)
-        if not ctx.checker.free(None, allowed):
-            if may_let_go and arc_angles[k - 1] - a0 >= MIN_GRIP_TURN:
-                arc_base, arc_angles = arc_base[:k], arc_angles[:k]
-                break
+        if not ctx.checker.free(None, allowed) or _door_blocked(ctx, door):
             ctx.fail(index, Sampler.PULL_ARC)
             return None
-        if _door_blocked(ctx, door):
-            ctx.fail(index, Sampler.PULL_ARC)
-            return None
-    end, reached_angle = arc_base[-1], arc_angles[-1]
-    _, _, end_approach = handle(ctx, door, reached_angle)
+    end = arc_base[-1]
+    _, _, end_approach = handle(ctx, door, a1)
     back = [
         (
             end[0] - end_approach[0] * arm.APPROACH * t / BACK_STEPS,
@@ -144,7 +110,8 @@ def _grip(
         Segment(kind="retreat", action=index, base=back, arm=[q_hold], grasped_handle=door),
         Segment(kind="arm", action=index, base=[back[-1]], arm=retreat),
     ]
-    return segments, reached_angle, back[-1]
+    binding = Binding(action=index, text=str(action), base=back[-1], door_angle=a1)
+    return Step(binding, segments, None)
 
 
 def _arc(ctx: Context, door: str, a0: float, a1: float, at, pos, approach):
