@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from services.evaluation import measures
+
 RESAMPLES = 2000
 LEVEL = 0.90  # the share of resampled values between an interval's ends
 SEED = 0
@@ -43,15 +45,15 @@ def target_intervals(by_seed: dict, seeds: list[int], planners: list[str]) -> di
     out = {}
     with np.errstate(divide="ignore", invalid="ignore"):
         if "oracle" in means:
-            out["pigi_mean_within_1.2x_oracle"] = _bounds(pigi / means["oracle"])
+            out["pigi_mean_within_1.2x_oracle"] = _bounds(measures.ratio(pigi, means["oracle"]))
         if "baseline-paper" in means:
             out["pigi_cuts_mean_vs_baseline_paper_by_80_percent"] = _bounds(
-                1 - pigi / means["baseline-paper"]
+                measures.cut(pigi, means["baseline-paper"])
             )
         if "baseline" in means and "oracle" in means:
             base, oracle = means["baseline"], means["oracle"]
             if np.all(base > oracle):  # else the share has no sign to trust: no interval
                 out["pigi_achieves_70_percent_of_oracle_saving_vs_baseline"] = _bounds(
-                    (base - pigi) / (base - oracle)
+                    measures.saving_share(base, pigi, oracle)
                 )
     return {name: bounds for name, bounds in out.items() if bounds is not None}

@@ -9,6 +9,7 @@ import json
 import statistics
 from pathlib import Path
 
+from services.evaluation import measures
 from services.evaluation.diagnosis import BASELINES, diagnose, explain, set_aside
 from services.evaluation.draws import row_draws
 from services.evaluation.intervals import LEVEL, target_intervals
@@ -92,20 +93,19 @@ def _slug(planner: str) -> str:
 
 
 def _cut(a: float | None, b: float | None) -> float | None:
-    """How much smaller a is than b, as a fraction of b."""
-    return None if a is None or not b else 1.0 - a / b
+    """`measures.cut`; none without both, or against nothing."""
+    return None if a is None or not b else measures.cut(a, b)
 
 
 def _ratio(a: float | None, b: float | None) -> float | None:
-    return None if a is None or not b else a / b
+    return None if a is None or not b else measures.ratio(a, b)
 
 
 def _saving_share(b: float | None, p: float | None, o: float | None) -> float | None:
-    """(B - P) / (B - O): the share of the Oracle's possible saving over a baseline that PIGI
-    achieves; none when the Oracle saves nothing (B == O)."""
+    """`measures.saving_share`; none when the Oracle saves nothing (B == O)."""
     if b is None or p is None or o is None or b == o:
         return None
-    return (b - p) / (b - o)
+    return measures.saving_share(b, p, o)
 
 
 def _cuts(p: dict) -> dict:
