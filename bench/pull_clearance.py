@@ -34,7 +34,7 @@ from shared.schemas import ActionName, Problem, TaskPlan
 from shared.schemas.dataset import LabelledPlan
 from shared.schemas.outcome import AttemptStatus
 
-CAP = 0.3  # metres: a pull's share of a plan's sum stops here (the failing pulls' 90th pct)
+CAP = 0.3  # metres: a pull's share of a plan's sum stops here (past the failing pulls' most)
 QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
 
 
@@ -105,7 +105,9 @@ def main() -> None:
                     if label_a == 1 and label_b == 0:
                         key = "tied" if abs(a - b) < 1e-9 else "right" if a > b else "wrong"
                         pairs[key] += 1
-    near = [c for c in refining if c < FAR]
+    # both groups' pulls with an open sibling at all: does nearness tell them apart there?
+    near_refining = [c for c in refining if c < FAR]
+    near_failing = [c for c in failing if c < FAR]
     decided = pairs["right"] + pairs["wrong"]
     result = {
         "bench": "pull_clearance",
@@ -115,7 +117,8 @@ def main() -> None:
         "refining_pulls": {"n": len(refining), "quantiles_m": quantiles(refining)},
         "failing_against_a_sibling": {"n": len(failing), "quantiles_m": quantiles(failing)},
         "auroc": auroc(failing, refining),
-        "auroc_with_an_open_sibling": auroc(failing, near),
+        "auroc_with_an_open_sibling": auroc(near_failing, near_refining),
+        "failing_with_an_open_sibling": len(near_failing),
         "reordered_pairs": {
             **pairs,
             "right_of_decided": round(pairs["right"] / decided, 3) if decided else None,

@@ -18,11 +18,14 @@ import numpy as np
 from services.scorer.values import CLEARED_VALUE_DIM, clearance_vector, value_vector
 from shared.domain.door_arcs import pull_clearance, siblings
 from shared.domain.literals import init_literals
-from shared.schemas import Literal, Problem, TaskPlan, Value
+from shared.schemas import ActionName, Literal, Problem, TaskPlan, Value
 from shared.schemas.io import SchemaError
 
 PAD, TEXT, OBJECT, VALUE = 0, 1, 2, 3
 PLAN, GOAL, INIT = 1, 2, 3  # token types (0 = padding)
+# With `clearances`, a door with more siblings than this reads its clearance with them where
+# the scene has them, whatever the plan pulled before (no Fridges body has more than 3 doors)
+MAX_SIBLINGS = 3
 
 Element = tuple[int, int]
 
@@ -179,10 +182,9 @@ def featurize(
     )
 
 
-MAX_SIBLINGS = 3  # a door with more siblings reads its clearance as the scene has them
-
-
-def _pull_values(problem: Problem, values: list[np.ndarray]) -> dict:
+def _pull_values(
+    problem: Problem, values: list[np.ndarray]
+) -> dict[tuple[str, frozenset[str]], int]:
     """Each door's clearance for every set of its siblings a plan may have pulled before
     it (`door_arcs.pull_clearance`), appended to `values`; keyed as `pull_values`."""
     out: dict[tuple[str, frozenset[str]], int] = {}
@@ -232,7 +234,7 @@ def plan_tokens(plan: TaskPlan, vocab: Vocabulary, feats: ProblemFeatures) -> li
                 elements.append((OBJECT, feats.index[body]))
             if feats.plan_values:
                 elements += [(VALUE, i) for i in feats.object_values.get(arg, [])]
-        if feats.pull_values and action.name == "pull" and action.args:
+        if feats.pull_values and action.name == ActionName.PULL and action.args:
             elements += _clearance(feats, action.args[0], pulled)
             pulled.add(action.args[0])
         tokens.append(elements)

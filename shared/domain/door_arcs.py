@@ -11,11 +11,15 @@ opening floor) to the open siblings' panels, each where the plan leaves it (at i
 opening floor once pulled). A shut sibling lies in the body's front, behind the handle's
 path, and is not counted: in the fridge-to-fridge dataset a pull whose refinement failed
 against a sibling door came nearer the open ones than the pulls of feasible plans did,
-where the nearest shut one says nothing (build-time measure, docs/model.md).
+where the nearest shut one says nothing (`bench/pull_clearance.py`, docs/model.md).
 
-Every door here hinges on a vertical axis (the scene's poses are yaw-only), so the top view
-is exact for panels and handles; how far the robot's body reaches past the handle is left
-to whoever reads the distance (the model).
+It is a projection onto the floor: heights are left out, so an open door above or below
+the handle's path (a three-door fridge's upper door over its lower left one) reads as
+near it, as it is to the robot's arm and body, which stand the whole height of the front.
+The doors here hinge on vertical axes (the scene's poses are yaw-only), so panels and
+handles project exactly; a door on another axis is not measured (`FAR`). How far the
+robot reaches past the handle is for whoever reads the distance (the model). A door the
+plan pulls a second time is taken from where the scene has it.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ MIN_OPENING = 1.2  # rad: a pull opens a door at least this far (or 0.5 rad past
 ARC_POINTS = 8  # handle positions along the arc, its ends included
 SHUT = 0.05  # rad: a sibling standing open less than this lies in the front, in no one's way
 FAR = 1.0  # metres: a clearance at or past this is reported as this (nothing near)
+VERTICAL = 0.99  # a hinge axis with at least this much of z is vertical
 
 
 def opening_floor(angle: float, upper: float) -> float:
@@ -64,6 +69,10 @@ def panel_distance(body: Body, door: Link, angle: float, point: tuple[float, flo
     return math.hypot(max(abs(u) - hx, 0.0), max(abs(v) - hy, 0.0))
 
 
+def vertical(door: Link) -> bool:
+    return abs(door.joint.axis[2]) >= VERTICAL * math.hypot(*door.joint.axis)
+
+
 def siblings(body: Body, door: Link) -> list[Link]:
     """The body's other doors."""
     return [d for d in body.doors if d.name != door.name]
@@ -73,8 +82,9 @@ def pull_clearance(body: Body, door: Link, pulled: Iterable[str] = ()) -> float:
     """How near the handle's path, from where `door` stands to its opening floor, comes to
     its open siblings' panels (metres, at most `FAR`): each sibling where the scene has it,
     or at its own opening floor when it is in `pulled` (door names within the body, pulled
-    earlier in the plan). `FAR` when no sibling is open, or the door has no handle."""
-    if len(door.shapes) < 2:
+    earlier in the plan). `FAR` when no sibling is open, or the door has no handle or is
+    not hinged vertically (a sibling not hinged vertically is left out)."""
+    if len(door.shapes) < 2 or not vertical(door):
         return FAR
     pulled = set(pulled)
     start = door.joint.position
@@ -85,6 +95,8 @@ def pull_clearance(body: Body, door: Link, pulled: Iterable[str] = ()) -> float:
     ]
     nearest = FAR
     for other in siblings(body, door):
+        if not vertical(other):
+            continue
         angle = other.joint.position
         if other.name in pulled:
             angle = opening_floor(angle, other.joint.upper)

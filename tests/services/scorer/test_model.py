@@ -280,6 +280,12 @@ def test_clearances_give_each_pull_its_value_by_the_pulls_before_it():
         assert len(tokens[-1]) == len(plan_tokens(plan, vocab, plain)[-1])  # a pick: none
     assert feats.values[plan_tokens(after, vocab, feats)[1][-1][1], -1] < 0.01
     assert feats.values[plan_tokens(alone, vocab, feats)[0][-1][1], -1] == 1.0
+    # a door of another body pulled before does not count, nor the door itself pulled again
+    alone_value = plan_tokens(alone, vocab, feats)[0][-1]
+    other = TaskPlan.parse("pull(fridge1::door2) pull(fridge2::door1)")
+    assert plan_tokens(other, vocab, feats)[1][-1] == alone_value
+    twice = TaskPlan.parse("pull(fridge2::door1) pull(fridge2::door1)")
+    assert plan_tokens(twice, vocab, feats)[1][-1] == alone_value
     torch.manual_seed(0)
     model = PigiNet(cfg).eval()
     assert model.value_mlp[0].in_features == CLEARED_VALUE_DIM
