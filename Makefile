@@ -89,8 +89,9 @@ model: $(STAMP)
 # 2-core machine that made the committed rows, the studies after them 40):
 # baseline-paper (the paper's baseline), baseline (ours, with the opening check), PIGI and
 # Oracle on 50 held-out problems per set (seeds 100000-100049, 120 s cap per problem and
-# planner); the same with other draws (refine seed 1, the Oracle on the first run's labels);
-# then the ablations and leave-one-asset-out.
+# planner); the unseen-category set the same way (the model zero-shot: no stapler in its
+# training); the same with other draws (refine seed 1, the Oracle on the first run's
+# labels); then the ablations and leave-one-asset-out.
 DATASETS := --dataset data/table-to-fridge --dataset data/fridge-to-fridge
 # The model studies train every model as the shipped one (docs/model.md), on a shorter budget
 # (the committed studies were made with this STUDY at 45287ee: README).
@@ -98,6 +99,7 @@ STUDY := --loss bce+listwise --select top1 --batch-problems 4 --door-poses --pla
 results: $(STAMP)
 	$(PIGI) evaluate --problem-set table-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/table-to-fridge
 	$(PIGI) evaluate --problem-set fridge-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/fridge-to-fridge
+	$(PIGI) evaluate --problem-set fridge-to-fridge-stapler --n 50 --model models/fridges.pt --workers 2 --out docs/results/fridge-to-fridge-stapler
 	for set in table-to-fridge fridge-to-fridge; do \
 	  $(PIGI) evaluate --problem-set $$set --n 50 --planners baseline,pigi,oracle --refine-seed 1 \
 	    --oracle-labels docs/results/$$set/oracle_labels.json --model models/fridges.pt --workers 2 \
