@@ -76,7 +76,7 @@ datasets: $(STAMP) $(RECHECK_MODEL) $(RECHECK2_MODEL)
 # minutes here.
 SHIPPED_DATA ?= f47e523
 model: $(STAMP)
-	for set in table-to-fridge fridge-to-fridge; do \
+	for set in table-to-fridge fridge-to-fridge fridge-to-fridge-stapler; do \
 	  mkdir -p build/shipped-data/$$set && \
 	  git show $(SHIPPED_DATA):data/$$set/problems.jsonl.gz > build/shipped-data/$$set/problems.jsonl.gz || exit 1; \
 	done
@@ -100,7 +100,7 @@ results: $(STAMP)
 	$(PIGI) evaluate --problem-set table-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/table-to-fridge
 	$(PIGI) evaluate --problem-set fridge-to-fridge --n 50 --model models/fridges.pt --workers 2 --out docs/results/fridge-to-fridge
 	$(PIGI) evaluate --problem-set fridge-to-fridge-stapler --n 50 --model models/fridges.pt --workers 2 --out docs/results/fridge-to-fridge-stapler
-	for set in table-to-fridge fridge-to-fridge; do \
+	for set in table-to-fridge fridge-to-fridge fridge-to-fridge-stapler; do \
 	  $(PIGI) evaluate --problem-set $$set --n 50 --planners baseline,pigi,oracle --refine-seed 1 \
 	    --oracle-labels docs/results/$$set/oracle_labels.json --model models/fridges.pt --workers 2 \
 	    --out docs/results/redrawn/$$set || exit 1; \
