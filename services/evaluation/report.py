@@ -23,6 +23,19 @@ COLOURS = {"baseline-paper": "tab:gray", "baseline": "tab:blue", "pigi": "tab:or
            "oracle": "tab:green"}  # fmt: skip
 TARGET_ORACLE_RATIO = 1.2  # PIGI's mean at most this factor of the Oracle's
 TARGET_CUT_VS_PAPER = 0.80  # PIGI's cut in mean total time against baseline-paper
+# The paper's published mean seconds per problem set, (its Baseline, PIGI, Oracle), from the
+# authors' plotting data (the reference notes): the headline sets each set's cut and ratio
+# beside the paper's own. Its Baseline is our `baseline-paper`.
+PAPER_MEANS: dict[str, tuple[float, float, float]] = {
+    "table-to-fridge": (42, 8, 12),
+    "fridge-to-fridge": (168, 37, 27),
+    "counter-to-storage": (195, 83, 41),
+    "counter-to-pot": (80, 50, 41),
+    "pot-to-storage": (217, 143, 118),
+    "counter-to-sink": (47, 28, 27),
+    "sink-to-storage": (177, 167, 110),
+    "fridge-to-fridge-stapler": (191, 35, 19),
+}
 TARGET_SAVING_SHARE = 0.70  # share of the Oracle's possible saving against baseline
 TARGET_MEDIAN_FP = 1  # median infeasible plans PIGI refines before success
 
@@ -268,7 +281,7 @@ def markdown(problem_set: str, summary: dict, command: str) -> str:
             f"{fmt(fp['median'], 1)} / {fmt(fp['mean'], 1)} / {fp['max'] if fp['max'] is not None else '-'} | "
             f"{fmt(sampled.get('median'), 1)} / {fmt(sampled.get('mean'), 1)} |"
         )
-    headline = _headline(summary["cuts"])
+    headline = _headline(summary["cuts"], PAPER_MEANS.get(problem_set))
     if "pigi" in summary["planners"]:
         d = summary["planners"]["pigi"]["deferred_solutions"]
         headline.append(
@@ -307,7 +320,9 @@ def _draws(seeds: list[int], given: bool) -> list[str]:
     return [" ".join(words), ""] if words else []
 
 
-def _headline(c: dict, paper_note: bool = True) -> list[str]:
+def _headline(c: dict, paper: tuple[float, float, float] | None = None) -> list[str]:
+    """The headline's lines; with `paper` (`PAPER_MEANS`' entry for the set), the paper's
+    cut of the means and its PIGI / Oracle beside ours."""
     lines = []
     names = {"baseline-paper": "the paper's baseline (baseline-paper)",
              "baseline": "our baseline (baseline, with the opening check)"}  # fmt: skip
@@ -315,16 +330,19 @@ def _headline(c: dict, paper_note: bool = True) -> list[str]:
         key = _slug(name)
         if f"pigi_vs_{key}_mean" not in c:
             continue
-        paper = " (paper: 80% and 78%)" if paper_note and name == "baseline-paper" else ""
+        theirs = ""
+        if paper is not None and name == "baseline-paper":
+            theirs = f" (paper: {_pct(measures.cut(paper[1], paper[0]))} on the means)"
         lines.append(
             f"- PIGI against {names[name]}: mean total time cut by "
             f"{_pct(c[f'pigi_vs_{key}_mean'])}, median by {_pct(c[f'pigi_vs_{key}_median'])}"
-            f"{paper}."
+            f"{theirs}."
         )
     if "pigi_over_oracle_mean" in c:
+        theirs = "" if paper is None else f" (paper: {_times(measures.ratio(paper[1], paper[2]))})"
         lines.append(
             f"- PIGI against Oracle: mean {_times(c['pigi_over_oracle_mean'])}, median "
-            f"{_times(c['pigi_over_oracle_median'])} the Oracle's."
+            f"{_times(c['pigi_over_oracle_median'])} the Oracle's{theirs}."
         )
     shares = [
         f"{_pct(c[f'pigi_share_of_oracle_saving_vs_{_slug(name)}'])} against {name}"
@@ -351,7 +369,7 @@ def _solved_by_all_section(both: dict) -> list[str]:
     ]
     for name, t in both["total_seconds"].items():
         lines.append(f"| {name} | {fmt(t['mean'])} | {fmt(t['median'])} |")
-    headline = _headline(both["cuts"], paper_note=False)
+    headline = _headline(both["cuts"])
     return lines + (["", *headline] if headline else [])
 
 

@@ -165,6 +165,19 @@ def test_a_target_missed_by_less_than_its_rounding_shows_the_digits_that_miss():
     assert "baseline-paper at least 80%: 90%: met" in text  # no digits it does not need
 
 
+def test_the_headline_sets_each_sets_cut_and_ratio_beside_the_papers_own():
+    """The paper's published means per set (`PAPER_MEANS`): the stapler set's 191, 35 and 19
+    s are an 82% cut and 1.84x its Oracle; a set the paper has no row for gets no note."""
+    rows = _rows({"baseline-paper": (10.0, 10.0), "baseline": (4.0, 4.0),
+                  "pigi": (2.0, 2.0), "oracle": (1.0, 1.0)})  # fmt: skip
+    summary = summarise(rows, PLANNERS)
+    text = markdown("fridge-to-fridge-stapler", summary, "pigi evaluate")
+    assert "mean total time cut by 80%, median by 80% (paper: 82% on the means)." in text
+    assert "mean 2.00x, median 2.00x the Oracle's (paper: 1.84x)." in text
+    other = markdown("some-other-set", summary, "pigi evaluate")
+    assert "paper:" not in other and "mean total time cut by 80%" in other
+
+
 def test_a_target_comes_with_where_it_falls_on_resampled_problems():
     """PIGI is 1.5x the Oracle on every problem but one, where both take 10 s: the ratio is
     1.33x, and resampled sets that draw that problem more often come nearer 1, so the
