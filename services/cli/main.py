@@ -299,22 +299,30 @@ def _recheck(args: argparse.Namespace) -> None:
 
     from services.planner.batch_sorted import PlannerConfig
     from services.planner.dataset import store
-    from services.planner.dataset.recheck import RecheckConfig, recheck
+    from services.planner.dataset.recheck import RecheckConfig, Selection, recheck
     from services.scorer.checkpoint import checkpoint_sha256
     from services.scorer.cli import load_scorer
 
     if not store.records_path(Path(args.dataset)).exists():
         raise CliError(f"--dataset: no {store.RECORDS} in {args.dataset}")
-    if args.model is None and not args.unspent:
-        raise CliError("--model: required to choose the plans (or --unspent)")
-    if args.model is not None and args.unspent:
-        raise CliError("--unspent: chooses the plans itself; drop --model")
-    if args.top is not None and args.unspent:
-        raise CliError("--top: an --unspent pass takes every such negative; drop --top")
+    select = (
+        Selection.UNSPENT
+        if args.unspent
+        else Selection.UNATTEMPTED
+        if args.unattempted
+        else Selection.TOP
+    )
+    flag = f"--{select.value}"
+    if select == Selection.TOP and args.model is None:
+        raise CliError("--model: required to choose the plans (or --unspent, --unattempted)")
+    if select != Selection.TOP and args.model is not None:
+        raise CliError(f"{flag}: chooses the plans itself; drop --model")
+    if select != Selection.TOP and args.top is not None:
+        raise CliError(f"--top: an {flag} pass takes every such plan; drop --top")
     top = TOP_PLANS if args.top is None else args.top
     scorer = None
-    if args.unspent:
-        name = args.name or f"unspent seed {args.seed}"
+    if select != Selection.TOP:
+        name = args.name or f"{select.value} seed {args.seed}"
     else:
         try:
             digest = checkpoint_sha256(args.model)[:12]
@@ -330,7 +338,7 @@ def _recheck(args: argparse.Namespace) -> None:
             plan_seconds=args.plan_seconds, plan_attempts=args.plan_attempts
         ),
         workers=args.workers,
-        unspent=args.unspent,
+        select=select,
     )
     print(json.dumps({name: recheck(config, Path(args.dataset), scorer)}))
 
@@ -502,16 +510,23 @@ def build_parser() -> argparse.ArgumentParser:
     again = sub.add_parser(
         "recheck",
         help="refine once more the plans a model ranks first in each solved problem of a "
-        "dataset (or, with --unspent, the negatives that gave up with draws unspent), and "
-        "relabel them (resumable)",
+        "dataset (or, with --unspent, the negatives that gave up with draws unspent; with "
+        "--unattempted, the plans never refined), and relabel them (resumable)",
     )
     again.add_argument("--dataset", required=True, help="dataset directory")
     again.add_argument("--model", help="PIGINet checkpoint choosing the plans")
-    again.add_argument(
+    which = again.add_mutually_exclusive_group()
+    which.add_argument(
         "--unspent",
         action="store_true",
         help="instead of a model's first plans: every negative whose latest try (its "
         "refinement or last recheck) gave up with draws unspent (status failure)",
+    )
+    which.add_argument(
+        "--unattempted",
+        action="store_true",
+        help="instead of a model's first plans: every plan the labelling never refined "
+        "(label source unattempted; hours on fridge-to-fridge)",
     )
     again.add_argument(
         "--top", type=positive, help=f"a model's plans per problem (default {TOP_PLANS})"

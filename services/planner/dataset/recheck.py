@@ -1,5 +1,5 @@
 """`pigi recheck`: refine once more, on their own, the plans a scorer ranks first (or the
-negatives whose refinement gave up with draws unspent).
+negatives whose refinement gave up with draws unspent, or the plans never refined).
 
 A clean label rests on one refinement of each plan, and refinement only ever proves
 feasibility: a plan that failed once may refine with other samples, a `timeout` may have
@@ -22,6 +22,13 @@ plan's first action gave up after `samples_per_action` draws, so a plan whose fi
 action needed more failed that way with most of its budget unspent; today's refiner
 spends the whole budget there, and a failed plan ends `timeout`.
 
+With `unattempted`, no scorer chooses either: the pass refines every plan the labelling
+left unrefined (`LabelSource.UNATTEMPTED`, past the solution's rank + 10 and the
+length-order baseline's budget). The planner scores those plans too, and validation cannot
+see them; once refined they are ordinary labels (a precheck's refusal included: it is
+deterministic, so a plan it refuses is infeasible). About 33,000 on fridge-to-fridge:
+hours, resumable.
+
 Resumable: each problem's result is appended to `rechecks.jsonl` in the dataset directory
 as it finishes; the records are rewritten from that journal at the end (idempotently: a
 pass already applied to a plan is not applied twice), and a rerun of the same pass skips
@@ -32,6 +39,7 @@ from __future__ import annotations
 
 import traceback
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict
@@ -57,6 +65,14 @@ from shared.schemas.outcome import AttemptStatus
 JOURNAL = "rechecks.jsonl"
 
 
+class Selection(StrEnum):
+    """Which plans of each solved problem a pass refines."""
+
+    TOP = "top"  # a scorer's first `top` plans that a recheck can change (`chosen`)
+    UNSPENT = "unspent"  # the negatives whose latest try gave up with draws left (`unspent`)
+    UNATTEMPTED = "unattempted"  # the plans the labelling never refined (`unattempted`)
+
+
 @dataclass(frozen=True)
 class RecheckConfig:
     name: str  # the pass, kept with every recheck it makes (which scorer, which seed)
@@ -64,9 +80,9 @@ class RecheckConfig:
     seed: int = 4  # refinement samples; the labelling pass used 3 (seed 0 + 3 rounds)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     workers: int = 2  # 0 runs every problem in this process (tests, debugging)
-    # Every negative whose search gave up with draws unspent, instead of the scorer's first
-    # `top` (see the module doc; no scorer is needed)
-    unspent: bool = False
+    # The scorer's first `top`, or (no scorer needed) the negatives that gave up with draws
+    # unspent, or the plans never refined (see the module doc)
+    select: Selection = Selection.TOP
 
 
 class PlanCheck(BaseModel):
@@ -113,6 +129,15 @@ def unspent(record: ProblemRecord) -> list[str]:
     up with draws unspent: one that has spent its budget since is not taken again, so a
     second pass with other draws does not refine the first pass's plans once more."""
     return [p.plan for p in record.plans if p.label == 0 and _latest(p) == AttemptStatus.FAILURE]
+
+
+def unattempted(record: ProblemRecord) -> list[str]:
+    """The plans the labelling never refined, and no pass since."""
+    return [
+        p.plan
+        for p in record.plans
+        if p.source == LabelSource.UNATTEMPTED and p.label is None and not p.rechecks
+    ]
 
 
 def _latest(plan: LabelledPlan) -> AttemptStatus | None:
@@ -215,9 +240,9 @@ def recheck(
     config: RecheckConfig, directory: Path, scorer: Scorer | None, progress: bool = True
 ) -> dict:
     """Run the pass over a dataset directory; returns its counts (also in summary.json).
-    The scorer chooses the plans, except for an `unspent` pass (then it may be None)."""
-    if scorer is None and not config.unspent:
-        raise ValueError("recheck: a scorer chooses the plans unless the pass is unspent")
+    The scorer chooses the plans of a `Selection.TOP` pass; the others need none (None)."""
+    if scorer is None and config.select == Selection.TOP:
+        raise ValueError("recheck: a scorer chooses the plans of a top pass")
     directory = Path(directory)
     records = list(store.read(directory))
     done = {(e.problem_set, e.seed) for e in read_journal(directory) if e.name == config.name}
@@ -226,8 +251,10 @@ def recheck(
         key = (record.problem_set, record.seed)
         if record.status != RecordStatus.SOLVED or record.problem is None or key in done:
             continue
-        if config.unspent:
+        if config.select == Selection.UNSPENT:
             plans = unspent(record)
+        elif config.select == Selection.UNATTEMPTED:
+            plans = unattempted(record)
         else:
             parsed = [TaskPlan.parse(p.plan) for p in record.plans]
             plans = chosen(record, scorer.score(record.problem, parsed), config.top)

@@ -13,10 +13,12 @@ from services.planner.dataset.recheck import (
     PlanCheck,
     ProblemCheck,
     RecheckConfig,
+    Selection,
     apply,
     chosen,
     read_journal,
     recheck,
+    unattempted,
     unspent,
 )
 from services.planner.dataset.summary import summarise
@@ -196,11 +198,38 @@ def test_an_unspent_pass_needs_no_scorer_and_a_model_pass_does(tmp_path):
         problem=one_fridge_problem(door_angle=2.0),
     )
     store.append(tmp_path, record)
-    counts = recheck(RecheckConfig(name="unspent", unspent=True, workers=0), tmp_path, None)
+    config = RecheckConfig(name="unspent", select=Selection.UNSPENT, workers=0)
+    counts = recheck(config, tmp_path, None)
     [after] = list(store.read(tmp_path))
     assert after.plans[0].label == 1 and counts["turned_positive"] == 1
     with pytest.raises(ValueError, match="scorer"):
         recheck(RecheckConfig(name="top"), tmp_path, None, progress=False)
+
+
+def test_an_unattempted_pass_labels_the_plans_never_refined(tmp_path):
+    """Only plans the labelling left unrefined, and no pass since; each takes its outcome
+    (a plan through the wide-open door refines, one through a space it cannot reach
+    fails), and a rerun of the pass has nothing left to do."""
+    through = _plan(REACH, None, LabelSource.UNATTEMPTED)
+    record = _record(
+        [
+            through,
+            _plan("pick(a1) place(a1, s1)", 0, LabelSource.REFINED, AttemptStatus.TIMEOUT),
+            _plan("pick(e1) place(e1, s1)", 1, LabelSource.SOLUTION, AttemptStatus.SUCCESS),
+            _plan("pick(f1) place(f1, s1)", 0, LabelSource.IRRELEVANT),
+        ],
+        problem=one_fridge_problem(door_angle=2.0),
+    )
+    assert unattempted(record) == [REACH]
+    store.append(tmp_path, record)
+    config = RecheckConfig(name="unattempted", select=Selection.UNATTEMPTED, workers=0)
+    counts = recheck(config, tmp_path, None, progress=False)
+    [after] = list(store.read(tmp_path))
+    assert after.plans[0].label == 1 and after.plans[0].source == LabelSource.REFINED
+    assert after.plans[0].rechecks[0].source_before == LabelSource.UNATTEMPTED
+    assert [p.label for p in after.plans[1:]] == [0, 1, 0]  # the others as they were
+    assert counts["turned_positive"] == 1
+    assert unattempted(after) == []
 
 
 @pytest.mark.parametrize(
@@ -209,6 +238,8 @@ def test_an_unspent_pass_needs_no_scorer_and_a_model_pass_does(tmp_path):
         ([], "--model"),
         (["--model", "models/fridges.pt", "--unspent"], "--unspent"),
         (["--unspent", "--top", "2"], "--top"),
+        (["--model", "models/fridges.pt", "--unattempted"], "--unattempted"),
+        (["--unattempted", "--top", "2"], "--top"),
     ],
 )
 def test_cli_asks_for_one_way_of_choosing_the_plans(tmp_path, extra, field):
