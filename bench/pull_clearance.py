@@ -29,8 +29,8 @@ from tqdm import tqdm
 from services.cli.arguments import positive
 from services.planner.dataset.generate import code_version
 from services.scorer.data import read_records
-from shared.domain.door_arcs import FAR, pull_clearance
-from shared.schemas import ActionName, Problem, TaskPlan
+from shared.domain.door_arcs import FAR, pull_clearance, pulls_before
+from shared.schemas import Problem, TaskPlan
 from shared.schemas.dataset import LabelledPlan
 from shared.schemas.outcome import AttemptStatus
 
@@ -41,15 +41,11 @@ QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
 def clearances(problem: Problem, plan: TaskPlan) -> dict[int, float]:
     """Each pull's clearance by its index in the plan, given the pulls before it."""
     out: dict[int, float] = {}
-    pulled: dict[str, set[str]] = defaultdict(set)
-    for i, action in enumerate(plan.actions):
-        if action.name != ActionName.PULL:
-            continue
-        body_name, _, door_name = action.args[0].partition("::")
+    for i, (door, before) in pulls_before(plan.actions).items():
+        body_name, _, door_name = door.partition("::")
         body = problem.scene.body(body_name)
-        door = next(d for d in body.doors if d.name == door_name)
-        out[i] = pull_clearance(body, door, pulled[body_name] - {door_name})
-        pulled[body_name].add(door_name)
+        link = next(d for d in body.doors if d.name == door_name)
+        out[i] = pull_clearance(body, link, before)
     return out
 
 

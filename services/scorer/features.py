@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from services.scorer.values import CLEARED_VALUE_DIM, clearance_vector, value_vector
-from shared.domain.door_arcs import pull_clearance, siblings
+from shared.domain.door_arcs import pull_clearance, pulls_before, siblings
 from shared.domain.literals import init_literals
-from shared.schemas import ActionName, Literal, Problem, TaskPlan, Value
+from shared.schemas import Literal, Problem, TaskPlan, Value
 from shared.schemas.io import SchemaError
 
 PAD, TEXT, OBJECT, VALUE = 0, 1, 2, 3
@@ -222,8 +222,8 @@ def featurize_for(
 
 def plan_tokens(plan: TaskPlan, vocab: Vocabulary, feats: ProblemFeatures) -> list[list[Element]]:
     tokens = []
-    pulled: set[str] = set()  # the doors pulled so far, as `body::door`
-    for action in plan.actions:
+    pulls = pulls_before(plan.actions) if feats.pull_values else {}
+    for step, action in enumerate(plan.actions):
         elements: list[Element] = [(TEXT, vocab(str(action.name)))]
         for arg in action.args:
             if arg not in feats.index:
@@ -234,18 +234,13 @@ def plan_tokens(plan: TaskPlan, vocab: Vocabulary, feats: ProblemFeatures) -> li
                 elements.append((OBJECT, feats.index[body]))
             if feats.plan_values:
                 elements += [(VALUE, i) for i in feats.object_values.get(arg, [])]
-        if feats.pull_values and action.name == ActionName.PULL and action.args:
-            elements += _clearance(feats, action.args[0], pulled)
-            pulled.add(action.args[0])
+        if step in pulls:
+            elements += _clearance(feats, *pulls[step])
         tokens.append(elements)
     return tokens
 
 
-def _clearance(feats: ProblemFeatures, door: str, pulled: set[str]) -> list[Element]:
-    """The element of a pull's clearance, given the doors the plan pulled before it."""
-    body = door.partition("::")[0]
-    before = frozenset(
-        d.partition("::")[2] for d in pulled if d != door and d.partition("::")[0] == body
-    )
+def _clearance(feats: ProblemFeatures, door: str, before: frozenset[str]) -> list[Element]:
+    """The element of a pull's clearance, given its body's doors the plan pulled before it."""
     index = feats.pull_values.get((door, before), feats.pull_values.get((door, frozenset())))
     return [] if index is None else [(VALUE, index)]

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
-from shared.schemas import Pose
+from shared.schemas import Action, ActionName, Pose
 from shared.schemas.geometry import Box
 from shared.schemas.scene import Body, Link
 
@@ -104,3 +104,19 @@ def pull_clearance(body: Body, door: Link, pulled: Iterable[str] = ()) -> float:
             continue
         nearest = min(nearest, *(panel_distance(body, other, angle, p) for p in path))
     return nearest
+
+
+def pulls_before(actions: Iterable[Action]) -> dict[int, tuple[str, frozenset[str]]]:
+    """Each pull of a plan by its index: its door (`body::door`) and the other doors of its
+    body the plan pulled before it (names within the body, as `pull_clearance` takes)."""
+    out: dict[int, tuple[str, frozenset[str]]] = {}
+    pulled: dict[str, set[str]] = {}
+    for i, action in enumerate(actions):
+        if action.name != ActionName.PULL or not action.args:
+            continue
+        door = action.args[0]
+        body, _, name = door.partition("::")
+        seen = pulled.setdefault(body, set())
+        out[i] = (door, frozenset(seen - {name}))
+        seen.add(name)
+    return out

@@ -14,8 +14,9 @@ from shared.domain.door_arcs import (
     opening_floor,
     panel_distance,
     pull_clearance,
+    pulls_before,
 )
-from shared.schemas import Pose
+from shared.schemas import Pose, TaskPlan
 from shared.world import World
 
 
@@ -97,3 +98,16 @@ def test_clearance_counts_open_siblings_and_the_ones_the_plan_pulled_before():
     assert pull_clearance(fridge1, shut_door, ["door1"]) < FAR  # pulled, it stands open
     sideways = shut_door.joint.model_copy(update={"axis": (1.0, 0.0, 0.0)})
     assert pull_clearance(fridge1, shut_door.model_copy(update={"joint": sideways})) == FAR
+
+
+def test_each_pull_knows_the_doors_of_its_body_pulled_before_it():
+    plan = TaskPlan.parse(
+        "pull(fridge2::door3) pull(fridge1::door1) pick(cheese1) pull(fridge2::door1) "
+        "pull(fridge2::door3)"
+    )
+    assert pulls_before(plan.actions) == {
+        0: ("fridge2::door3", frozenset()),
+        1: ("fridge1::door1", frozenset()),  # another body's pull does not count
+        3: ("fridge2::door1", frozenset({"door3"})),
+        4: ("fridge2::door3", frozenset({"door1"})),  # nor the door's own earlier pull
+    }
